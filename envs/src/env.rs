@@ -1,0 +1,80 @@
+//! The `Env` trait every world implements (Maze2D now; AntMaze, Kitchen and Office later).
+
+use crate::EnvError;
+
+/// The three task lists a world carries: meta-training goals, unseen meta-test goals, and the
+/// (start, goal) pairs the offline data is collected on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum TaskSet {
+    Train,
+    Test,
+    Offline,
+}
+
+impl TaskSet {
+    /// The name used in messages and files.
+    pub fn name(self) -> &'static str {
+        match self {
+            TaskSet::Train => "train",
+            TaskSet::Test => "test",
+            TaskSet::Offline => "offline",
+        }
+    }
+}
+
+/// Shapes and bounds of a world's observations and actions.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EnvSpec {
+    /// Length of an observation vector.
+    pub obs_dim: usize,
+    /// Length of an action vector.
+    pub act_dim: usize,
+    /// Per-dimension lower bound of the observation (a bound the world guarantees, not a clip).
+    pub obs_low: Vec<f32>,
+    /// Per-dimension upper bound of the observation.
+    pub obs_high: Vec<f32>,
+    /// Per-dimension lower bound of the action; actions outside are clipped by `step`.
+    pub act_low: Vec<f32>,
+    /// Per-dimension upper bound of the action.
+    pub act_high: Vec<f32>,
+    /// Episode length limit: `step` reports `truncated` when it is reached.
+    pub max_steps: usize,
+}
+
+/// What one `step` produced; the new observation is read with [`Env::observation`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Step {
+    pub reward: f32,
+    /// The task is solved and the episode ends here (a true terminal for bootstrapping).
+    pub terminated: bool,
+    /// The time limit was reached without `terminated` (bootstrapping should continue).
+    pub truncated: bool,
+}
+
+impl Step {
+    /// Whether the episode is over for either reason.
+    pub fn done(&self) -> bool {
+        self.terminated || self.truncated
+    }
+}
+
+/// A world with task sets, stepped one action at a time.
+///
+/// Call protocol: `reset(set, task, seed)` once per episode, then `step(action)` until
+/// `Step::done()`; read the observation after either with `observation()`. The same
+/// `(set, task, seed)` and the same actions give the same episode, bit for bit, whatever ran before.
+/// Stepping past the end keeps simulating (the flags stay set); it is not an error.
+pub trait Env {
+    /// Dimensions and bounds.
+    fn spec(&self) -> &EnvSpec;
+    /// Number of tasks in a task set.
+    fn num_tasks(&self, set: TaskSet) -> usize;
+    /// Starts an episode of task `task` of `set`; `seed` drives the start-state noise.
+    fn reset(&mut self, set: TaskSet, task: usize, seed: u64) -> Result<(), EnvError>;
+    /// Applies one action (clipped to the action bounds) and advances one env step.
+    fn step(&mut self, action: &[f32]) -> Step;
+    /// The current observation, `spec().obs_dim` long.
+    fn observation(&self) -> &[f32];
+    /// Steps taken since the last reset.
+    fn elapsed_steps(&self) -> usize;
+}

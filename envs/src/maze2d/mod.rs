@@ -1,0 +1,201 @@
+//! Maze2D: D4RL's point mass on SiMPL's 20×20 layout, simulated with rapier3d, and its waypoint expert.
+
+pub mod config;
+pub mod layout;
+pub mod oracle;
+pub mod physics;
+pub mod planner;
+pub mod tasks;
+
+use std::path::Path;
+use std::sync::Arc;
+
+use rand::RngExt;
+use rand_distr::StandardNormal;
+
+pub use config::{Maze2dConfig, OracleConfig};
+pub use layout::{MazeLayout, WallBlock};
+pub use oracle::WaypointOracle;
+pub use physics::PointMass;
+pub use tasks::{MazeTask, MazeTasks};
+
+use crate::expert::Expert;
+use crate::rng::{SislRng, seeded};
+use crate::{Env, EnvError, EnvSpec, Step, TaskSet};
+
+/// Everything about the world that episodes share: settings, layout, wall boxes, task lists.
+#[derive(Debug, Clone)]
+pub struct Maze2dWorld {
+    pub config: Maze2dConfig,
+    pub layout: MazeLayout,
+    pub walls: Vec<WallBlock>,
+    pub tasks: MazeTasks,
+    pub spec: EnvSpec,
+}
+
+impl Maze2dWorld {
+    /// Validates `config`, loads its layout and task files (paths relative to `base_dir`) and checks
+    /// that every task's goal can be reached from its start.
+    pub fn load(config: &Maze2dConfig, base_dir: &Path) -> Result<Arc<Self>, EnvError> {
+        config.validate()?;
+        let layout = MazeLayout::load(&base_dir.join(&config.layout))?;
+        let tasks = MazeTasks {
+            train: tasks::load_goals(&base_dir.join(&config.train_goals), config.start, &layout)?,
+            test: tasks::load_goals(&base_dir.join(&config.test_goals), config.start, &layout)?,
+            offline: tasks::load_pairs(&base_dir.join(&config.offline_pairs), &layout)?,
+        };
+        for (set, file) in
+            [(TaskSet::Train, &config.train_goals), (TaskSet::Test, &config.test_goals), (TaskSet::Offline, &config.offline_pairs)]
+        {
+            for t in tasks.get(set) {
+                planner::plan_path(&layout, t.start, t.goal, config.oracle.discount)
+                    .map_err(|e| EnvError::malformed(base_dir.join(file), e.to_string()))?;
+            }
+        }
+        let walls = layout.wall_blocks();
+        let off = config.coordinate_offset as f32;
+        let (mass, dt) = (config.mass(), config.dt);
+        let vmax = ((mass * config.velocity_clip + dt * config.gear) / (mass + dt * config.joint_damping)) as f32;
+        let spec = EnvSpec {
+            obs_dim: 4,
+            act_dim: 2,
+            obs_low: vec![0.5 - off, 0.5 - off, -vmax, -vmax],
+            obs_high: vec![layout.rows() as f32 - 1.5 - off, layout.cols() as f32 - 1.5 - off, vmax, vmax],
+            act_low: vec![-1.0; 2],
+            act_high: vec![1.0; 2],
+            max_steps: config.max_steps,
+        };
+        Ok(Arc::new(Maze2dWorld { config: config.clone(), layout, walls, tasks, spec }))
+    }
+
+    /// Task `index` of `set`.
+    pub fn task(&self, set: TaskSet, index: usize) -> Result<MazeTask, EnvError> {
+        let list = self.tasks.get(set);
+        list.get(index).copied().ok_or(EnvError::TaskOutOfRange { set: set.name(), index, len: list.len() })
+    }
+}
+
+/// One Maze2D environment instance.
+pub struct Maze2d {
+    world: Arc<Maze2dWorld>,
+    sim: PointMass,
+    goal: [f64; 2],
+    obs: [f32; 4],
+    steps: usize,
+}
+
+impl Maze2d {
+    /// An environment of `world`, placed at the first training task until the first `reset`.
+    pub fn new(world: Arc<Maze2dWorld>) -> Self {
+        let start = world.config.start.map(|c| c as f64);
+        let sim = PointMass::new(&world.config, &world.walls, start, [0.0, 0.0]);
+        let mut env = Maze2d { world, sim, goal: start, obs: [0.0; 4], steps: 0 };
+        env.observe();
+        env
+    }
+
+    /// The shared world.
+    pub fn world(&self) -> &Arc<Maze2dWorld> {
+        &self.world
+    }
+
+    /// Exact (f64) position of the ball.
+    pub fn position(&self) -> [f64; 2] {
+        self.sim.position()
+    }
+
+    /// Exact (f64) velocity of the ball.
+    pub fn velocity(&self) -> [f64; 2] {
+        self.sim.velocity()
+    }
+
+    /// Places the ball at an exact state, e.g. to test the physics from a chosen start.
+    pub fn set_state(&mut self, pos: [f64; 2], vel: [f64; 2]) {
+        self.sim = PointMass::new(&self.world.config, &self.world.walls, pos, vel);
+        self.observe();
+    }
+
+    fn observe(&mut self) {
+        let (p, v) = (self.sim.position(), self.sim.velocity());
+        self.obs = [p[0] as f32, p[1] as f32, v[0] as f32, v[1] as f32];
+    }
+}
+
+impl Env for Maze2d {
+    fn spec(&self) -> &EnvSpec {
+        &self.world.spec
+    }
+
+    fn num_tasks(&self, set: TaskSet) -> usize {
+        self.world.tasks.get(set).len()
+    }
+
+    fn reset(&mut self, set: TaskSet, task: usize, seed: u64) -> Result<(), EnvError> {
+        let t = self.world.task(set, task)?;
+        let cfg = &self.world.config;
+        let mut rng = seeded(seed, 0);
+        let noise = cfg.start_noise;
+        let jitter = |rng: &mut SislRng| if noise > 0.0 { rng.random_range(-noise..noise) } else { 0.0 };
+        let pos = [t.start[0] as f64 + jitter(&mut rng), t.start[1] as f64 + jitter(&mut rng)];
+        let vx: f64 = rng.sample(StandardNormal);
+        let vy: f64 = rng.sample(StandardNormal);
+        self.goal = [t.goal[0] as f64, t.goal[1] as f64];
+        self.steps = 0;
+        self.set_state(pos, [cfg.start_velocity_std * vx, cfg.start_velocity_std * vy]);
+        Ok(())
+    }
+
+    fn step(&mut self, action: &[f32]) -> Step {
+        let clip = |a: f32| if a.is_finite() { a.clamp(-1.0, 1.0) as f64 } else { 0.0 };
+        let a = [clip(action[0]), clip(action[1])];
+        self.sim.step(&self.world.config, a);
+        self.steps += 1;
+        self.observe();
+        let p = self.sim.position();
+        let reached = ((p[0] - self.goal[0]).powi(2) + (p[1] - self.goal[1]).powi(2)).sqrt() <= self.world.config.success_radius;
+        Step {
+            reward: if reached { 1.0 } else { 0.0 },
+            terminated: reached,
+            truncated: !reached && self.steps >= self.world.config.max_steps,
+        }
+    }
+
+    fn observation(&self) -> &[f32] {
+        &self.obs
+    }
+
+    fn elapsed_steps(&self) -> usize {
+        self.steps
+    }
+}
+
+/// The Maze2D expert: a [`WaypointOracle`] planned toward the task's goal at every episode start.
+pub struct Maze2dExpert {
+    world: Arc<Maze2dWorld>,
+    oracle: Option<WaypointOracle>,
+}
+
+impl Maze2dExpert {
+    pub fn new(world: Arc<Maze2dWorld>) -> Self {
+        Maze2dExpert { world, oracle: None }
+    }
+}
+
+impl Expert for Maze2dExpert {
+    fn begin(&mut self, set: TaskSet, task: usize, obs: &[f32], rng: &mut SislRng) -> Result<(), EnvError> {
+        let goal = self.world.task(set, task)?.goal;
+        let pos = [obs[0] as f64, obs[1] as f64];
+        self.oracle = Some(WaypointOracle::plan(&self.world.config.oracle, &self.world.layout, pos, goal, rng)?);
+        Ok(())
+    }
+
+    fn act(&mut self, obs: &[f32], out: &mut [f32]) {
+        let oracle = self.oracle.as_mut().expect("Expert::begin must be called after each reset");
+        let a = oracle.act([obs[0] as f64, obs[1] as f64], [obs[2] as f64, obs[3] as f64]);
+        out[0] = a[0] as f32;
+        out[1] = a[1] as f32;
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,76 @@
+//! The registry of worlds: a world's resolved config, loading it, and making its envs and experts without naming its type.
+
+use std::path::Path;
+use std::sync::Arc;
+
+use crate::expert::Expert;
+use crate::maze2d::{Maze2d, Maze2dConfig, Maze2dExpert, Maze2dWorld};
+use crate::{Env, EnvError, EnvSpec, TaskSet};
+
+/// The worlds this build knows, as named by a config's `world` key.
+pub const WORLDS: &[&str] = &["maze2d"];
+
+/// A world's resolved settings.
+#[derive(Debug, Clone, PartialEq)]
+pub enum WorldConfig {
+    Maze2d(Maze2dConfig),
+}
+
+impl WorldConfig {
+    /// Validates the settings and loads the world's data files, relative to `base_dir`.
+    pub fn load(&self, base_dir: &Path) -> Result<LoadedWorld, EnvError> {
+        match self {
+            WorldConfig::Maze2d(c) => Ok(LoadedWorld::Maze2d(Maze2dWorld::load(c, base_dir)?)),
+        }
+    }
+}
+
+/// A loaded world, shared by all the envs made from it.
+#[derive(Debug, Clone)]
+pub enum LoadedWorld {
+    Maze2d(Arc<Maze2dWorld>),
+}
+
+impl LoadedWorld {
+    /// The world's name as a config names it.
+    pub fn name(&self) -> &'static str {
+        match self {
+            LoadedWorld::Maze2d(_) => "maze2d",
+        }
+    }
+
+    /// Dimensions and bounds.
+    pub fn spec(&self) -> &EnvSpec {
+        match self {
+            LoadedWorld::Maze2d(w) => &w.spec,
+        }
+    }
+
+    /// Number of tasks in `set`.
+    pub fn num_tasks(&self, set: TaskSet) -> usize {
+        match self {
+            LoadedWorld::Maze2d(w) => w.tasks.get(set).len(),
+        }
+    }
+
+    /// A new environment instance.
+    pub fn make_env(&self) -> Box<dyn Env + Send> {
+        match self {
+            LoadedWorld::Maze2d(w) => Box::new(Maze2d::new(w.clone())),
+        }
+    }
+
+    /// A new instance of the world's scripted expert.
+    pub fn make_expert(&self) -> Box<dyn Expert + Send> {
+        match self {
+            LoadedWorld::Maze2d(w) => Box::new(Maze2dExpert::new(w.clone())),
+        }
+    }
+
+    /// The resolved settings as JSON, recorded in dataset metadata.
+    pub fn config_json(&self) -> serde_json::Value {
+        match self {
+            LoadedWorld::Maze2d(w) => serde_json::to_value(&w.config).unwrap_or_default(),
+        }
+    }
+}

@@ -1,0 +1,31 @@
+//! How an error reaches the user: one line, and exit code 2 when the input was at fault (config, flags, files), 1 otherwise.
+
+use std::fmt;
+
+/// Marks an error as the user's input being wrong (exit code 2).
+#[derive(Debug)]
+pub struct BadInput(pub String);
+
+impl fmt::Display for BadInput {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for BadInput {}
+
+/// Wraps anything displayable as a [`BadInput`] error.
+pub fn bad_input(message: impl fmt::Display) -> anyhow::Error {
+    anyhow::Error::new(BadInput(message.to_string()))
+}
+
+/// The whole error chain on one line.
+pub fn one_line(e: &anyhow::Error) -> String {
+    let chain: Vec<String> = e.chain().map(|c| c.to_string()).collect();
+    chain.join(": ").replace('\n', " ")
+}
+
+/// 2 when any cause is a [`BadInput`], else 1.
+pub fn exit_code(e: &anyhow::Error) -> u8 {
+    if e.chain().any(|c| c.is::<BadInput>()) { 2 } else { 1 }
+}

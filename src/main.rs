@@ -1,0 +1,32 @@
+//! The `sisl` command line: parses, validates, launches; its exit code is 2 for bad input, 1 for a failed run.
+
+mod cli;
+mod commands;
+mod config;
+mod failure;
+
+use std::process::ExitCode;
+
+use clap::Parser;
+
+fn main() -> ExitCode {
+    let cli = match cli::Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) if !e.use_stderr() => {
+            let _ = e.print();
+            return ExitCode::SUCCESS;
+        }
+        Err(e) => {
+            let text = e.render().to_string();
+            eprintln!("{}", text.lines().next().unwrap_or("error: bad command line"));
+            return ExitCode::from(2);
+        }
+    };
+    match commands::run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {}", failure::one_line(&e));
+            ExitCode::from(failure::exit_code(&e))
+        }
+    }
+}
