@@ -1,1 +1,5 @@
+//! Integration tests: the real `sisl` binary run on the shipped configs, one test binary for all of them.
 
+mod bad_input;
+mod dataset;
+mod support;
