@@ -78,11 +78,24 @@ impl PointMass {
     }
 
     /// One env step with an action already clipped to [-1, 1].
+    ///
+    /// After integrating, rapier also trims the velocity toward a wall that its speculative
+    /// contact sees ahead, although nothing touched yet. MuJoCo has no such look-ahead, so along
+    /// each axis the ball moved freely on, the velocity is put back to v'; where a contact did act
+    /// (the position differs from p + dt·v'), rapier's post-contact velocity stands.
     pub fn step(&mut self, cfg: &Maze2dConfig, a: [f64; 2]) {
-        let v = self.velocity();
+        let (p, v) = (self.position(), self.velocity());
         let v_next = damped_velocity(cfg, self.mass, v, a);
         self.world.bodies[self.ball].set_linvel(Vector::new(v_next[0], v_next[1], 0.0), true);
         self.world.step();
+        let q = self.position();
+        let mut out = self.velocity();
+        for k in 0..2 {
+            if (q[k] - (p[k] + cfg.dt * v_next[k])).abs() <= 1e-12 * (1.0 + p[k].abs()) {
+                out[k] = v_next[k];
+            }
+        }
+        self.world.bodies[self.ball].set_linvel(Vector::new(out[0], out[1], 0.0), false);
     }
 
     /// Position (x, y) in state coordinates.

@@ -68,6 +68,31 @@ fn free_space_steps_match_mujoco_euler_update() {
 }
 
 #[test]
+fn a_step_that_stops_short_of_a_wall_is_free_and_the_next_one_hits_it_inelastically() {
+    let w = world();
+    let mut env = Maze2d::new(w.clone());
+    // 0.067 from the wall face at x = 4.3 (cell (4, 5) is a wall), closing at ~4 per second.
+    let (p, v, a) = ([4.4672203, 5.163107], [-3.9148912, 0.6148751], [-1.0f32, 0.1390961]);
+    assert!((wall_distance(&w, p) - 0.1672).abs() < 1e-3);
+    env.set_state(p, v);
+    env.step(&a);
+    let (p_ref, v_ref) = free_space_step(&w.config, p, v, [a[0] as f64, a[1] as f64]);
+    for k in 0..2 {
+        assert!(
+            (env.position()[k] - p_ref[k]).abs() < 1e-9 && (env.velocity()[k] - v_ref[k]).abs() < 1e-9,
+            "{:?} {:?}",
+            env.position(),
+            env.velocity()
+        );
+    }
+    env.step(&a);
+    let gap = wall_distance(&w, env.position()) - w.config.ball_radius;
+    assert!(gap.abs() < 1e-3, "the ball rests on the wall face, gap {gap}");
+    assert!(env.velocity()[0].abs() < 1e-6, "the normal velocity is absorbed: {:?}", env.velocity());
+    assert!(env.velocity()[1] > 0.6, "the tangential velocity stays (frictionless): {:?}", env.velocity());
+}
+
+#[test]
 fn velocity_is_clipped_before_the_step() {
     let w = world();
     let mut env = Maze2d::new(w.clone());
