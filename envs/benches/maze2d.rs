@@ -1,4 +1,4 @@
-//! Criterion benchmarks of Maze2D: one env step, one waypoint-oracle action, and its planning.
+//! Criterion benchmarks of Maze2D: one env step, one reset, one waypoint-oracle action, and its planning.
 
 use std::hint::black_box;
 use std::path::Path;
@@ -35,6 +35,13 @@ fn env_step(c: &mut Criterion) {
                 env.reset(TaskSet::Train, 0, episode).unwrap();
             }
             s
+        })
+    });
+    let mut seed = 0u64;
+    g.bench_function("reset", |b| {
+        b.iter(|| {
+            seed += 1;
+            env.reset(TaskSet::Offline, (seed % 40) as usize, seed).unwrap()
         })
     });
     g.finish();

@@ -262,3 +262,11 @@ fn unreachable_task_is_rejected_when_the_world_loads() {
     write("train.csv", "row,col\n1,2\n");
     assert!(Maze2dWorld::load(&cfg, dir.path()).is_ok());
 }
+
+#[test]
+fn the_shipped_layout_merges_into_few_wall_boxes() {
+    let w = world();
+    let cells = w.layout.wall_grid().iter().filter(|c| **c).count();
+    eprintln!("{cells} wall cells in {} boxes", w.walls.len());
+    assert!(w.walls.len() * 2 < cells);
+}
