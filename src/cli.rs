@@ -16,6 +16,46 @@ pub struct Cli {
 pub enum Command {
     /// Collect a reward-free offline dataset from the world's noisy expert into an .npz file.
     Dataset(DatasetArgs),
+    /// Train the SPiRL skill model (q, π_l, p) on an offline dataset into a run directory.
+    Skills(SkillsArgs),
+    /// Subscribe to a run's skill weights and print each version as it arrives (JSON lines).
+    SkillsWatch(SkillsWatchArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct SkillsArgs {
+    /// Run config, e.g. configs/maze2d.toml (its [skills] section).
+    pub config: PathBuf,
+    /// Offline dataset (.npz from `sisl dataset`).
+    #[arg(long, value_name = "FILE")]
+    pub dataset: PathBuf,
+    /// Run directory to create (metrics.csv, checkpoints/, summary.json).
+    #[arg(long, value_name = "RUN_DIR")]
+    pub out: PathBuf,
+    /// Gradient steps (default: skills.steps of the config).
+    #[arg(long, value_name = "N")]
+    pub steps: Option<usize>,
+    /// Steps between checkpoints (default: skills.checkpoint_every).
+    #[arg(long, value_name = "N")]
+    pub checkpoint_every: Option<usize>,
+    /// Publish the weights over iceoryx2 at every checkpoint, on service sisl/RUN_ID/skills.
+    #[arg(long, value_name = "RUN_ID")]
+    pub publish: Option<String>,
+}
+
+#[derive(Debug, Args)]
+pub struct SkillsWatchArgs {
+    /// Run config whose [skills.model] sizes the weights must have.
+    pub config: PathBuf,
+    /// Run id the skill-trainer publishes under (`sisl skills --publish RUN_ID`).
+    #[arg(long, value_name = "RUN_ID")]
+    pub run: String,
+    /// Exit after receiving this many versions.
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    pub count: usize,
+    /// Give up (exit 1) after this many seconds without all versions.
+    #[arg(long, value_name = "SECONDS", default_value_t = 600.0)]
+    pub timeout: f64,
 }
 
 #[derive(Debug, Args)]

@@ -1,1 +1,12 @@
-//! The skill-trainer role: SPiRL skill pre-training, prioritised refinement on offline and online data, periodic skill broadcast (skills issue onward).
+//! The skill-trainer role: cuts a dataset into H_s-step windows, trains the SPiRL skill model with held-out evaluation, metrics and checkpoints, and broadcasts versions over iceoryx2.
+
+pub mod broadcast;
+pub mod checkpoint;
+pub mod metrics;
+pub mod run;
+pub mod trainer;
+pub mod windows;
+
+pub use run::{SkillRunOptions, SkillRunSummary, train_skills};
+pub use trainer::{SkillTrainer, StepMetrics};
+pub use windows::Windows;

@@ -5,12 +5,12 @@ use std::time::{Duration, Instant};
 
 use anyhow::Context;
 use indicatif::{ProgressBar, ProgressStyle};
+use sisl_config::Config;
 use sisl_envs::NoiseModel;
 use sisl_envs::atomic_file::AtomicFile;
 use sisl_envs::dataset::{GenerateOptions, generate};
 
 use crate::cli::DatasetArgs;
-use crate::config::Config;
 use crate::failure::bad_input;
 
 /// The flags and the config's preset resolved into what to collect.
@@ -45,7 +45,7 @@ fn resolve(args: &DatasetArgs, config: &Config) -> anyhow::Result<GenerateOption
 }
 
 pub fn run(args: DatasetArgs) -> anyhow::Result<()> {
-    let config = Config::load(&args.config)?;
+    let config = Config::load(&args.config).map_err(bad_input)?;
     let opts = resolve(&args, &config)?;
     let world = config.world.load(&config.base_dir).map_err(|e| bad_input(format!("config {}: {e}", config.path.display())))?;
     let out = AtomicFile::create(&args.out).map_err(bad_input)?;

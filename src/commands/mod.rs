@@ -1,6 +1,8 @@
 //! Dispatch of the subcommands.
 
 mod dataset;
+mod skills;
+mod skills_watch;
 
 use crate::cli::{Cli, Command};
 
@@ -8,5 +10,7 @@ use crate::cli::{Cli, Command};
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Dataset(args) => dataset::run(args),
+        Command::Skills(args) => skills::run(args),
+        Command::SkillsWatch(args) => skills_watch::run(args),
     }
 }

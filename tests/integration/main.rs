@@ -2,4 +2,5 @@
 
 mod bad_input;
 mod dataset;
+mod skills;
 mod support;

@@ -1,0 +1,99 @@
+//! The run config file: TOML with unknown keys rejected, resolved into the world, its datasets and the roles' settings; every error is one line naming the file.
+
+pub mod skills;
+
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+use sisl_envs::dataset::DatasetConfig;
+use sisl_envs::maze2d::Maze2dConfig;
+use sisl_envs::{WORLDS, WorldConfig};
+
+pub use skills::SkillTrainConfig;
+
+/// A config that cannot be used; the message is one line and names the file.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct ConfigError(pub String);
+
+/// The file as written.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ConfigFile {
+    /// Which world: one of [`WORLDS`].
+    world: String,
+    /// Maze2D settings (defaults: D4RL's point mass with SiMPL's tasks).
+    #[serde(default)]
+    maze2d: Option<Maze2dConfig>,
+    /// Dataset budget, seed and presets.
+    dataset: DatasetConfig,
+    /// Skill-model sizes and training (defaults: the paper's).
+    #[serde(default)]
+    skills: SkillTrainConfig,
+}
+
+/// A validated config.
+#[derive(Debug, Clone)]
+pub struct Config {
+    /// The file it came from.
+    pub path: PathBuf,
+    /// Directory that relative data paths in the config are resolved against.
+    pub base_dir: PathBuf,
+    pub world: WorldConfig,
+    pub dataset: DatasetConfig,
+    pub skills: SkillTrainConfig,
+    /// The file's text, recorded in run directories.
+    pub text: String,
+}
+
+/// `line L, column C` of a byte offset.
+fn line_col(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let col = before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1;
+    (line, col)
+}
+
+impl Config {
+    /// Reads, parses and validates `path`.
+    pub fn load(path: &Path) -> Result<Self, ConfigError> {
+        let shown = path.display();
+        let text = std::fs::read_to_string(path).map_err(|e| ConfigError(format!("cannot read config {shown}: {e}")))?;
+        let file: ConfigFile = toml::from_str(&text).map_err(|e| {
+            let message = e.message().trim().replace('\n', " ");
+            match e.span().map(|s| line_col(&text, s.start)) {
+                Some((l, c)) => ConfigError(format!("config {shown} line {l} column {c}: {message}")),
+                None => ConfigError(format!("config {shown}: {message}")),
+            }
+        })?;
+        let world = match file.world.as_str() {
+            "maze2d" => WorldConfig::Maze2d(file.maze2d.unwrap_or_default()),
+            other => return Err(ConfigError(format!("config {shown}: unknown world '{other}' (known: {})", WORLDS.join(", ")))),
+        };
+        file.dataset.validate().map_err(|e| ConfigError(format!("config {shown}: {e}")))?;
+        file.skills.validate().map_err(|e| ConfigError(format!("config {shown}: {e}")))?;
+        let base_dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+        Ok(Config { path: path.into(), base_dir, world, dataset: file.dataset, skills: file.skills, text })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn line_and_column_of_an_offset() {
+        assert_eq!(line_col("a = 1\nbb = 2\n", 6), (2, 1));
+        assert_eq!(line_col("a = 1\nbb = 2\n", 8), (2, 3));
+        assert_eq!(line_col("x", 0), (1, 1));
+    }
+
+    #[test]
+    fn the_shipped_config_loads() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/maze2d.toml");
+        let c = Config::load(&path).unwrap();
+        assert!(matches!(c.world, WorldConfig::Maze2d(_)));
+        assert_eq!(c.skills.model.z_dim, 10);
+        assert_eq!(c.dataset.presets["expert"].noise, Some(0.1));
+    }
+}

@@ -1,0 +1,83 @@
+//! The `[skills]` section: the skill model's sizes and how the skill-trainer trains it (SPEC §1–2).
+
+use serde::{Deserialize, Serialize};
+use sisl_nets::{DeviceKind, SkillModelConfig};
+
+/// Skill pre-training settings; the defaults are the paper's (SPiRL / SISL `SpirlCL.py`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SkillTrainConfig {
+    /// Network sizes.
+    pub model: SkillModelConfig,
+    /// Gradient steps of pre-training.
+    pub steps: usize,
+    /// Windows per batch.
+    pub batch_size: usize,
+    /// Adam learning rate.
+    pub lr: f64,
+    /// λ_kld_l, the weight of KL(q ‖ N(0, I)).
+    pub kl_weight: f64,
+    /// Fraction of the dataset's episodes kept aside for held-out reconstruction error.
+    pub holdout_fraction: f64,
+    /// Steps between held-out evaluations (an "epoch" in the metrics).
+    pub eval_every: usize,
+    /// Steps between checkpoints (one is always written at the end).
+    pub checkpoint_every: usize,
+    /// Seed of initialisation, batch sampling and the hold-out split.
+    pub seed: u64,
+    /// Compute device.
+    pub device: DeviceKind,
+    /// CPU threads for tensor work (burn's flex backend runs on rayon). Measured here, one update
+    /// at batch 128 ran faster on 1 thread (20.7/s) than on 2 (17.9/s): the ops are too small.
+    pub threads: usize,
+}
+
+impl Default for SkillTrainConfig {
+    fn default() -> Self {
+        SkillTrainConfig {
+            model: SkillModelConfig::default(),
+            steps: 20_000,
+            batch_size: 128,
+            lr: 1e-3,
+            kl_weight: 5e-4,
+            holdout_fraction: 0.05,
+            eval_every: 1000,
+            checkpoint_every: 5000,
+            seed: 0,
+            device: DeviceKind::Flex,
+            threads: 1,
+        }
+    }
+}
+
+impl SkillTrainConfig {
+    /// Checks every value; the message names the key.
+    pub fn validate(&self) -> Result<(), String> {
+        let m = &self.model;
+        let pos = |k: &str, v: usize| if v == 0 { Err(format!("invalid setting skills.{k}: must be at least 1")) } else { Ok(()) };
+        pos("model.z_dim", m.z_dim)?;
+        pos("model.horizon", m.horizon)?;
+        pos("model.encoder_hidden", m.encoder_hidden)?;
+        if m.decoder_hidden.contains(&0) || m.prior_hidden.contains(&0) {
+            return Err("invalid setting skills.model: hidden layer sizes must be at least 1".into());
+        }
+        if m.log_std_min.partial_cmp(&m.log_std_max) != Some(std::cmp::Ordering::Less) {
+            return Err("invalid setting skills.model.log_std_min: must be below log_std_max".into());
+        }
+        pos("steps", self.steps)?;
+        pos("batch_size", self.batch_size)?;
+        pos("eval_every", self.eval_every)?;
+        pos("checkpoint_every", self.checkpoint_every)?;
+        pos("threads", self.threads)?;
+        if !(self.lr.is_finite() && self.lr > 0.0) {
+            return Err(format!("invalid setting skills.lr: must be > 0, got {}", self.lr));
+        }
+        if !(self.kl_weight.is_finite() && self.kl_weight >= 0.0) {
+            return Err(format!("invalid setting skills.kl_weight: must be >= 0, got {}", self.kl_weight));
+        }
+        if !(0.0..0.5).contains(&self.holdout_fraction) {
+            return Err(format!("invalid setting skills.holdout_fraction: must be in [0, 0.5), got {}", self.holdout_fraction));
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,55 @@
+//! Service names, namespaced by run id so that two runs on one host never see each other's messages.
+
+use crate::ProtocolError;
+
+/// A validated run id: 1–64 characters from `[A-Za-z0-9_-]`.
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub struct RunId(String);
+
+impl RunId {
+    pub fn new(id: &str) -> Result<Self, ProtocolError> {
+        let ok = !id.is_empty() && id.len() <= 64 && id.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
+        if ok { Ok(RunId(id.to_string())) } else { Err(ProtocolError::RunId(id.to_string())) }
+    }
+
+    pub fn as_str(&self) -> &str {
+        &self.0
+    }
+}
+
+/// The services of one run.
+#[derive(Debug, Clone)]
+pub struct ServiceNames {
+    run: RunId,
+}
+
+impl ServiceNames {
+    pub fn new(run: RunId) -> Self {
+        ServiceNames { run }
+    }
+
+    pub fn run(&self) -> &RunId {
+        &self.run
+    }
+
+    /// Skill weights (π_l, q, p), published by the skill-trainer.
+    pub fn skills(&self) -> String {
+        format!("sisl/{}/skills", self.run.as_str())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn run_ids_are_checked_and_namespace_the_services() {
+        assert!(RunId::new("maze2d__simpl__0").is_ok());
+        for bad in ["", "a/b", "x y", &"a".repeat(65)] {
+            assert!(RunId::new(bad).is_err(), "{bad}");
+        }
+        let a = ServiceNames::new(RunId::new("a").unwrap());
+        let b = ServiceNames::new(RunId::new("b").unwrap());
+        assert_ne!(a.skills(), b.skills());
+    }
+}

@@ -1,0 +1,74 @@
+//! Broadcasting skill weights over iceoryx2 with a version number, and a log of what was sent (version, step, probe outputs) for checking receivers.
+
+use std::io::Write;
+use std::path::Path;
+
+use sisl_nets::SkillModel;
+use sisl_protocol::{RunId, ServiceNames, WeightsKind, WeightsPublisher};
+
+/// Publishes each new version of the skills on `sisl/{run}/skills` and appends a line to `published.jsonl`.
+pub struct SkillBroadcaster {
+    publisher: WeightsPublisher,
+    log: std::fs::File,
+    pub service: String,
+}
+
+impl SkillBroadcaster {
+    pub fn new(run: &str, model: &SkillModel, run_dir: &Path) -> Result<Self, String> {
+        let names = ServiceNames::new(RunId::new(run).map_err(|e| e.to_string())?);
+        let service = names.skills();
+        let publisher = WeightsPublisher::new(&service, WeightsKind::Skills, &model.config().layout()).map_err(|e| e.to_string())?;
+        let path = run_dir.join("published.jsonl");
+        let log = std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(&path)
+            .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+        Ok(SkillBroadcaster { publisher, log, service })
+    }
+
+    /// Sends the model's weights; returns the version.
+    pub fn publish(&mut self, step: usize, model: &SkillModel, bytes: &[u8]) -> Result<u64, String> {
+        let version = self.publisher.publish(step as u64, bytes).map_err(|e| e.to_string())?;
+        let line = serde_json::json!({ "version": version, "step": step, "probe": model.probe_outputs() });
+        writeln!(self.log, "{line}").map_err(|e| e.to_string())?;
+        Ok(version)
+    }
+}
+
+/// The layout string receivers must agree on, for a world's dimensions.
+pub fn layout_for(cfg: &sisl_nets::SkillModelConfig, state_dim: usize, action_dim: usize) -> String {
+    cfg.clone().for_dims(state_dim, action_dim).layout()
+}
+
+/// Receives skill weights of `run`; calls `on_version` with each model decoded from them.
+pub struct SkillReceiver {
+    subscriber: sisl_protocol::WeightsSubscriber,
+    template: sisl_nets::SkillModelConfig,
+    pub service: String,
+}
+
+impl SkillReceiver {
+    pub fn new(run: &str, cfg: &sisl_nets::SkillModelConfig) -> Result<Self, String> {
+        let names = ServiceNames::new(RunId::new(run).map_err(|e| e.to_string())?);
+        let service = names.skills();
+        let subscriber = sisl_protocol::WeightsSubscriber::new(&service, WeightsKind::Skills, &cfg.layout()).map_err(|e| e.to_string())?;
+        Ok(SkillReceiver { subscriber, template: cfg.clone(), service })
+    }
+
+    /// The next version, decoded, if one arrived: (version, step, model).
+    pub fn try_receive(&mut self, device: &burn::tensor::Device) -> Result<Option<(u64, u64, SkillModel)>, String> {
+        match self.subscriber.try_receive().map_err(|e| e.to_string())? {
+            None => Ok(None),
+            Some(w) => {
+                let model = sisl_nets::weights::load_bytes(self.template.init(device), &w.bytes).map_err(|e| e.to_string())?;
+                Ok(Some((w.header.version, w.header.step, model)))
+            }
+        }
+    }
+
+    /// Blobs dropped for a bad header.
+    pub fn rejected(&self) -> u64 {
+        self.subscriber.rejected
+    }
+}

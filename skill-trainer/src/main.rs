@@ -1,0 +1,72 @@
+//! `sisl-skill-trainer`: the skill-trainer role as its own process (the same code `sisl skills` runs in-process).
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::Parser;
+use sisl_config::Config;
+use sisl_skill_trainer::run::SkillRunError;
+use sisl_skill_trainer::{SkillRunOptions, train_skills};
+
+/// Train the SPiRL skill model of CONFIG on an offline dataset.
+#[derive(Debug, Parser)]
+#[command(name = "sisl-skill-trainer", version)]
+struct Args {
+    /// Run config, e.g. configs/maze2d.toml.
+    config: PathBuf,
+    /// Offline dataset (.npz from `sisl dataset`).
+    #[arg(long)]
+    dataset: PathBuf,
+    /// Run directory to create.
+    #[arg(long)]
+    out: PathBuf,
+    /// Gradient steps (default: skills.steps of the config).
+    #[arg(long)]
+    steps: Option<usize>,
+    /// Steps between checkpoints (default: skills.checkpoint_every).
+    #[arg(long)]
+    checkpoint_every: Option<usize>,
+    /// Publish the weights over iceoryx2 at every checkpoint, on service sisl/RUN_ID/skills.
+    #[arg(long, value_name = "RUN_ID")]
+    publish: Option<String>,
+}
+
+fn main() -> ExitCode {
+    let args = match Args::try_parse() {
+        Ok(a) => a,
+        Err(e) if !e.use_stderr() => {
+            let _ = e.print();
+            return ExitCode::SUCCESS;
+        }
+        Err(e) => {
+            eprintln!("{}", e.render().to_string().lines().next().unwrap_or("error: bad command line"));
+            return ExitCode::from(2);
+        }
+    };
+    let config = match Config::load(&args.config) {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let opts = SkillRunOptions {
+        steps: args.steps,
+        checkpoint_every: args.checkpoint_every,
+        progress: std::io::IsTerminal::is_terminal(&std::io::stderr()),
+        publish: args.publish,
+    };
+    match train_skills(&config, &args.dataset, &args.out, &opts) {
+        Ok(s) => {
+            println!(
+                "trained {} steps in {:.1} s ({:.0} steps/s): held-out mse {:.5} (best {:.5})",
+                s.steps, s.wall_seconds, s.steps_per_second, s.final_holdout_mse, s.best_holdout_mse
+            );
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(if matches!(e, SkillRunError::Input(_)) { 2 } else { 1 })
+        }
+    }
+}

@@ -1,0 +1,46 @@
+//! `metrics.csv` of a run directory: one header, one row per evaluation, flushed as it goes so a crash keeps what was measured.
+
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::Path;
+
+/// A CSV file with fixed columns.
+pub struct MetricsCsv {
+    out: BufWriter<File>,
+    columns: usize,
+}
+
+impl MetricsCsv {
+    /// Creates (truncating) `path` and writes the header.
+    pub fn create(path: &Path, columns: &[&str]) -> std::io::Result<Self> {
+        let mut out = BufWriter::new(File::create(path)?);
+        writeln!(out, "{}", columns.join(","))?;
+        out.flush()?;
+        Ok(MetricsCsv { out, columns: columns.len() })
+    }
+
+    /// Appends one row; the values must match the header.
+    pub fn row(&mut self, values: &[f64]) -> std::io::Result<()> {
+        assert_eq!(values.len(), self.columns, "a metrics row must match the header");
+        let cells: Vec<String> =
+            values.iter().map(|v| if v.fract() == 0.0 && v.abs() < 1e15 { format!("{v}") } else { format!("{v:.6e}") }).collect();
+        writeln!(self.out, "{}", cells.join(","))?;
+        self.out.flush()
+    }
+}
+
+/// Parses a metrics file back: the header and the rows.
+pub fn read(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>), String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let mut lines = text.lines();
+    let header: Vec<String> = lines.next().ok_or(format!("{} is empty", path.display()))?.split(',').map(String::from).collect();
+    let rows = lines
+        .enumerate()
+        .map(|(i, l)| {
+            l.split(',')
+                .map(|c| c.parse::<f64>().map_err(|_| format!("{} line {}: '{c}' is not a number", path.display(), i + 2)))
+                .collect()
+        })
+        .collect::<Result<Vec<Vec<f64>>, String>>()?;
+    Ok((header, rows))
+}
