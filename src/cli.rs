@@ -20,6 +20,26 @@ pub enum Command {
     Skills(SkillsArgs),
     /// Subscribe to a run's skill weights and print each version as it arrives (JSON lines).
     SkillsWatch(SkillsWatchArgs),
+    /// Draw a skill run: prior rollouts on the maze, held-out reconstructions, learning curves (PNGs in RUN_DIR/plots).
+    SkillsPlot(SkillsPlotArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct SkillsPlotArgs {
+    /// Run directory written by `sisl skills`.
+    pub run_dir: PathBuf,
+    /// Start cells for the prior rollouts (taken from the offline pairs).
+    #[arg(long, default_value_t = 6)]
+    pub starts: usize,
+    /// Rollouts per start cell.
+    #[arg(long, default_value_t = 3)]
+    pub rollouts: usize,
+    /// Skills per rollout.
+    #[arg(long, default_value_t = 30)]
+    pub skills: usize,
+    /// Seed of the prior samples.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
 }
 
 #[derive(Debug, Args)]

@@ -55,10 +55,17 @@ fn line_col(text: &str, offset: usize) -> (usize, usize) {
 }
 
 impl Config {
-    /// Reads, parses and validates `path`.
+    /// Reads, parses and validates `path`; data paths resolve against its directory.
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|e| ConfigError(format!("cannot read config {}: {e}", path.display())))?;
+        let base_dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+        Self::from_text(text, path, &base_dir)
+    }
+
+    /// Parses and validates config text (a run directory's copy, say); `path` names it in
+    /// messages, `base_dir` is where its relative data paths point.
+    pub fn from_text(text: String, path: &Path, base_dir: &Path) -> Result<Self, ConfigError> {
         let shown = path.display();
-        let text = std::fs::read_to_string(path).map_err(|e| ConfigError(format!("cannot read config {shown}: {e}")))?;
         let file: ConfigFile = toml::from_str(&text).map_err(|e| {
             let message = e.message().trim().replace('\n', " ");
             match e.span().map(|s| line_col(&text, s.start)) {
@@ -72,8 +79,7 @@ impl Config {
         };
         file.dataset.validate().map_err(|e| ConfigError(format!("config {shown}: {e}")))?;
         file.skills.validate().map_err(|e| ConfigError(format!("config {shown}: {e}")))?;
-        let base_dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
-        Ok(Config { path: path.into(), base_dir, world, dataset: file.dataset, skills: file.skills, text })
+        Ok(Config { path: path.into(), base_dir: base_dir.into(), world, dataset: file.dataset, skills: file.skills, text })
     }
 }
 

@@ -176,3 +176,50 @@ impl WeightsSubscriber {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn service(tag: &str) -> String {
+        format!("sisl/test-{}-{tag}/skills", std::process::id())
+    }
+
+    #[test]
+    fn a_blob_round_trips_with_its_header() {
+        let name = service("roundtrip");
+        let mut subscriber = WeightsSubscriber::new(&name, WeightsKind::Skills, "layout-a").unwrap();
+        let mut publisher = WeightsPublisher::new(&name, WeightsKind::Skills, "layout-a").unwrap();
+        let blob: Vec<u8> = (0..100_000u32).map(|i| (i % 251) as u8).collect();
+        assert_eq!(publisher.publish(7, &blob).unwrap(), 1);
+        let mut got = None;
+        for _ in 0..1000 {
+            got = subscriber.try_receive().unwrap();
+            if got.is_some() {
+                break;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(1));
+        }
+        let got = got.expect("the blob arrives");
+        assert_eq!((got.header.version, got.header.step, got.header.protocol), (1, 7, PROTOCOL_VERSION));
+        assert_eq!(got.bytes, blob);
+        assert_eq!(subscriber.rejected, 0);
+    }
+
+    #[test]
+    fn another_layout_is_refused_when_the_service_opens() {
+        let name = service("layout");
+        let _publisher = WeightsPublisher::new(&name, WeightsKind::Skills, "skills/s4/a2/z10").unwrap();
+        let err =
+            WeightsSubscriber::new(&name, WeightsKind::Skills, "skills/s4/a2/z8").err().expect("a different layout is refused").to_string();
+        assert!(err.contains(&name) && err.contains("another sisl build"), "{err}");
+    }
+
+    #[test]
+    fn checksum_detects_a_flipped_byte() {
+        let mut b = vec![1u8, 2, 3, 4];
+        let c = checksum(&b);
+        b[2] ^= 1;
+        assert_ne!(c, checksum(&b));
+    }
+}

@@ -3,6 +3,7 @@
 pub mod broadcast;
 pub mod checkpoint;
 pub mod metrics;
+pub mod rollout;
 pub mod run;
 pub mod trainer;
 pub mod windows;

@@ -124,7 +124,17 @@ pub fn train_skills(config: &Config, dataset: &Path, run_dir: &Path, opts: &Skil
         .map_err(|e| SkillRunError::Input(format!("dataset {}: {e}", dataset.display())))?;
     std::fs::create_dir_all(run_dir).map_err(io("create", run_dir))?;
     std::fs::write(run_dir.join("config.toml"), &config.text).map_err(io("write", run_dir))?;
-    let resolved = serde_json::json!({ "skills": cfg, "dataset": dataset, "dataset_metadata": ds.metadata, "steps": steps });
+    let absolute = |p: &Path| {
+        let p = if p.as_os_str().is_empty() { Path::new(".") } else { p };
+        std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf())
+    };
+    let resolved = serde_json::json!({
+        "skills": cfg,
+        "dataset": absolute(dataset),
+        "config_dir": absolute(&config.base_dir),
+        "dataset_metadata": ds.metadata,
+        "steps": steps,
+    });
     std::fs::write(run_dir.join("skills.json"), serde_json::to_vec_pretty(&resolved).unwrap_or_default()).map_err(io("write", run_dir))?;
     let metrics_path = run_dir.join("metrics.csv");
     let mut csv = MetricsCsv::create(&metrics_path, &COLUMNS).map_err(io("write", &metrics_path))?;

@@ -2,6 +2,7 @@
 
 mod dataset;
 mod skills;
+mod skills_plot;
 mod skills_watch;
 
 use crate::cli::{Cli, Command};
@@ -12,5 +13,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Dataset(args) => dataset::run(args),
         Command::Skills(args) => skills::run(args),
         Command::SkillsWatch(args) => skills_watch::run(args),
+        Command::SkillsPlot(args) => skills_plot::run(args),
     }
 }

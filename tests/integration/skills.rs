@@ -32,6 +32,16 @@ fn training_writes_metrics_checkpoints_and_a_summary() {
     }
     let again = run(&["skills", cfg.to_str().unwrap(), "--dataset", ds.to_str().unwrap(), "--out", out.to_str().unwrap(), "--steps", "30"]);
     assert_eq!(again.status.code(), Some(2), "an existing run is not overwritten");
+
+    let o = run(&["skills-plot", out.to_str().unwrap(), "--starts", "2", "--rollouts", "1", "--skills", "3"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for f in ["prior_rollouts.png", "reconstructions.png", "metrics.png"] {
+        let bytes = std::fs::read(out.join("plots").join(f)).unwrap();
+        assert!(bytes.len() > 1000 && bytes.starts_with(b"\x89PNG"), "{f} is not a PNG");
+    }
+    let o = run(&["skills-plot", dir.path().to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "a directory that is not a skill run: {}", stderr(&o));
+    assert!(stderr(&o).contains("is not a skill run"), "{}", stderr(&o));
 }
 
 #[test]

@@ -1,0 +1,50 @@
+//! Executing skills in a world: a new z every H_s steps (from the prior, or from q on a dataset window), actions from π_l's mean.
+
+use burn::tensor::{Device, Tensor, TensorData};
+use sisl_envs::Env;
+use sisl_nets::SkillModel;
+
+fn row(values: &[f32], device: &Device) -> Tensor<2> {
+    Tensor::from_data(TensorData::new(values.to_vec(), [1, values.len()]), device)
+}
+
+fn to_vec(t: Tensor<2>) -> Vec<f32> {
+    t.into_data().try_to_vec::<f32>().unwrap_or_default()
+}
+
+/// Runs `skills` skills from the env's current state, each z drawn from p(z | s) at its first
+/// step; returns the observations visited (the first included). Stops early if the episode ends.
+pub fn prior_rollout(model: &SkillModel, env: &mut dyn Env, skills: usize, device: &Device) -> Vec<Vec<f32>> {
+    let horizon = model.config().horizon;
+    let mut path = vec![env.observation().to_vec()];
+    for _ in 0..skills {
+        let z = model.prior(row(env.observation(), device)).rsample();
+        for _ in 0..horizon {
+            let a = to_vec(model.decode(row(env.observation(), device), z.clone()));
+            let step = env.step(&a);
+            path.push(env.observation().to_vec());
+            if step.done() {
+                return path;
+            }
+        }
+    }
+    path
+}
+
+/// Replays one dataset window: z = q's mean on the window's states and actions, then π_l closed
+/// loop from the env's current state (which the caller sets to the window's first state) for the
+/// window's length. Returns the observations visited, the first included.
+pub fn reconstruct_window(model: &SkillModel, env: &mut dyn Env, states: &[f32], actions: &[f32], device: &Device) -> Vec<Vec<f32>> {
+    let cfg = model.config();
+    let h = cfg.horizon;
+    let s = Tensor::<3>::from_data(TensorData::new(states.to_vec(), [1, h, cfg.state_dim]), device);
+    let a = Tensor::<3>::from_data(TensorData::new(actions.to_vec(), [1, h, cfg.action_dim]), device);
+    let z = model.encode(s, a).mean;
+    let mut path = vec![env.observation().to_vec()];
+    for _ in 0..h {
+        let act = to_vec(model.decode(row(env.observation(), device), z.clone()));
+        env.step(&act);
+        path.push(env.observation().to_vec());
+    }
+    path
+}

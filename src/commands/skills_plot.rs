@@ -1,0 +1,155 @@
+//! `sisl skills-plot`: pictures of a skill run — prior rollouts of π_l on the maze, held-out window reconstructions, learning curves.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use plotters::prelude::*;
+use sisl_config::Config;
+use sisl_envs::maze2d::Maze2d;
+use sisl_envs::{Env, LoadedWorld, TaskSet};
+use sisl_nets::SkillModel;
+use sisl_skill_trainer::rollout::{prior_rollout, reconstruct_window};
+use sisl_skill_trainer::{Windows, metrics, run::load_dataset};
+
+use crate::cli::SkillsPlotArgs;
+use crate::failure::bad_input;
+use crate::plot::{self, curves, maze};
+
+struct SkillRun {
+    config: Config,
+    dataset: PathBuf,
+    model: SkillModel,
+    device: burn::tensor::Device,
+}
+
+fn open(run_dir: &Path) -> anyhow::Result<SkillRun> {
+    let meta_path = run_dir.join("skills.json");
+    let meta: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(&meta_path)
+            .map_err(|e| bad_input(format!("{} is not a skill run: cannot read {}: {e}", run_dir.display(), meta_path.display())))?,
+    )
+    .map_err(|e| bad_input(format!("{}: {e}", meta_path.display())))?;
+    let config_path = run_dir.join("config.toml");
+    let text = std::fs::read_to_string(&config_path).map_err(|e| bad_input(format!("cannot read {}: {e}", config_path.display())))?;
+    let config_dir = PathBuf::from(meta["config_dir"].as_str().unwrap_or("."));
+    let config = Config::from_text(text, &config_path, &config_dir).map_err(bad_input)?;
+    let dataset = PathBuf::from(meta["dataset"].as_str().unwrap_or_default());
+    let world = config.world.load(&config.base_dir).map_err(|e| {
+        bad_input(format!("{} (data files of the run's config, from {}): {e}", config_path.display(), config_dir.display()))
+    })?;
+    let spec = world.spec();
+    let device = config.skills.device.inference();
+    let bytes = std::fs::read(run_dir.join("checkpoints/model.bpk"))
+        .map_err(|e| bad_input(format!("{}: no trained model yet ({e})", run_dir.display())))?;
+    let template = config.skills.model.clone().for_dims(spec.obs_dim, spec.act_dim).init(&device);
+    let model = sisl_nets::weights::load_bytes(template, &bytes).map_err(bad_input)?;
+    Ok(SkillRun { config, dataset, model, device })
+}
+
+pub fn run(args: SkillsPlotArgs) -> anyhow::Result<()> {
+    let run = open(&args.run_dir)?;
+    // The pictures are drawn on the maze map: each new world adds its arm here.
+    #[allow(clippy::infallible_destructuring_match)]
+    let world = match run.config.world.load(&run.config.base_dir).map_err(bad_input)? {
+        LoadedWorld::Maze2d(w) => w,
+    };
+    plot::init_fonts();
+    let out = args.run_dir.join("plots");
+    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+    run.device.seed(args.seed);
+    let horizon = run.model.config().horizon;
+
+    // 1. π_l driven by skills from the prior, from several start cells.
+    let path = out.join("prior_rollouts.png");
+    {
+        let root = BitMapBackend::new(&path, (900, 900)).into_drawing_area();
+        root.fill(&WHITE).map_err(plot::err)?;
+        let title = format!("π_l with z ~ p(z|s), {} skills of {horizon} steps, {} rollouts per start", args.skills, args.rollouts);
+        let mut chart = maze::maze_chart(&root, &world, &title)?;
+        let mut starts: Vec<[i64; 2]> = Vec::new();
+        for t in &world.tasks.offline {
+            if !starts.contains(&t.start) && starts.len() < args.starts {
+                starts.push(t.start);
+            }
+        }
+        let mut env = Maze2d::new(world.clone());
+        for (i, s) in starts.iter().enumerate() {
+            let color = Palette99::pick(i).to_rgba();
+            let color = RGBColor(color.0, color.1, color.2);
+            for _ in 0..args.rollouts {
+                env.reset(TaskSet::Offline, 0, 0).map_err(bad_input)?;
+                env.set_state([s[0] as f64, s[1] as f64], [0.0, 0.0]);
+                let p = prior_rollout(&run.model, &mut env, args.skills, &run.device);
+                maze::draw_path(&mut chart, &p, color, 2)?;
+            }
+        }
+        root.present().map_err(plot::err)?;
+    }
+    println!("wrote {}", path.display());
+
+    // 2. Held-out windows: the data's path against π_l replaying z = q's mean from the same start.
+    let config_skills = &run.config.skills;
+    let ds = load_dataset(&run.config, &run.dataset).map_err(|e| bad_input(e.to_string()))?;
+    let windows = Windows::new(&ds, horizon, config_skills.holdout_fraction, config_skills.seed).map_err(bad_input)?;
+    let starts = windows.holdout_starts(16);
+    let path = out.join("reconstructions.png");
+    {
+        let root = BitMapBackend::new(&path, (1000, 1040)).into_drawing_area();
+        root.fill(&WHITE).map_err(plot::err)?;
+        let root = root.titled("held-out windows: data (black) vs π_l with z = mean of q (red)", ("sans-serif", 20)).map_err(plot::err)?;
+        let mut env = Maze2d::new(world.clone());
+        for (panel, &t) in root.split_evenly((4, 4)).iter().zip(&starts) {
+            let (s, a) = windows.gather(&[t]);
+            let od = ds.obs_dim;
+            let data: Vec<Vec<f32>> = (0..=horizon)
+                .map(|k| {
+                    if k < horizon {
+                        s[k * od..(k + 1) * od].to_vec()
+                    } else {
+                        ds.next_observations[(t + horizon - 1) * od..(t + horizon) * od].to_vec()
+                    }
+                })
+                .collect();
+            env.set_state([s[0] as f64, s[1] as f64], [s[2] as f64, s[3] as f64]);
+            let rec = reconstruct_window(&run.model, &mut env, &s, &a, &run.device);
+            let all = data.iter().chain(&rec);
+            let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+            for o in all {
+                for k in 0..2 {
+                    lo[k] = lo[k].min(o[k] as f64);
+                    hi[k] = hi[k].max(o[k] as f64);
+                }
+            }
+            let span = (hi[0] - lo[0]).max(hi[1] - lo[1]).max(0.05) * 0.6;
+            let c = [(lo[0] + hi[0]) / 2.0, (lo[1] + hi[1]) / 2.0];
+            let mut chart = ChartBuilder::on(panel)
+                .margin(6)
+                .x_label_area_size(20)
+                .y_label_area_size(36)
+                .build_cartesian_2d(c[1] - span..c[1] + span, c[0] + span..c[0] - span)
+                .map_err(plot::err)?;
+            chart.configure_mesh().disable_mesh().label_style(("sans-serif", 10)).x_labels(3).y_labels(3).draw().map_err(plot::err)?;
+            let pts = |p: &[Vec<f32>]| p.iter().map(|o| (o[1] as f64, o[0] as f64)).collect::<Vec<_>>();
+            chart.draw_series(LineSeries::new(pts(&data), BLACK.stroke_width(2))).map_err(plot::err)?;
+            chart.draw_series(LineSeries::new(pts(&rec), RED.stroke_width(2))).map_err(plot::err)?;
+            chart
+                .draw_series(std::iter::once(Circle::new((data[0][1] as f64, data[0][0] as f64), 3, BLACK.filled())))
+                .map_err(plot::err)?;
+        }
+        root.present().map_err(plot::err)?;
+    }
+    println!("wrote {} ({} held-out windows)", path.display(), starts.len().min(16));
+
+    // 3. Learning curves.
+    let (header, rows) = metrics::read(&args.run_dir.join("metrics.csv")).map_err(bad_input)?;
+    let path = out.join("metrics.png");
+    curves::metrics_png(
+        &path,
+        "skill pre-training",
+        &header,
+        &rows,
+        &[("action mse", &["train_mse", "holdout_mse"]), ("loss terms", &["recon_nll", "kl_q", "kl_prior"]), ("grad norm", &["grad_norm"])],
+    )?;
+    println!("wrote {}", path.display());
+    Ok(())
+}

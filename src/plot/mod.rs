@@ -1,0 +1,20 @@
+//! Plotting with plotters into PNG files: the bundled font, the Maze2D map as a chart background, line charts of metrics.
+
+pub mod curves;
+pub mod maze;
+
+use std::sync::Once;
+
+/// Registers the bundled DejaVu Sans (plotters draws text with ab_glyph and no system fonts).
+pub fn init_fonts() {
+    static FONT: Once = Once::new();
+    FONT.call_once(|| {
+        let bytes: &'static [u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
+        let _ = plotters::style::register_font("sans-serif", plotters::style::FontStyle::Normal, bytes);
+    });
+}
+
+/// A plotting failure as one line.
+pub fn err(e: impl std::fmt::Display) -> anyhow::Error {
+    anyhow::anyhow!("plotting: {e}")
+}
