@@ -17,6 +17,7 @@ use crate::plot::{self, curves, maze};
 
 struct SkillRun {
     config: Config,
+    world: LoadedWorld,
     dataset: PathBuf,
     model: SkillModel,
     device: burn::tensor::Device,
@@ -43,14 +44,14 @@ fn open(run_dir: &Path) -> anyhow::Result<SkillRun> {
         .map_err(|e| bad_input(format!("{}: no trained model yet ({e})", run_dir.display())))?;
     let template = config.skills.model.clone().for_dims(spec.obs_dim, spec.act_dim).init(&device);
     let model = sisl_nets::weights::load_bytes(template, &bytes).map_err(bad_input)?;
-    Ok(SkillRun { config, dataset, model, device })
+    Ok(SkillRun { config, world, dataset, model, device })
 }
 
 pub fn run(args: SkillsPlotArgs) -> anyhow::Result<()> {
     let run = open(&args.run_dir)?;
     // The pictures are drawn on the maze map: each new world adds its arm here.
     #[allow(clippy::infallible_destructuring_match)]
-    let world = match run.config.world.load(&run.config.base_dir).map_err(bad_input)? {
+    let world = match run.world.clone() {
         LoadedWorld::Maze2d(w) => w,
     };
     plot::init_fonts();
