@@ -42,8 +42,13 @@ pub fn checksum(bytes: &[u8]) -> u64 {
 
 type Factory = iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, [u8], WeightsHeader>;
 
-fn open_service(node: &Node<ipc::Service>, service: &str, kind: WeightsKind, layout: &str) -> Result<Factory, ProtocolError> {
+/// A node and the service's port factory, with the protocol version, kind and layout as attributes.
+fn open_service(service: &str, kind: WeightsKind, layout: &str) -> Result<(Node<ipc::Service>, Factory), ProtocolError> {
     let err = |m: String| ProtocolError::Open { service: service.to_string(), message: m };
+    // iceoryx2 warns on every start that it found no config file; only errors concern the user
+    // (IOX2_LOG_LEVEL overrides).
+    set_log_level_from_env_or(LogLevel::Error);
+    let node = NodeBuilder::new().create::<ipc::Service>().map_err(|e| err(format!("{e:?}")))?;
     let name: ServiceName = service.try_into().map_err(|e| err(format!("bad service name ({e:?})")))?;
     let key = |k: &str| -> Result<AttributeKey, ProtocolError> { k.try_into().map_err(|e| err(format!("attribute key {k}: {e:?}"))) };
     let value = |v: &str| -> Result<AttributeValue, ProtocolError> { v.try_into().map_err(|e| err(format!("attribute value {v}: {e:?}"))) };
@@ -53,7 +58,8 @@ fn open_service(node: &Node<ipc::Service>, service: &str, kind: WeightsKind, lay
     {
         verifier = verifier.require(&key(k)?, &value(&v)?).map_err(|e| err(format!("{e:?}")))?;
     }
-    node.service_builder(&name)
+    let factory = node
+        .service_builder(&name)
         .publish_subscribe::<[u8]>()
         .user_header::<WeightsHeader>()
         .history_size(1)
@@ -61,14 +67,8 @@ fn open_service(node: &Node<ipc::Service>, service: &str, kind: WeightsKind, lay
         .max_subscribers(64)
         .max_publishers(1)
         .open_or_create_with_attributes(&verifier)
-        .map_err(|e| err(format!("{e:?} (is a process of another sisl build, protocol version or network size using this run id?)")))
-}
-
-fn node() -> Result<Node<ipc::Service>, String> {
-    // iceoryx2 warns on every start that it found no config file; only errors concern the user
-    // (IOX2_LOG_LEVEL overrides).
-    set_log_level_from_env_or(LogLevel::Error);
-    NodeBuilder::new().create::<ipc::Service>().map_err(|e| format!("{e:?}"))
+        .map_err(|e| err(format!("{e:?} (is a process of another sisl build, protocol version or network size using this run id?)")))?;
+    Ok((node, factory))
 }
 
 /// Publishes weight blobs of one kind and layout on a service; the newest stays available to
@@ -86,8 +86,7 @@ impl WeightsPublisher {
     /// Opens (or creates) `service` for `kind` weights of `layout` (a description of the network
     /// sizes: a subscriber expecting another layout is refused when it opens the service).
     pub fn new(service: &str, kind: WeightsKind, layout: &str) -> Result<Self, ProtocolError> {
-        let node = node().map_err(|m| ProtocolError::Open { service: service.into(), message: m })?;
-        let factory = open_service(&node, service, kind, layout)?;
+        let (node, factory) = open_service(service, kind, layout)?;
         let publisher = factory
             .publisher_builder()
             .initial_max_slice_len(1 << 16)
@@ -142,8 +141,7 @@ pub struct WeightsSubscriber {
 
 impl WeightsSubscriber {
     pub fn new(service: &str, kind: WeightsKind, layout: &str) -> Result<Self, ProtocolError> {
-        let node = node().map_err(|m| ProtocolError::Open { service: service.into(), message: m })?;
-        let factory = open_service(&node, service, kind, layout)?;
+        let (node, factory) = open_service(service, kind, layout)?;
         let subscriber = factory
             .subscriber_builder()
             .buffer_size(4)

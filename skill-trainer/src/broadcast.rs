@@ -36,11 +36,6 @@ impl SkillBroadcaster {
     }
 }
 
-/// The layout string receivers must agree on, for a world's dimensions.
-pub fn layout_for(cfg: &sisl_nets::SkillModelConfig, state_dim: usize, action_dim: usize) -> String {
-    cfg.clone().for_dims(state_dim, action_dim).layout()
-}
-
 /// Receives skill weights of `run`; calls `on_version` with each model decoded from them.
 pub struct SkillReceiver {
     subscriber: sisl_protocol::WeightsSubscriber,

@@ -123,19 +123,13 @@ pub fn generate(
                     (t..pairs)
                         .step_by(threads)
                         .filter(|&p| budget(p) > 0)
-                        .map(|p| collect_pair(world, p, budget(p), opts, progress).map(|r| (p, r)))
+                        .map(|p| (p, collect_pair(world, p, budget(p), opts, progress)))
                         .collect::<Vec<_>>()
                 })
             })
             .collect();
-        let mut by_pair: Vec<(usize, Result<PairRows, EnvError>)> = workers
-            .into_iter()
-            .flat_map(|w| w.join().expect("a collection thread panicked"))
-            .map(|r| match r {
-                Ok((p, rows)) => (p, Ok(rows)),
-                Err(e) => (usize::MAX, Err(e)),
-            })
-            .collect();
+        let mut by_pair: Vec<(usize, Result<PairRows, EnvError>)> =
+            workers.into_iter().flat_map(|w| w.join().expect("a collection thread panicked")).collect();
         by_pair.sort_by_key(|(p, _)| *p);
         by_pair.into_iter().map(|(_, r)| r).collect()
     });
