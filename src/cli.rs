@@ -14,6 +14,10 @@ pub struct Cli {
 
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    /// Meta-train and meta-test on a world: skill-trainer, learner and actors as processes over shared memory.
+    Run(RunArgs),
+    /// Re-run meta-test from a run directory's learner checkpoint.
+    MetaTest(MetaTestArgs),
     /// Collect a reward-free offline dataset from the world's noisy expert into an .npz file.
     Dataset(DatasetArgs),
     /// Train the SPiRL skill model (q, π_l, p) on an offline dataset into a run directory.
@@ -22,6 +26,39 @@ pub enum Command {
     SkillsWatch(SkillsWatchArgs),
     /// Draw a skill run: prior rollouts on the maze, held-out reconstructions, learning curves (PNGs in RUN_DIR/plots).
     SkillsPlot(SkillsPlotArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// Run config, e.g. configs/maze2d-smoke.toml.
+    pub config: PathBuf,
+    /// Algorithm (default: run.algo of the config).
+    #[arg(long)]
+    pub algo: Option<String>,
+    /// Actor processes (default: run.actors).
+    #[arg(long, value_name = "N")]
+    pub actors: Option<usize>,
+    /// Seed (default: run.seed).
+    #[arg(long, value_name = "S")]
+    pub seed: Option<u64>,
+    /// Run directory to create (default: runs/{world}__{algo}__{seed}__{time}).
+    #[arg(long, value_name = "RUN_DIR")]
+    pub out: Option<PathBuf>,
+    /// Override a config value, e.g. --set dataset.noise=1.5 (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// Where datasets and pre-trained skills are cached by their parameters.
+    #[arg(long, value_name = "DIR", default_value = "runs/cache")]
+    pub cache: PathBuf,
+}
+
+#[derive(Debug, Args)]
+pub struct MetaTestArgs {
+    /// Run directory written by `sisl run`.
+    pub run_dir: PathBuf,
+    /// Actor processes (default: as the run had).
+    #[arg(long, value_name = "N")]
+    pub actors: Option<usize>,
 }
 
 #[derive(Debug, Args)]

@@ -4,6 +4,7 @@ mod cli;
 mod commands;
 mod failure;
 mod plot;
+mod supervise;
 
 use std::process::ExitCode;
 

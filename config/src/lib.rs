@@ -1,5 +1,9 @@
 //! The run config file: TOML with unknown keys rejected, resolved into the world, its datasets and the roles' settings; every error is one line naming the file.
 
+pub mod high_level;
+pub mod metrics_csv;
+pub mod overrides;
+pub mod run;
 pub mod skills;
 
 use std::path::{Path, PathBuf};
@@ -9,6 +13,8 @@ use sisl_envs::dataset::DatasetConfig;
 use sisl_envs::maze2d::Maze2dConfig;
 use sisl_envs::{WORLDS, WorldConfig};
 
+pub use high_level::{HighLevelConfig, MetaTestConfig};
+pub use run::{Algo, RunConfig};
 pub use skills::SkillTrainConfig;
 
 /// A config that cannot be used; the message is one line and names the file.
@@ -22,6 +28,10 @@ pub struct ConfigError(pub String);
 struct ConfigFile {
     /// Which world: one of [`WORLDS`].
     world: String,
+    /// Where relative data paths point (default: the file's directory). Run directories record
+    /// the original directory here, so their copy of the config resolves the same files.
+    #[serde(default)]
+    base_dir: Option<PathBuf>,
     /// Maze2D settings (defaults: D4RL's point mass with SiMPL's tasks).
     #[serde(default)]
     maze2d: Option<Maze2dConfig>,
@@ -30,6 +40,15 @@ struct ConfigFile {
     /// Skill-model sizes and training (defaults: the paper's).
     #[serde(default)]
     skills: SkillTrainConfig,
+    /// Algorithm, iterations, actors (defaults: the paper's Maze2D budget).
+    #[serde(default)]
+    run: RunConfig,
+    /// π_h, Q_h, task encoder and SAC settings.
+    #[serde(default)]
+    high_level: HighLevelConfig,
+    /// Fine-tuning on the unseen tasks.
+    #[serde(default)]
+    meta_test: MetaTestConfig,
 }
 
 /// A validated config.
@@ -42,6 +61,9 @@ pub struct Config {
     pub world: WorldConfig,
     pub dataset: DatasetConfig,
     pub skills: SkillTrainConfig,
+    pub run: RunConfig,
+    pub high_level: HighLevelConfig,
+    pub meta_test: MetaTestConfig,
     /// The file's text, recorded in run directories.
     pub text: String,
 }
@@ -62,6 +84,30 @@ impl Config {
         Self::from_text(text, path, &base_dir)
     }
 
+    /// The shapes of this run's trajectories in `world`.
+    pub fn trajectory_dims(&self, spec: &sisl_envs::EnvSpec) -> sisl_protocol::TrajectoryDims {
+        let m = &self.skills.model;
+        sisl_protocol::TrajectoryDims {
+            state: spec.obs_dim,
+            action: spec.act_dim,
+            z: m.z_dim,
+            horizon: m.horizon,
+            max_steps: spec.max_steps,
+        }
+    }
+
+    /// Like [`Config::load`], with `key=value` overrides (`sisl run --set`) applied first; the
+    /// resolved text (what a run directory records) replaces the file's.
+    pub fn load_with_overrides(path: &Path, overrides: &[String]) -> Result<Self, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|e| ConfigError(format!("cannot read config {}: {e}", path.display())))?;
+        let base_dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+        if overrides.is_empty() {
+            return Self::from_text(text, path, &base_dir);
+        }
+        let resolved = overrides::apply(&text, overrides).map_err(|e| ConfigError(format!("config {}: {e}", path.display())))?;
+        Self::from_text(resolved, path, &base_dir)
+    }
+
     /// Parses and validates config text (a run directory's copy, say); `path` names it in
     /// messages, `base_dir` is where its relative data paths point.
     pub fn from_text(text: String, path: &Path, base_dir: &Path) -> Result<Self, ConfigError> {
@@ -73,13 +119,27 @@ impl Config {
                 None => ConfigError(format!("config {shown}: {message}")),
             }
         })?;
+        let base_dir = file.base_dir.as_deref().unwrap_or(base_dir);
         let world = match file.world.as_str() {
             "maze2d" => WorldConfig::Maze2d(file.maze2d.unwrap_or_default()),
             other => return Err(ConfigError(format!("config {shown}: unknown world '{other}' (known: {})", WORLDS.join(", ")))),
         };
         file.dataset.validate().map_err(|e| ConfigError(format!("config {shown}: {e}")))?;
-        file.skills.validate().map_err(|e| ConfigError(format!("config {shown}: {e}")))?;
-        Ok(Config { path: path.into(), base_dir: base_dir.into(), world, dataset: file.dataset, skills: file.skills, text })
+        let checks = [file.skills.validate(), file.run.validate(), file.high_level.validate(), file.meta_test.validate()];
+        if let Some(Err(e)) = checks.into_iter().find(Result::is_err) {
+            return Err(ConfigError(format!("config {shown}: {e}")));
+        }
+        Ok(Config {
+            path: path.into(),
+            base_dir: base_dir.into(),
+            world,
+            dataset: file.dataset,
+            skills: file.skills,
+            run: file.run,
+            high_level: file.high_level,
+            meta_test: file.meta_test,
+            text,
+        })
     }
 }
 

@@ -1,1 +1,11 @@
-//! The learner role: per-task buffers, KL-regularised SAC, task encoder, π_imp with RND, reward model, the iteration clock and checkpoints (actor-learner issue onward).
+//! The learner role: per-task high-level buffers, KL-regularised SAC with the Set Transformer task encoder (SiMPL), meta-test fine-tuning, checkpoints; the clock of the run.
+
+pub mod buffer;
+pub mod checkpoint;
+pub mod io;
+pub mod learner;
+pub mod meta_test;
+pub mod sac;
+pub mod transitions;
+
+pub use learner::Learner;

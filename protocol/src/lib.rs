@@ -1,14 +1,27 @@
-//! The wire contract between roles: protocol version, service names, `#[repr(C)]` zero-copy message headers, and the iceoryx2 transport for weights.
+//! The wire contract between roles: protocol version, service names, `#[repr(C)]` zero-copy message headers, control messages, and the iceoryx2 transport.
 
+pub mod blob;
+pub mod control;
 pub mod names;
-pub mod weights;
+pub mod service;
+pub mod shutdown;
+pub mod trajectory;
 
+pub use blob::{BlobHeader, BlobKind, BlobPublisher, BlobSubscriber, ReceivedBlob};
+pub use control::{Control, EpisodeOrder, WorkOrder};
 pub use names::{RunId, ServiceNames};
-pub use weights::{WeightsHeader, WeightsKind, WeightsPublisher, WeightsSubscriber};
+pub use service::{clean_dead_nodes, services_with_prefix};
+pub use trajectory::{
+    PolicyKind, ReceivedTrajectory, Rejection, TrajectoryDims, TrajectoryHeader, TrajectoryPublisher, TrajectorySubscriber,
+    TrajectoryWriter,
+};
 
 /// Bumped whenever a message layout or meaning changes; a process of another protocol version is
 /// refused when it opens a service (a service attribute), not met with garbage later.
-pub const PROTOCOL_VERSION: u32 = 1;
+pub const PROTOCOL_VERSION: u32 = 2;
+
+/// Most actors (trajectory publishers) a run can have; every process opens the services with it.
+pub const MAX_ACTORS: usize = 64;
 
 /// Errors of the transport; each names the service and what did not match.
 #[derive(Debug, thiserror::Error)]

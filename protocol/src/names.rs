@@ -15,6 +15,11 @@ impl RunId {
     pub fn as_str(&self) -> &str {
         &self.0
     }
+
+    /// FNV-1a of the id: carried in every trajectory header so a message of another run is dropped.
+    pub fn hash(&self) -> u64 {
+        crate::blob::checksum(self.0.as_bytes())
+    }
 }
 
 /// The services of one run.
@@ -35,6 +40,26 @@ impl ServiceNames {
     /// Skill weights (π_l, q, p), published by the skill-trainer.
     pub fn skills(&self) -> String {
         format!("sisl/{}/skills", self.run.as_str())
+    }
+
+    /// High-level policy weights, published by the learner.
+    pub fn policy(&self) -> String {
+        format!("sisl/{}/policy", self.run.as_str())
+    }
+
+    /// The learner's control messages (work orders, stop).
+    pub fn control(&self) -> String {
+        format!("sisl/{}/control", self.run.as_str())
+    }
+
+    /// Trajectories, published by the actors.
+    pub fn trajectories(&self) -> String {
+        format!("sisl/{}/trajectories", self.run.as_str())
+    }
+
+    /// The prefix of every service of the run.
+    pub fn prefix(&self) -> String {
+        format!("sisl/{}/", self.run.as_str())
     }
 }
 

@@ -4,11 +4,11 @@ use std::io::Write;
 use std::path::Path;
 
 use sisl_nets::SkillModel;
-use sisl_protocol::{RunId, ServiceNames, WeightsKind, WeightsPublisher};
+use sisl_protocol::{BlobKind, BlobPublisher, RunId, ServiceNames};
 
 /// Publishes each new version of the skills on `sisl/{run}/skills` and appends a line to `published.jsonl`.
 pub struct SkillBroadcaster {
-    publisher: WeightsPublisher,
+    publisher: BlobPublisher,
     log: std::fs::File,
     pub service: String,
 }
@@ -17,7 +17,7 @@ impl SkillBroadcaster {
     pub fn new(run: &str, model: &SkillModel, run_dir: &Path) -> Result<Self, String> {
         let names = ServiceNames::new(RunId::new(run).map_err(|e| e.to_string())?);
         let service = names.skills();
-        let publisher = WeightsPublisher::new(&service, WeightsKind::Skills, &model.config().layout()).map_err(|e| e.to_string())?;
+        let publisher = BlobPublisher::new(&service, BlobKind::Skills, &model.config().layout()).map_err(|e| e.to_string())?;
         let path = run_dir.join("published.jsonl");
         let log = std::fs::OpenOptions::new()
             .create(true)
@@ -25,6 +25,11 @@ impl SkillBroadcaster {
             .open(&path)
             .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
         Ok(SkillBroadcaster { publisher, log, service })
+    }
+
+    /// Hands the newest version to subscribers that joined since it was sent.
+    pub fn refresh(&self) -> Result<(), String> {
+        self.publisher.refresh().map_err(|e| e.to_string())
     }
 
     /// Sends the model's weights; returns the version.
@@ -38,7 +43,7 @@ impl SkillBroadcaster {
 
 /// Receives skill weights of `run`; calls `on_version` with each model decoded from them.
 pub struct SkillReceiver {
-    subscriber: sisl_protocol::WeightsSubscriber,
+    subscriber: sisl_protocol::BlobSubscriber,
     template: sisl_nets::SkillModelConfig,
     pub service: String,
 }
@@ -47,7 +52,7 @@ impl SkillReceiver {
     pub fn new(run: &str, cfg: &sisl_nets::SkillModelConfig) -> Result<Self, String> {
         let names = ServiceNames::new(RunId::new(run).map_err(|e| e.to_string())?);
         let service = names.skills();
-        let subscriber = sisl_protocol::WeightsSubscriber::new(&service, WeightsKind::Skills, &cfg.layout()).map_err(|e| e.to_string())?;
+        let subscriber = sisl_protocol::BlobSubscriber::new(&service, BlobKind::Skills, &cfg.layout()).map_err(|e| e.to_string())?;
         Ok(SkillReceiver { subscriber, template: cfg.clone(), service })
     }
 

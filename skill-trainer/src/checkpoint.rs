@@ -3,7 +3,7 @@
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
-use sisl_envs::atomic_file::AtomicFile;
+use sisl_envs::atomic_file::write_atomic;
 
 /// What a checkpoint says about itself.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -12,13 +12,6 @@ pub struct CheckpointState {
     pub step: usize,
     /// Held-out reconstruction MSE at that point (NaN when not measured).
     pub holdout_mse: f64,
-}
-
-fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    use std::io::Write;
-    let mut f = AtomicFile::create(path).map_err(std::io::Error::other)?;
-    f.file().write_all(bytes)?;
-    f.commit().map_err(std::io::Error::other)
 }
 
 /// Writes `model.bpk`, `optim.bpk` and `state.json` into `dir` (created if needed).

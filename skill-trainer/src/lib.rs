@@ -2,9 +2,9 @@
 
 pub mod broadcast;
 pub mod checkpoint;
-pub mod metrics;
 pub mod rollout;
 pub mod run;
+pub mod serve;
 pub mod trainer;
 pub mod windows;
 

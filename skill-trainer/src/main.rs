@@ -1,4 +1,4 @@
-//! `sisl-skill-trainer`: the skill-trainer role as its own process (the same code `sisl skills` runs in-process).
+//! `sisl-skill-trainer`: the skill-trainer role as its own process — `train` pre-trains (the same code `sisl skills` runs in-process), `serve` broadcasts trained skills to a run.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -8,9 +8,31 @@ use sisl_config::Config;
 use sisl_skill_trainer::run::SkillRunError;
 use sisl_skill_trainer::{SkillRunOptions, train_skills};
 
-/// Train the SPiRL skill model of CONFIG on an offline dataset.
+/// The skill-trainer role.
 #[derive(Debug, Parser)]
 #[command(name = "sisl-skill-trainer", version)]
+enum Cli {
+    /// Train the SPiRL skill model of CONFIG on an offline dataset.
+    Train(Args),
+    /// Broadcast the skills of a pre-training run to run RUN_ID until its learner stops.
+    Serve(ServeArgs),
+}
+
+#[derive(Debug, clap::Args)]
+struct ServeArgs {
+    /// The run's resolved config.
+    config: PathBuf,
+    /// Pre-training run directory (from `train` or `sisl skills`).
+    #[arg(long)]
+    skills: PathBuf,
+    #[arg(long)]
+    run: String,
+    /// Run directory: published.jsonl goes here.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+#[derive(Debug, clap::Args)]
 struct Args {
     /// Run config, e.g. configs/maze2d.toml.
     config: PathBuf,
@@ -32,7 +54,7 @@ struct Args {
 }
 
 fn main() -> ExitCode {
-    let args = match Args::try_parse() {
+    let args = match Cli::try_parse() {
         Ok(a) => a,
         Err(e) if !e.use_stderr() => {
             let _ = e.print();
@@ -42,6 +64,10 @@ fn main() -> ExitCode {
             eprintln!("{}", e.render().to_string().lines().next().unwrap_or("error: bad command line"));
             return ExitCode::from(2);
         }
+    };
+    let args = match args {
+        Cli::Train(a) => a,
+        Cli::Serve(a) => return serve(&a),
     };
     let config = match Config::load(&args.config) {
         Ok(c) => c,
@@ -67,6 +93,20 @@ fn main() -> ExitCode {
         Err(e) => {
             eprintln!("error: {e}");
             ExitCode::from(if matches!(e, SkillRunError::Input(_)) { 2 } else { 1 })
+        }
+    }
+}
+
+fn serve(args: &ServeArgs) -> ExitCode {
+    sisl_protocol::shutdown::install();
+    let result = Config::load(&args.config)
+        .map_err(anyhow::Error::from)
+        .and_then(|c| sisl_skill_trainer::serve::serve_skills(&c, &args.skills, &args.run, &args.out));
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: skill-trainer: {e:#}");
+            ExitCode::FAILURE
         }
     }
 }

@@ -12,9 +12,9 @@ use sisl_envs::rng::seeded;
 
 use crate::broadcast::SkillBroadcaster;
 use crate::checkpoint::{self, CheckpointState};
-use crate::metrics::MetricsCsv;
 use crate::trainer::{SkillTrainer, StepMetrics};
 use crate::windows::Windows;
+use sisl_config::metrics_csv::MetricsCsv;
 
 /// Why a run could not be done: the input (exit code 2) or the machine (1).
 #[derive(Debug, thiserror::Error)]

@@ -6,9 +6,10 @@ use std::time::{Duration, Instant};
 use anyhow::Context;
 use indicatif::{ProgressBar, ProgressStyle};
 use sisl_config::Config;
+use sisl_envs::LoadedWorld;
 use sisl_envs::NoiseModel;
 use sisl_envs::atomic_file::AtomicFile;
-use sisl_envs::dataset::{GenerateOptions, generate};
+use sisl_envs::dataset::{CollectionStats, GenerateOptions, OfflineDataset, generate};
 
 use crate::cli::DatasetArgs;
 use crate::failure::bad_input;
@@ -44,6 +45,27 @@ fn resolve(args: &DatasetArgs, config: &Config) -> anyhow::Result<GenerateOption
     Ok(GenerateOptions { noise, transitions, seed: args.seed.unwrap_or(config.dataset.seed), threads })
 }
 
+/// Collects a dataset on a worker thread while a progress bar shows the transitions.
+pub fn collect_with_progress(world: &LoadedWorld, opts: &GenerateOptions) -> anyhow::Result<(OfflineDataset, CollectionStats)> {
+    let bar = ProgressBar::new(opts.transitions as u64).with_style(
+        ProgressStyle::with_template("{spinner} [{bar:32}] {human_pos}/{human_len} transitions  {per_sec}  eta {eta}")
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
+    let done = AtomicUsize::new(0);
+    let result = std::thread::scope(|scope| {
+        let worker = scope.spawn(|| generate(world, opts, &done));
+        while !worker.is_finished() {
+            bar.set_position(done.load(Ordering::Relaxed) as u64);
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        worker.join().expect("the collection thread panicked")
+    })
+    .context("collecting the dataset")?;
+    bar.finish_and_clear();
+    Ok(result)
+}
+
 pub fn run(args: DatasetArgs) -> anyhow::Result<()> {
     let config = Config::load(&args.config).map_err(bad_input)?;
     let opts = resolve(&args, &config)?;
@@ -59,22 +81,7 @@ pub fn run(args: DatasetArgs) -> anyhow::Result<()> {
         opts.threads
     );
     let started = Instant::now();
-    let bar = ProgressBar::new(opts.transitions as u64).with_style(
-        ProgressStyle::with_template("{spinner} [{bar:32}] {human_pos}/{human_len} transitions  {per_sec}  eta {eta}")
-            .expect("valid template")
-            .progress_chars("=> "),
-    );
-    let done = AtomicUsize::new(0);
-    let (dataset, stats) = std::thread::scope(|scope| {
-        let worker = scope.spawn(|| generate(&world, &opts, &done));
-        while !worker.is_finished() {
-            bar.set_position(done.load(Ordering::Relaxed) as u64);
-            std::thread::sleep(Duration::from_millis(50));
-        }
-        worker.join().expect("the collection thread panicked")
-    })
-    .context("collecting the dataset")?;
-    bar.finish_and_clear();
+    let (dataset, stats) = collect_with_progress(&world, &opts)?;
     let collected = started.elapsed();
     dataset.write_into(out, &args.out).context("writing the dataset")?;
     println!(

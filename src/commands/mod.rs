@@ -1,6 +1,10 @@
 //! Dispatch of the subcommands.
 
 mod dataset;
+mod meta_test;
+mod run;
+mod run_cache;
+mod run_plot;
 mod skills;
 mod skills_plot;
 mod skills_watch;
@@ -11,6 +15,8 @@ use crate::cli::{Cli, Command};
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Dataset(args) => dataset::run(args),
+        Command::Run(args) => run::run(args),
+        Command::MetaTest(args) => meta_test::run(args),
         Command::Skills(args) => skills::run(args),
         Command::SkillsWatch(args) => skills_watch::run(args),
         Command::SkillsPlot(args) => skills_plot::run(args),

@@ -5,11 +5,12 @@ use std::path::{Path, PathBuf};
 use anyhow::Context;
 use plotters::prelude::*;
 use sisl_config::Config;
+use sisl_config::metrics_csv as metrics;
 use sisl_envs::maze2d::Maze2d;
 use sisl_envs::{Env, LoadedWorld, TaskSet};
 use sisl_nets::SkillModel;
 use sisl_skill_trainer::rollout::{prior_rollout, reconstruct_window};
-use sisl_skill_trainer::{Windows, metrics, run::load_dataset};
+use sisl_skill_trainer::{Windows, run::load_dataset};
 
 use crate::cli::SkillsPlotArgs;
 use crate::failure::bad_input;

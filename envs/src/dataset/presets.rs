@@ -15,6 +15,12 @@ pub struct DatasetConfig {
     /// Seed used when the command line gives none.
     #[serde(default)]
     pub seed: u64,
+    /// Gaussian action-noise σ of the dataset `sisl run` trains on.
+    #[serde(default)]
+    pub noise: Option<f64>,
+    /// ... or its random-action injection probability.
+    #[serde(default)]
+    pub inject: Option<f64>,
     /// Named datasets, e.g. `expert`, `0.5`, `1.0`, `1.5`, `inject-0.25`.
     #[serde(default)]
     pub presets: BTreeMap<String, DatasetPreset>,
@@ -45,10 +51,22 @@ impl DatasetPreset {
 }
 
 impl DatasetConfig {
+    /// The noise model of the run's dataset (`[dataset] noise` or `inject`).
+    pub fn run_noise(&self) -> Result<NoiseModel, EnvError> {
+        match (self.noise, self.inject) {
+            (Some(s), None) => NoiseModel::gaussian(s).map_err(|e| EnvError::setting("dataset.noise", e.to_string())),
+            (None, Some(p)) => NoiseModel::inject(p).map_err(|e| EnvError::setting("dataset.inject", e.to_string())),
+            _ => Err(EnvError::setting("dataset", "a run needs exactly one of `noise` (σ) or `inject` (probability)")),
+        }
+    }
+
     /// Checks the default budget and every preset.
     pub fn validate(&self) -> Result<(), EnvError> {
         if self.transitions == 0 {
             return Err(EnvError::setting("dataset.transitions", "must be at least 1"));
+        }
+        if self.noise.is_some() || self.inject.is_some() {
+            self.run_noise()?;
         }
         for (name, p) in &self.presets {
             p.noise_model(name)?;

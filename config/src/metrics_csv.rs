@@ -1,4 +1,4 @@
-//! `metrics.csv` of a run directory: one header, one row per evaluation, flushed as it goes so a crash keeps what was measured.
+//! `metrics.csv` files of run directories (skill-trainer and learner): one header, one row per evaluation or iteration, flushed as it goes so a crash keeps what was measured.
 
 use std::fs::File;
 use std::io::{BufWriter, Write};
@@ -22,10 +22,27 @@ impl MetricsCsv {
     /// Appends one row; the values must match the header.
     pub fn row(&mut self, values: &[f64]) -> std::io::Result<()> {
         assert_eq!(values.len(), self.columns, "a metrics row must match the header");
-        let cells: Vec<String> =
-            values.iter().map(|v| if v.fract() == 0.0 && v.abs() < 1e15 { format!("{v}") } else { format!("{v:.6e}") }).collect();
-        writeln!(self.out, "{}", cells.join(","))?;
+        writeln!(self.out, "{}", cells(values).join(","))?;
         self.out.flush()
+    }
+
+    /// Appends one row whose first column is text (a phase name, say).
+    pub fn labeled_row(&mut self, label: &str, values: &[f64]) -> std::io::Result<()> {
+        assert_eq!(values.len() + 1, self.columns, "a metrics row must match the header");
+        writeln!(self.out, "{label},{}", cells(values).join(","))?;
+        self.out.flush()
+    }
+}
+
+fn cells(values: &[f64]) -> Vec<String> {
+    values.iter().map(|v| if v.fract() == 0.0 && v.abs() < 1e15 { format!("{v}") } else { format!("{v:.6e}") }).collect()
+}
+
+impl MetricsCsv {
+    /// Opens `path` for appending rows under its existing header (a resumed run).
+    pub fn append(path: &Path, columns: &[&str]) -> std::io::Result<Self> {
+        let out = BufWriter::new(std::fs::OpenOptions::new().append(true).open(path)?);
+        Ok(MetricsCsv { out, columns: columns.len() })
     }
 }
 

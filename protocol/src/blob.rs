@@ -1,33 +1,53 @@
-//! Versioned weight blobs over iceoryx2: a `#[repr(C)]` header plus the burn record bytes as one `[u8]` slice, with the last one kept for late subscribers.
+//! Versioned byte blobs over iceoryx2 (network weights, control messages): a `#[repr(C)]` header plus one `[u8]` slice, the last one kept for late subscribers.
 
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
-use iceoryx2::service::attribute::{AttributeKey, AttributeValue};
 
+use crate::service::{Attributes, open_pubsub};
 use crate::{PROTOCOL_VERSION, ProtocolError};
 
-/// Which network a blob holds.
+/// What a blob holds.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[repr(u32)]
-pub enum WeightsKind {
-    /// The skill model: encoder q, decoder π_l, prior p.
+pub enum BlobKind {
+    /// The skill model: encoder q, decoder π_l, prior p (burn record bytes).
     Skills = 1,
+    /// A high-level policy π_h (burn record bytes); `slot` says which one (see [`BlobHeader::slot`]).
+    Policy = 2,
+    /// A control message of the learner (postcard bytes of [`crate::Control`]).
+    Control = 3,
 }
 
-/// The header that travels with every weight blob.
+impl BlobKind {
+    /// Samples a subscriber may hold unread: policies come as one per meta-test task at once.
+    fn buffer(self) -> usize {
+        match self {
+            BlobKind::Skills => 4,
+            BlobKind::Policy => 64,
+            BlobKind::Control => 16,
+        }
+    }
+}
+
+/// The header that travels with every blob.
 #[derive(Debug, Default, Clone, Copy, PartialEq, Eq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("sisl::WeightsHeader")]
-pub struct WeightsHeader {
+#[type_name("sisl::BlobHeader")]
+pub struct BlobHeader {
     /// [`PROTOCOL_VERSION`] of the sender.
     pub protocol: u32,
-    /// [`WeightsKind`] as a number.
+    /// [`BlobKind`] as a number.
     pub kind: u32,
-    /// Monotonic weights version, starting at 1.
+    /// Which of several networks of one kind this is: 0 for the shared meta-trained policy, 1 + i for
+    /// the policy fine-tuned on test task i. Always 0 for skills and control.
+    pub slot: u32,
+    /// Keeps the layout free of implicit padding.
+    pub reserved: u32,
+    /// Monotonic version per publisher, starting at 1.
     pub version: u64,
-    /// Training step the weights come from.
+    /// Training step (weights) or iteration (control) the blob belongs to.
     pub step: u64,
     /// Length of the payload in bytes.
     pub len: u64,
@@ -40,52 +60,43 @@ pub fn checksum(bytes: &[u8]) -> u64 {
     bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| (h ^ b as u64).wrapping_mul(0x0100_0000_01b3))
 }
 
-type Factory = iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, [u8], WeightsHeader>;
+type Factory = iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, [u8], BlobHeader>;
 
-/// A node and the service's port factory, with the protocol version, kind and layout as attributes.
-fn open_service(service: &str, kind: WeightsKind, layout: &str) -> Result<(Node<ipc::Service>, Factory), ProtocolError> {
-    let err = |m: String| ProtocolError::Open { service: service.to_string(), message: m };
-    // iceoryx2 warns on every start that it found no config file; only errors concern the user
-    // (IOX2_LOG_LEVEL overrides).
-    set_log_level_from_env_or(LogLevel::Error);
-    let node = NodeBuilder::new().create::<ipc::Service>().map_err(|e| err(format!("{e:?}")))?;
-    let name: ServiceName = service.try_into().map_err(|e| err(format!("bad service name ({e:?})")))?;
-    let key = |k: &str| -> Result<AttributeKey, ProtocolError> { k.try_into().map_err(|e| err(format!("attribute key {k}: {e:?}"))) };
-    let value = |v: &str| -> Result<AttributeValue, ProtocolError> { v.try_into().map_err(|e| err(format!("attribute value {v}: {e:?}"))) };
-    let mut verifier = AttributeVerifier::new();
-    for (k, v) in
-        [("sisl.protocol", PROTOCOL_VERSION.to_string()), ("sisl.kind", (kind as u32).to_string()), ("sisl.layout", layout.to_string())]
-    {
-        verifier = verifier.require(&key(k)?, &value(&v)?).map_err(|e| err(format!("{e:?}")))?;
+fn kind_name(kind: BlobKind) -> &'static str {
+    match kind {
+        BlobKind::Skills => "skills",
+        BlobKind::Policy => "policy",
+        BlobKind::Control => "control",
     }
-    let factory = node
-        .service_builder(&name)
-        .publish_subscribe::<[u8]>()
-        .user_header::<WeightsHeader>()
-        .history_size(1)
-        .subscriber_max_buffer_size(4)
-        .max_subscribers(64)
-        .max_publishers(1)
-        .open_or_create_with_attributes(&verifier)
-        .map_err(|e| err(format!("{e:?} (is a process of another sisl build, protocol version or network size using this run id?)")))?;
-    Ok((node, factory))
 }
 
-/// Publishes weight blobs of one kind and layout on a service; the newest stays available to
+/// A node and the service's port factory, with the protocol version, kind and layout as attributes.
+fn open_service(service: &str, kind: BlobKind, layout: &str) -> Result<(Node<ipc::Service>, Factory), ProtocolError> {
+    open_pubsub(service, &Attributes::new(kind_name(kind)).with("sisl.layout", layout), |b| {
+        b.publish_subscribe::<[u8]>()
+            .user_header::<BlobHeader>()
+            .history_size(1)
+            .subscriber_max_buffer_size(kind.buffer())
+            .max_subscribers(64)
+            .max_publishers(1)
+    })
+}
+
+/// Publishes blobs of one kind and layout on a service; the newest stays available to
 /// subscribers that join later (history of one).
-pub struct WeightsPublisher {
+pub struct BlobPublisher {
     _node: Node<ipc::Service>,
     factory: Factory,
-    publisher: Publisher<ipc::Service, [u8], WeightsHeader>,
+    publisher: Publisher<ipc::Service, [u8], BlobHeader>,
     service: String,
-    kind: WeightsKind,
+    kind: BlobKind,
     version: u64,
 }
 
-impl WeightsPublisher {
-    /// Opens (or creates) `service` for `kind` weights of `layout` (a description of the network
-    /// sizes: a subscriber expecting another layout is refused when it opens the service).
-    pub fn new(service: &str, kind: WeightsKind, layout: &str) -> Result<Self, ProtocolError> {
+impl BlobPublisher {
+    /// Opens (or creates) `service` for `kind` blobs of `layout` (a description of the network
+    /// sizes or message format: a subscriber expecting another layout is refused when it opens the service).
+    pub fn new(service: &str, kind: BlobKind, layout: &str) -> Result<Self, ProtocolError> {
         let (node, factory) = open_service(service, kind, layout)?;
         let publisher = factory
             .publisher_builder()
@@ -93,7 +104,7 @@ impl WeightsPublisher {
             .allocation_strategy(AllocationStrategy::PowerOfTwo)
             .create()
             .map_err(|e| ProtocolError::Open { service: service.into(), message: format!("{e:?}") })?;
-        Ok(WeightsPublisher { _node: node, factory, publisher, service: service.into(), kind, version: 0 })
+        Ok(BlobPublisher { _node: node, factory, publisher, service: service.into(), kind, version: 0 })
     }
 
     /// Subscribers currently connected.
@@ -101,14 +112,29 @@ impl WeightsPublisher {
         self.factory.dynamic_config().number_of_subscribers()
     }
 
-    /// Sends `bytes` as the next version; returns that version.
+    /// Connects subscribers that joined since the last send and hands them the kept blob; call it
+    /// regularly while waiting, or a late subscriber gets nothing until the next send.
+    pub fn refresh(&self) -> Result<(), ProtocolError> {
+        self.publisher
+            .update_connections()
+            .map_err(|e| ProtocolError::Transport { service: self.service.clone(), message: format!("update connections: {e:?}") })
+    }
+
+    /// Sends `bytes` as the next version in slot 0; returns that version.
     pub fn publish(&mut self, step: u64, bytes: &[u8]) -> Result<u64, ProtocolError> {
+        self.publish_slot(step, 0, bytes)
+    }
+
+    /// Sends `bytes` as the next version in `slot`; returns that version.
+    pub fn publish_slot(&mut self, step: u64, slot: u32, bytes: &[u8]) -> Result<u64, ProtocolError> {
         let terr = |m: String| ProtocolError::Transport { service: self.service.clone(), message: m };
         let mut sample = self.publisher.loan_slice_uninit(bytes.len()).map_err(|e| terr(format!("loan: {e:?}")))?;
         let version = self.version + 1;
-        *sample.user_header_mut() = WeightsHeader {
+        *sample.user_header_mut() = BlobHeader {
             protocol: PROTOCOL_VERSION,
             kind: self.kind as u32,
+            slot,
+            reserved: 0,
             version,
             step,
             len: bytes.len() as u64,
@@ -123,35 +149,41 @@ impl WeightsPublisher {
 
 /// A received blob.
 #[derive(Debug, Clone, PartialEq)]
-pub struct ReceivedWeights {
-    pub header: WeightsHeader,
+pub struct ReceivedBlob {
+    pub header: BlobHeader,
     pub bytes: Vec<u8>,
 }
 
-/// Receives weight blobs of one kind and layout; checks every header.
-pub struct WeightsSubscriber {
+/// Receives blobs of one kind and layout; checks every header.
+pub struct BlobSubscriber {
     _node: Node<ipc::Service>,
-    subscriber: Subscriber<ipc::Service, [u8], WeightsHeader>,
+    factory: Factory,
+    subscriber: Subscriber<ipc::Service, [u8], BlobHeader>,
     service: String,
-    kind: WeightsKind,
+    kind: BlobKind,
     last_version: u64,
     /// Blobs dropped because their header was wrong (protocol, kind, length, checksum, version order).
     pub rejected: u64,
 }
 
-impl WeightsSubscriber {
-    pub fn new(service: &str, kind: WeightsKind, layout: &str) -> Result<Self, ProtocolError> {
+impl BlobSubscriber {
+    pub fn new(service: &str, kind: BlobKind, layout: &str) -> Result<Self, ProtocolError> {
         let (node, factory) = open_service(service, kind, layout)?;
         let subscriber = factory
             .subscriber_builder()
-            .buffer_size(4)
+            .buffer_size(kind.buffer())
             .create()
             .map_err(|e| ProtocolError::Open { service: service.into(), message: format!("{e:?}") })?;
-        Ok(WeightsSubscriber { _node: node, subscriber, service: service.into(), kind, last_version: 0, rejected: 0 })
+        Ok(BlobSubscriber { _node: node, factory, subscriber, service: service.into(), kind, last_version: 0, rejected: 0 })
+    }
+
+    /// Publishers connected now (0 once the sender is gone).
+    pub fn publishers(&self) -> usize {
+        self.factory.dynamic_config().number_of_publishers()
     }
 
     /// The next valid blob, if one has arrived; invalid ones are counted in `rejected` and skipped.
-    pub fn try_receive(&mut self) -> Result<Option<ReceivedWeights>, ProtocolError> {
+    pub fn try_receive(&mut self) -> Result<Option<ReceivedBlob>, ProtocolError> {
         loop {
             let sample = self
                 .subscriber
@@ -170,7 +202,7 @@ impl WeightsSubscriber {
                 continue;
             }
             self.last_version = h.version;
-            return Ok(Some(ReceivedWeights { header: h, bytes: bytes.to_vec() }));
+            return Ok(Some(ReceivedBlob { header: h, bytes: bytes.to_vec() }));
         }
     }
 }
@@ -186,8 +218,8 @@ mod tests {
     #[test]
     fn a_blob_round_trips_with_its_header() {
         let name = service("roundtrip");
-        let mut subscriber = WeightsSubscriber::new(&name, WeightsKind::Skills, "layout-a").unwrap();
-        let mut publisher = WeightsPublisher::new(&name, WeightsKind::Skills, "layout-a").unwrap();
+        let mut subscriber = BlobSubscriber::new(&name, BlobKind::Skills, "layout-a").unwrap();
+        let mut publisher = BlobPublisher::new(&name, BlobKind::Skills, "layout-a").unwrap();
         let blob: Vec<u8> = (0..100_000u32).map(|i| (i % 251) as u8).collect();
         assert_eq!(publisher.publish(7, &blob).unwrap(), 1);
         let mut got = None;
@@ -207,9 +239,8 @@ mod tests {
     #[test]
     fn another_layout_is_refused_when_the_service_opens() {
         let name = service("layout");
-        let _publisher = WeightsPublisher::new(&name, WeightsKind::Skills, "skills/s4/a2/z10").unwrap();
-        let err =
-            WeightsSubscriber::new(&name, WeightsKind::Skills, "skills/s4/a2/z8").err().expect("a different layout is refused").to_string();
+        let _publisher = BlobPublisher::new(&name, BlobKind::Skills, "skills/s4/a2/z10").unwrap();
+        let err = BlobSubscriber::new(&name, BlobKind::Skills, "skills/s4/a2/z8").err().expect("a different layout is refused").to_string();
         assert!(err.contains(&name) && err.contains("another sisl build"), "{err}");
     }
 

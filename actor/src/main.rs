@@ -1,0 +1,104 @@
+//! `sisl-actor`: one actor process of a run — follows the newest skills and policies, runs the episodes the learner orders for it, exits when told to stop or when the learner is gone.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+use anyhow::Context;
+use clap::Parser;
+use sisl_actor::NetsCache;
+use sisl_actor::rollout::{RolloutContext, run_order};
+use sisl_config::Config;
+use sisl_protocol::{BlobKind, BlobSubscriber, Control, MAX_ACTORS, RunId, ServiceNames, TrajectoryPublisher, WorkOrder, shutdown};
+
+/// Run episodes for the learner of run RUN_ID.
+#[derive(Debug, Parser)]
+#[command(name = "sisl-actor", version)]
+struct Args {
+    /// The run's resolved config (RUN_DIR/config.toml).
+    config: PathBuf,
+    /// Run id the services are namespaced by.
+    #[arg(long)]
+    run: String,
+    /// This actor's id, 0-based: the learner addresses episodes to it.
+    #[arg(long)]
+    id: u32,
+    /// Most episodes this actor steps at once (its environments).
+    #[arg(long, default_value_t = 128)]
+    max_envs: usize,
+}
+
+fn main() -> ExitCode {
+    let args = match Args::try_parse() {
+        Ok(a) => a,
+        Err(e) if !e.use_stderr() => {
+            let _ = e.print();
+            return ExitCode::SUCCESS;
+        }
+        Err(e) => {
+            eprintln!("{}", e.render().to_string().lines().next().unwrap_or("error: bad command line"));
+            return ExitCode::from(2);
+        }
+    };
+    shutdown::install();
+    match run(&args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: actor {}: {e:#}", args.id);
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(args: &Args) -> anyhow::Result<()> {
+    let config = Config::load(&args.config)?;
+    let _ = rayon::ThreadPoolBuilder::new().num_threads(1).build_global();
+    let world = config.world.load(&config.base_dir).with_context(|| format!("config {}", config.path.display()))?;
+    let names = ServiceNames::new(RunId::new(&args.run)?);
+    let spec = world.spec().clone();
+    let dims = config.trajectory_dims(&spec);
+    let device = burn::tensor::Device::flex();
+    let mut nets = NetsCache::new(&config, &names, spec.obs_dim, spec.act_dim, &device)?;
+    let mut control = BlobSubscriber::new(&names.control(), BlobKind::Control, "postcard/v1")?;
+    let mut publisher = TrajectoryPublisher::new(&names.trajectories(), dims, MAX_ACTORS, args.max_envs)?;
+    let run_hash = names.run().hash();
+    let mut pending: Option<WorkOrder> = None;
+    let mut learner_seen = false;
+    let mut idle_since = Instant::now();
+    while !shutdown::requested() {
+        nets.poll()?;
+        while let Some(blob) = control.try_receive()? {
+            learner_seen = true;
+            match Control::from_bytes(&blob.bytes) {
+                Ok(Control::Stop) => return Ok(()),
+                Ok(Control::Work(order)) => pending = Some(order),
+                Err(e) => eprintln!("warning: actor {}: dropped a control message: {e}", args.id),
+            }
+        }
+        if let Some(order) = pending.take() {
+            let mine: Vec<_> = order.episodes.iter().filter(|e| e.actor == args.id).cloned().collect();
+            if mine.is_empty() {
+                continue;
+            }
+            if !nets.ready(order.skill_version, order.policy_version, mine.iter().map(|e| e.slot)) {
+                pending = Some(order);
+                std::thread::sleep(Duration::from_millis(1));
+                continue;
+            }
+            for chunk in mine.chunks(args.max_envs) {
+                let ctx = RolloutContext { world: &world, dims, actor: args.id, run_hash, iteration: order.iteration, device: &device };
+                run_order(chunk, &nets, &mut publisher, &ctx)?;
+            }
+            idle_since = Instant::now();
+            continue;
+        }
+        if learner_seen && control.publishers() == 0 {
+            anyhow::bail!("the learner of run {} is gone", args.run);
+        }
+        if !learner_seen && idle_since.elapsed() > Duration::from_secs(600) {
+            anyhow::bail!("no learner of run {} appeared within 600 s", args.run);
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    Ok(())
+}

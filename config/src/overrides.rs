@@ -1,0 +1,45 @@
+//! `--set key=value` overrides: applied to the TOML tree before validation, so they meet the same checks and land in the run directory's resolved config.
+
+/// Applies every `dotted.key=value` to the TOML `text` and returns the resolved text. A value
+/// that parses as TOML (number, bool, array, quoted string) is taken as such, anything else as a
+/// bare string.
+pub fn apply(text: &str, overrides: &[String]) -> Result<String, String> {
+    let mut root: toml::Table = toml::from_str(text).map_err(|e| e.message().trim().replace('\n', " "))?;
+    for o in overrides {
+        let (key, raw) = o.split_once('=').ok_or_else(|| format!("--set {o}: expected key=value"))?;
+        let path: Vec<&str> = key.trim().split('.').collect();
+        if path.iter().any(|p| p.is_empty()) {
+            return Err(format!("--set {o}: empty key segment"));
+        }
+        let value = parse_value(raw.trim());
+        let mut table = &mut root;
+        for seg in &path[..path.len() - 1] {
+            let entry = table.entry(seg.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
+            table = entry.as_table_mut().ok_or_else(|| format!("--set {o}: `{seg}` is not a section"))?;
+        }
+        table.insert(path[path.len() - 1].to_string(), value);
+    }
+    toml::to_string(&root).map_err(|e| format!("cannot write the resolved config: {e}"))
+}
+
+fn parse_value(raw: &str) -> toml::Value {
+    match toml::from_str::<toml::Table>(&format!("v = {raw}")) {
+        Ok(mut t) => t.remove("v").unwrap_or_else(|| toml::Value::String(raw.into())),
+        Err(_) => toml::Value::String(raw.into()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn values_are_typed_and_sections_created() {
+        let out = apply("world = \"maze2d\"\n[dataset]\nnoise = 0.5\n", &["dataset.noise=1.5".into(), "run.algo=simpl".into()]).unwrap();
+        let t: toml::Table = toml::from_str(&out).unwrap();
+        assert_eq!(t["dataset"]["noise"].as_float(), Some(1.5));
+        assert_eq!(t["run"]["algo"].as_str(), Some("simpl"));
+        assert!(apply("a = 1\n", &["a.b=2".into()]).unwrap_err().contains("not a section"));
+        assert!(apply("a = 1\n", &["nonsense".into()]).unwrap_err().contains("key=value"));
+    }
+}

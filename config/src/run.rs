@@ -1,0 +1,84 @@
+//! The `[run]` section: which algorithm, how many iterations, actors and tasks, and how the learner computes (SPEC §2; CleanRL-style, one doc line per field).
+
+use serde::{Deserialize, Serialize};
+use sisl_nets::DeviceKind;
+
+/// The meta-learning algorithm of a run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Algo {
+    /// Skills frozen after pre-training, meta-trained π_h with a Set Transformer task encoder.
+    Simpl,
+}
+
+impl Algo {
+    pub fn name(self) -> &'static str {
+        match self {
+            Algo::Simpl => "simpl",
+        }
+    }
+
+    pub fn parse(s: &str) -> Result<Self, String> {
+        match s {
+            "simpl" => Ok(Algo::Simpl),
+            other => Err(format!("unknown algorithm '{other}' (known: simpl)")),
+        }
+    }
+}
+
+/// How a run is driven; the defaults are the paper's Maze2D budget.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RunConfig {
+    /// Algorithm (`sisl run --algo` overrides).
+    pub algo: Algo,
+    /// Meta-training iterations.
+    pub iterations: usize,
+    /// Training tasks that collect episodes per iteration (0: all of them).
+    pub tasks_per_iteration: usize,
+    /// Actor processes (`sisl run --actors` overrides).
+    pub actors: usize,
+    /// Seed of everything the run samples.
+    pub seed: u64,
+    /// Iterations between learner checkpoints (one is always written at the end).
+    pub checkpoint_every: usize,
+    /// The learner's compute device.
+    pub device: DeviceKind,
+    /// The learner's tensor threads.
+    pub threads: usize,
+    /// Seconds the learner waits for the episodes of one work order before it gives up.
+    pub episode_timeout_s: f64,
+}
+
+impl Default for RunConfig {
+    fn default() -> Self {
+        RunConfig {
+            algo: Algo::Simpl,
+            iterations: 4000,
+            tasks_per_iteration: 0,
+            actors: 2,
+            seed: 0,
+            checkpoint_every: 100,
+            device: DeviceKind::Flex,
+            threads: 2,
+            episode_timeout_s: 600.0,
+        }
+    }
+}
+
+impl RunConfig {
+    pub fn validate(&self) -> Result<(), String> {
+        let pos = |k: &str, v: usize| if v == 0 { Err(format!("invalid setting run.{k}: must be at least 1")) } else { Ok(()) };
+        pos("iterations", self.iterations)?;
+        pos("actors", self.actors)?;
+        pos("checkpoint_every", self.checkpoint_every)?;
+        pos("threads", self.threads)?;
+        if self.actors > 64 {
+            return Err(format!("invalid setting run.actors: at most 64, got {}", self.actors));
+        }
+        if !(self.episode_timeout_s.is_finite() && self.episode_timeout_s > 0.0) {
+            return Err("invalid setting run.episode_timeout_s: must be > 0".into());
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,97 @@
+//! Per-task ring buffers of high-level transitions `[s, z, Σr, done, s']`, allocated once, sampled uniformly.
+
+use rand::RngExt;
+
+/// Row layout of one high-level transition.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct HlLayout {
+    pub state: usize,
+    pub z: usize,
+}
+
+impl HlLayout {
+    /// Floats per row: `s, z, r, done, s'` (also the Set Transformer's input width).
+    pub fn width(&self) -> usize {
+        2 * self.state + self.z + 2
+    }
+}
+
+/// A fixed-capacity ring of rows.
+#[derive(Debug, Clone)]
+pub struct HlBuffer {
+    layout: HlLayout,
+    data: Vec<f32>,
+    capacity: usize,
+    len: usize,
+    next: usize,
+}
+
+impl HlBuffer {
+    pub fn new(layout: HlLayout, capacity: usize) -> Self {
+        HlBuffer { layout, data: vec![0.0; capacity * layout.width()], capacity, len: 0, next: 0 }
+    }
+
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// Appends one row (overwriting the oldest when full).
+    pub fn push(&mut self, row: &[f32]) {
+        let w = self.layout.width();
+        debug_assert_eq!(row.len(), w);
+        self.data[self.next * w..(self.next + 1) * w].copy_from_slice(row);
+        self.next = (self.next + 1) % self.capacity;
+        self.len = (self.len + 1).min(self.capacity);
+    }
+
+    pub fn row(&self, i: usize) -> &[f32] {
+        let w = self.layout.width();
+        &self.data[i * w..(i + 1) * w]
+    }
+
+    /// Appends `n` uniformly drawn rows (with replacement) to `out`.
+    pub fn sample_into(&self, n: usize, rng: &mut impl rand::Rng, out: &mut Vec<f32>) {
+        assert!(!self.is_empty(), "sampling an empty buffer");
+        for _ in 0..n {
+            let i = rng.random_range(0..self.len);
+            out.extend_from_slice(self.row(i));
+        }
+    }
+
+    /// Every row, oldest first, up to the newest `max` rows.
+    pub fn newest(&self, max: usize) -> Vec<f32> {
+        let take = self.len.min(max);
+        let w = self.layout.width();
+        let mut out = Vec::with_capacity(take * w);
+        for k in 0..take {
+            let i = (self.next + self.capacity - take + k) % self.capacity;
+            out.extend_from_slice(self.row(i));
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_ring_keeps_the_newest_rows() {
+        let layout = HlLayout { state: 1, z: 1 };
+        let mut b = HlBuffer::new(layout, 3);
+        for i in 0..5 {
+            b.push(&[i as f32; 5]);
+        }
+        assert_eq!(b.len(), 3);
+        assert_eq!(b.newest(10), [[2.0f32; 5], [3.0; 5], [4.0; 5]].concat());
+        assert_eq!(b.newest(1), vec![4.0; 5]);
+        let mut rng = sisl_envs::rng::seeded(0, 0);
+        let mut out = Vec::new();
+        b.sample_into(50, &mut rng, &mut out);
+        assert!(out.iter().all(|&v| (2.0..=4.0).contains(&v)));
+    }
+}

@@ -1,0 +1,158 @@
+//! The learner's side of the wire: publishes policies and work orders, waits for the actors, collects each ordered episode exactly once within a deadline.
+
+use std::collections::BTreeSet;
+use std::time::{Duration, Instant};
+
+use anyhow::bail;
+use sisl_config::Config;
+use sisl_nets::SkillModel;
+use sisl_nets::weights::load_bytes;
+use sisl_protocol::{
+    BlobKind, BlobPublisher, BlobSubscriber, Control, MAX_ACTORS, ReceivedTrajectory, ServiceNames, TrajectoryDims, TrajectorySubscriber,
+    WorkOrder, shutdown,
+};
+
+/// Stopped by SIGINT/SIGTERM while waiting.
+#[derive(Debug, thiserror::Error)]
+#[error("interrupted")]
+pub struct Interrupted;
+
+/// Ports of the learner.
+pub struct LearnerIo {
+    pub policy: BlobPublisher,
+    control: BlobPublisher,
+    trajectories: TrajectorySubscriber,
+    skills: BlobSubscriber,
+    pub policy_version: u64,
+    /// Episodes that arrived twice or unasked, dropped.
+    pub duplicates: u64,
+}
+
+/// What one collection saw besides the episodes.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Collected {
+    pub env_steps: usize,
+    pub seconds: f64,
+    /// Mean of (current policy version − the version that acted).
+    pub policy_lag: f64,
+}
+
+impl LearnerIo {
+    pub fn open(config: &Config, names: &ServiceNames, dims: TrajectoryDims) -> anyhow::Result<Self> {
+        let skill_layout = config.skills.model.clone().for_dims(dims.state, dims.action).layout();
+        Ok(LearnerIo {
+            policy: BlobPublisher::new(&names.policy(), BlobKind::Policy, &config.high_level.net.policy_layout(dims.state, dims.z))?,
+            control: BlobPublisher::new(&names.control(), BlobKind::Control, "postcard/v1")?,
+            trajectories: TrajectorySubscriber::new(&names.trajectories(), dims, MAX_ACTORS, names.run().hash())?,
+            skills: BlobSubscriber::new(&names.skills(), BlobKind::Skills, &skill_layout)?,
+            policy_version: 0,
+            duplicates: 0,
+        })
+    }
+
+    /// Waits for the skill weights (from the skill-trainer) and loads them into `template`.
+    pub fn wait_for_skills(&mut self, template: SkillModel, timeout: Duration) -> anyhow::Result<(SkillModel, u64)> {
+        let started = Instant::now();
+        loop {
+            if let Some(b) = self.skills.try_receive()? {
+                let model = load_bytes(template, &b.bytes).map_err(|e| anyhow::anyhow!("skill weights v{}: {e}", b.header.version))?;
+                return Ok((model, b.header.version));
+            }
+            if shutdown::requested() {
+                return Err(Interrupted.into());
+            }
+            if started.elapsed() > timeout {
+                bail!("no skill weights arrived within {timeout:?} (is the skill-trainer running?)");
+            }
+            std::thread::sleep(Duration::from_millis(2));
+        }
+    }
+
+    /// Waits until `actors` actors have connected.
+    pub fn wait_for_actors(&mut self, actors: usize, timeout: Duration) -> anyhow::Result<()> {
+        let started = Instant::now();
+        while self.trajectories.publishers() < actors {
+            if shutdown::requested() {
+                return Err(Interrupted.into());
+            }
+            if started.elapsed() > timeout {
+                bail!("only {} of {actors} actors connected within {timeout:?}", self.trajectories.publishers());
+            }
+            let _ = self.trajectories.try_receive()?;
+            self.refresh()?;
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        Ok(())
+    }
+
+    /// Publishes π_h weights in `slot`; returns the new version.
+    pub fn publish_policy(&mut self, step: u64, slot: u32, bytes: &[u8]) -> anyhow::Result<u64> {
+        self.policy_version = self.policy.publish_slot(step, slot, bytes)?;
+        Ok(self.policy_version)
+    }
+
+    /// Sends `order` and calls `on_episode` once for each of its episodes as they arrive.
+    pub fn run_order(
+        &mut self,
+        order: WorkOrder,
+        timeout: Duration,
+        mut on_episode: impl FnMut(&ReceivedTrajectory),
+    ) -> anyhow::Result<Collected> {
+        let started = Instant::now();
+        let mut waiting: BTreeSet<u64> = order.episodes.iter().map(|e| e.episode).collect();
+        let actor_of = |id: u64| order.episodes.iter().find(|e| e.episode == id).map(|e| e.actor);
+        self.control.publish(order.iteration as u64, &Control::Work(order.clone()).to_bytes())?;
+        let mut got = Collected::default();
+        let mut lag_sum = 0.0;
+        let total = waiting.len();
+        while !waiting.is_empty() {
+            match self.trajectories.try_receive()? {
+                Some(t) => {
+                    if !waiting.remove(&t.header().episode) {
+                        self.duplicates += 1;
+                        continue;
+                    }
+                    got.env_steps += t.len();
+                    lag_sum += self.policy_version.saturating_sub(t.header().policy_version) as f64;
+                    on_episode(&t);
+                }
+                None => {
+                    if shutdown::requested() {
+                        return Err(Interrupted.into());
+                    }
+                    if started.elapsed() > timeout {
+                        let actors: BTreeSet<u32> = waiting.iter().filter_map(|&id| actor_of(id)).collect();
+                        bail!(
+                            "{} of {total} episodes of iteration {} did not arrive within {timeout:?} (actors {actors:?})",
+                            waiting.len(),
+                            order.iteration
+                        );
+                    }
+                    self.refresh()?;
+                    std::thread::sleep(Duration::from_micros(200));
+                }
+            }
+        }
+        got.seconds = started.elapsed().as_secs_f64();
+        got.policy_lag = lag_sum / total.max(1) as f64;
+        Ok(got)
+    }
+
+    /// Hands the newest policy and control message to ports that joined late.
+    fn refresh(&self) -> anyhow::Result<()> {
+        self.policy.refresh()?;
+        self.control.refresh()?;
+        Ok(())
+    }
+
+    /// Trajectories dropped by validation so far.
+    pub fn rejected(&self) -> u64 {
+        self.trajectories.rejected
+    }
+
+    /// Tells every actor (and the skill-trainer) to exit.
+    pub fn stop(&mut self) -> anyhow::Result<()> {
+        self.control.publish(u64::MAX, &Control::Stop.to_bytes())?;
+        Ok(())
+    }
+}

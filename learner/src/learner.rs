@@ -1,0 +1,432 @@
+//! The learner's state (networks, optimizers, per-task buffers) and meta-training (SiMPL): per iteration and task one prior-e and one posterior-e episode, then the paper's number of KL-regularised SAC updates with the task encoder trained through the critic.
+
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use burn::module::Module;
+use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
+use burn::tensor::{Device, Distribution, Tensor, TensorData};
+use rand::RngExt;
+use rand::seq::SliceRandom;
+use rand_distr::StandardNormal;
+use sisl_config::Config;
+use sisl_config::metrics_csv::MetricsCsv;
+use sisl_envs::rng::{SislRng, seeded};
+use sisl_nets::{DiagGaussian, KlCoefficient, SkillModel, TaskEncoder, TwinQ};
+use sisl_protocol::{EpisodeOrder, TrajectoryDims, WorkOrder};
+
+use crate::buffer::{HlBuffer, HlLayout};
+use crate::checkpoint::{self, LearnerState, LearnerWeights};
+use crate::io::LearnerIo;
+use crate::sac::{HighLevelSac, SacBatch, SacMetrics, SacSettings};
+use crate::transitions::high_level_rows;
+
+/// Columns of `metrics.csv`: one row per iteration and phase.
+pub const COLUMNS: &[&str] = &[
+    "phase",
+    "iteration",
+    "episodes",
+    "return",
+    "success",
+    "critic_loss",
+    "policy_loss",
+    "q_mean",
+    "kl",
+    "alpha",
+    "beta",
+    "encoder_kl",
+    "updates",
+    "env_steps",
+    "env_steps_per_s",
+    "updates_per_s",
+    "policy_lag",
+    "rejected",
+    "wall_s",
+];
+
+/// One episode's outcome, for `returns.csv`.
+#[derive(Debug, Clone, Copy)]
+pub struct EpisodeResult {
+    pub task: u32,
+    pub ret: f32,
+    pub success: bool,
+}
+
+/// Everything the learner holds.
+pub struct Learner {
+    pub config: Config,
+    pub dims: TrajectoryDims,
+    pub layout: HlLayout,
+    pub device: Device,
+    pub skills: SkillModel,
+    pub skill_version: u64,
+    pub sac: HighLevelSac,
+    pub encoder: TaskEncoder,
+    encoder_optim: ModuleOptimizer,
+    pub beta: KlCoefficient,
+    rl: Vec<HlBuffer>,
+    enc: Vec<HlBuffer>,
+    pub rng: SislRng,
+    pub io: LearnerIo,
+    pub actors: usize,
+    pub iteration: usize,
+    pub episodes: u64,
+    pub updates: u64,
+    pub run_dir: PathBuf,
+    pub metrics: MetricsCsv,
+    pub returns: std::fs::File,
+    pub started: Instant,
+}
+
+fn scalar(t: Tensor<1>) -> f64 {
+    t.into_scalar::<f32>() as f64
+}
+
+/// Progress as one machine-readable line on stdout; `sisl run` turns it into its progress bar.
+pub fn report_progress(phase: &str, iteration: usize, of: usize, ret: f64, success: f64, steps_per_s: f64, updates_per_s: f64) {
+    println!(
+        "@progress {{\"phase\":\"{phase}\",\"iteration\":{iteration},\"of\":{of},\"return\":{ret:.4},\"success\":{success:.4},\"env_steps_per_s\":{steps_per_s:.0},\"updates_per_s\":{updates_per_s:.1}}}"
+    );
+}
+
+impl Learner {
+    /// A fresh learner (networks seeded by the run seed).
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        config: Config,
+        dims: TrajectoryDims,
+        train_tasks: usize,
+        skills: SkillModel,
+        skill_version: u64,
+        io: LearnerIo,
+        actors: usize,
+        run_dir: PathBuf,
+        metrics: MetricsCsv,
+        returns: std::fs::File,
+    ) -> Self {
+        let device = config.run.device.training();
+        device.seed(config.run.seed);
+        let hl = &config.high_level;
+        let layout = HlLayout { state: dims.state, z: dims.z };
+        let e = hl.net.e_dim;
+        let policy = hl.net.init_policy(dims.state, dims.z, &device);
+        let critic = TwinQ::new(dims.state + e + dims.z, &hl.net.hidden, &device);
+        let target = TwinQ::new(dims.state + e + dims.z, &hl.net.hidden, &device);
+        let settings = SacSettings { gamma: hl.gamma, tau: hl.tau, lr: hl.lr, kl_clip: hl.kl_clip };
+        let alpha = KlCoefficient::new(hl.policy_kl_init, hl.policy_target_kl, hl.coefficient_lr);
+        let tasks = train_tasks;
+        Learner {
+            layout,
+            skills: skills.no_grad(),
+            skill_version,
+            sac: HighLevelSac::new(policy, critic, target, alpha, settings),
+            encoder: hl.encoder.init(layout.width(), e, &device),
+            encoder_optim: AdamConfig::new().init(),
+            beta: KlCoefficient::new(hl.encoder_kl_init, hl.encoder_target_kl, hl.coefficient_lr),
+            rl: (0..tasks).map(|_| HlBuffer::new(layout, hl.buffer_size)).collect(),
+            enc: (0..tasks).map(|_| HlBuffer::new(layout, hl.buffer_size)).collect(),
+            rng: seeded(config.run.seed, 0x1ea2),
+            io,
+            actors,
+            iteration: 0,
+            episodes: 0,
+            updates: 0,
+            run_dir,
+            metrics,
+            returns,
+            started: Instant::now(),
+            dims,
+            device,
+            config,
+        }
+    }
+
+    pub fn timeout(&self) -> Duration {
+        Duration::from_secs_f64(self.config.run.episode_timeout_s)
+    }
+
+    /// A latent drawn from N(0, I).
+    pub fn prior_latent(&mut self) -> Vec<f32> {
+        (0..self.config.high_level.net.e_dim).map(|_| self.rng.sample(StandardNormal)).collect()
+    }
+
+    /// An episode order for `task`; actors are assigned by task so each keeps its tasks.
+    pub fn order(&mut self, task_set: u32, task: usize, latent: Vec<f32>, stochastic: bool, slot: u32) -> EpisodeOrder {
+        self.episodes += 1;
+        let seed = self.rng.random::<u64>();
+        EpisodeOrder {
+            episode: self.episodes,
+            actor: (task % self.actors) as u32,
+            task_set,
+            task: task as u32,
+            seed,
+            latent,
+            stochastic,
+            slot,
+        }
+    }
+
+    /// e ~ q_e(· | c) with c the task's newest `context_size` encoder transitions.
+    fn posterior_latent(&mut self, task: usize) -> Vec<f32> {
+        let n = self.config.high_level.context_size;
+        let rows = self.enc[task].newest(n);
+        let m = rows.len() / self.layout.width();
+        let model = self.encoder.valid();
+        let device = self.device.clone().without_autodiff();
+        let ctx = Tensor::<3>::from_data(TensorData::new(rows, [1, m, self.layout.width()]), &device);
+        let q = model.forward(ctx);
+        let eps: Vec<f32> = (0..self.config.high_level.net.e_dim).map(|_| self.rng.sample(StandardNormal)).collect();
+        let mean = q.mean.into_data().try_into_vec::<f32>().unwrap_or_default();
+        let std = q.log_std.exp().into_data().try_into_vec::<f32>().unwrap_or_default();
+        mean.iter().zip(&std).zip(&eps).map(|((m, s), e)| m + s * e).collect()
+    }
+
+    fn publish_policy(&mut self) -> anyhow::Result<u64> {
+        let bytes = sisl_nets::weights::to_bytes(&self.sac.policy);
+        self.io.publish_policy(self.updates, 0, &bytes)
+    }
+
+    /// One meta-training iteration: collect, update, log.
+    pub fn train_iteration(&mut self) -> anyhow::Result<()> {
+        let iter_started = Instant::now();
+        let n_train = self.rl.len();
+        let mut tasks: Vec<usize> = (0..n_train).collect();
+        tasks.shuffle(&mut self.rng);
+        let per_iter = match self.config.run.tasks_per_iteration {
+            0 => n_train,
+            k => k.min(n_train),
+        };
+        tasks.truncate(per_iter);
+        tasks.sort_unstable();
+        let mut episodes = Vec::new();
+        let mut prior_ids = std::collections::BTreeSet::new();
+        for &task in &tasks {
+            let latent = self.prior_latent();
+            let o = self.order(0, task, latent, true, 0);
+            prior_ids.insert(o.episode);
+            episodes.push(o);
+            let latent = if self.enc[task].is_empty() { self.prior_latent() } else { self.posterior_latent(task) };
+            episodes.push(self.order(0, task, latent, true, 0));
+        }
+        let version = self.publish_policy()?;
+        let order =
+            WorkOrder { iteration: self.iteration as u32 + 1, policy_version: version, skill_version: self.skill_version, episodes };
+        let (layout, horizon, action) = (self.layout, self.dims.horizon, self.dims.action);
+        let mut results = Vec::new();
+        let mut new_rows = 0usize;
+        let (rl, enc) = (&mut self.rl, &mut self.enc);
+        let timeout = Duration::from_secs_f64(self.config.run.episode_timeout_s);
+        let collected = self.io.run_order(order, timeout, |t| {
+            let h = t.header();
+            let task = h.task as usize;
+            let mut rows = Vec::new();
+            let n = high_level_rows(t, layout, horizon, action, &mut rows);
+            new_rows += n;
+            for r in rows.chunks(layout.width()) {
+                rl[task].push(r);
+                if prior_ids.contains(&h.episode) {
+                    enc[task].push(r);
+                }
+            }
+            results.push(EpisodeResult { task: h.task, ret: h.ret, success: h.terminated == 1 });
+        })?;
+        let hl = &self.config.high_level;
+        let tasks_per_update = hl.prior_tasks + hl.posterior_tasks;
+        let n_updates = (hl.reuse_rate * new_rows / (tasks_per_update * hl.batch_size)).max(1);
+        let update_started = Instant::now();
+        let mut m = UpdateMetrics::default();
+        for _ in 0..n_updates {
+            m.add(self.update());
+        }
+        m.finish(n_updates);
+        let update_s = update_started.elapsed().as_secs_f64();
+        self.iteration += 1;
+        let of = self.config.run.iterations;
+        self.log("train", self.iteration, &results, &m, n_updates, collected.env_steps, collected.seconds, update_s, collected.policy_lag)?;
+        let _ = iter_started;
+        if self.iteration.is_multiple_of(self.config.run.checkpoint_every) || self.iteration == of {
+            self.checkpoint()?;
+        }
+        Ok(())
+    }
+
+    /// Writes the metrics row, the per-episode returns and the progress line.
+    #[allow(clippy::too_many_arguments)]
+    pub fn log(
+        &mut self,
+        phase: &str,
+        iteration: usize,
+        results: &[EpisodeResult],
+        m: &UpdateMetrics,
+        updates: usize,
+        env_steps: usize,
+        collect_s: f64,
+        update_s: f64,
+        lag: f64,
+    ) -> anyhow::Result<()> {
+        use std::io::Write;
+        let n = results.len().max(1) as f64;
+        let ret = results.iter().map(|r| r.ret as f64).sum::<f64>() / n;
+        let success = results.iter().filter(|r| r.success).count() as f64 / n;
+        let steps_per_s = env_steps as f64 / collect_s.max(1e-9);
+        let updates_per_s = updates as f64 / update_s.max(1e-9);
+        self.metrics.labeled_row(
+            phase,
+            &[
+                iteration as f64,
+                results.len() as f64,
+                ret,
+                success,
+                m.sac.critic_loss,
+                m.sac.policy_loss,
+                m.sac.q_mean,
+                m.sac.kl,
+                m.sac.alpha,
+                self.beta.value(),
+                m.encoder_kl,
+                updates as f64,
+                env_steps as f64,
+                steps_per_s,
+                updates_per_s,
+                lag,
+                self.io.rejected() as f64,
+                self.started.elapsed().as_secs_f64(),
+            ],
+        )?;
+        for r in results {
+            writeln!(self.returns, "{phase},{iteration},{},{},{}", r.task, r.ret, r.success as u8)?;
+        }
+        let of = if phase == "train" { self.config.run.iterations } else { self.config.meta_test.iterations };
+        report_progress(phase, iteration, of, ret, success, steps_per_s, updates_per_s);
+        Ok(())
+    }
+
+    /// Rows of `n` transitions from each of `tasks`' RL buffers, and their contexts.
+    fn sample_group(&mut self, tasks: &[usize], context: usize, batch: usize) -> (Vec<f32>, Vec<f32>) {
+        let mut ctx = Vec::new();
+        let mut rows = Vec::new();
+        for &t in tasks {
+            self.enc[t].sample_into(context, &mut self.rng, &mut ctx);
+            self.rl[t].sample_into(batch, &mut self.rng, &mut rows);
+        }
+        (ctx, rows)
+    }
+
+    /// One update of critic + encoder, policy, λ and β on a batch of tasks.
+    fn update(&mut self) -> (SacMetrics, f64) {
+        let hl = self.config.high_level.clone();
+        let ready: Vec<usize> = (0..self.rl.len()).filter(|&t| !self.rl[t].is_empty() && !self.enc[t].is_empty()).collect();
+        let pick = |rng: &mut SislRng, k: usize| -> Vec<usize> { (0..k).map(|_| ready[rng.random_range(0..ready.len())]).collect() };
+        let prior_tasks = pick(&mut self.rng, hl.prior_tasks);
+        let post_tasks = pick(&mut self.rng, hl.posterior_tasks);
+        let w = self.layout.width();
+        let mut es = Vec::new();
+        let mut rows_all = Vec::new();
+        let mut enc_kl_post = None;
+        let mut enc_kl_all = Vec::new();
+        for (tasks, context) in [(&prior_tasks, hl.prior_context_size), (&post_tasks, hl.context_size)] {
+            if tasks.is_empty() {
+                continue;
+            }
+            let (ctx, rows) = self.sample_group(tasks, context, hl.batch_size);
+            let sets = Tensor::<3>::from_data(TensorData::new(ctx, [tasks.len(), context, w]), &self.device);
+            let q = self.encoder.forward(sets);
+            let kl = q.kl_standard();
+            if context == hl.context_size {
+                enc_kl_post = Some(kl.clone());
+            }
+            enc_kl_all.push(kl);
+            es.push(per_row_sample(&q, hl.batch_size));
+            rows_all.extend(rows);
+        }
+        let e = Tensor::cat(es, 0);
+        let batch = SacBatch::from_rows(rows_all, self.layout.state, self.layout.z, &self.device);
+        let (critic_loss, q_mean) = self.sac.critic_loss(&batch, e.clone(), &self.skills);
+        let enc_kl = Tensor::cat(enc_kl_all, 0).mean();
+        let loss = critic_loss.clone() + enc_kl.clone().mul_scalar(self.beta.value());
+        let mut grads = loss.backward();
+        self.sac.step_critic(&mut grads);
+        let params = GradientsParams::from_module(&mut grads, &self.encoder);
+        self.encoder = self.encoder_optim.step(hl.lr, self.encoder.clone(), params);
+        let post_kl = enc_kl_post.map(|k| scalar(k.mean().detach())).unwrap_or_else(|| scalar(enc_kl.clone().detach()));
+        self.beta.update(post_kl);
+        let (policy_loss, kl) = self.sac.step_policy(batch.s.clone(), e, &self.skills);
+        self.updates += 1;
+        let m = SacMetrics { critic_loss: scalar(critic_loss.detach()), policy_loss, q_mean, kl, alpha: self.sac.alpha.value() };
+        (m, scalar(enc_kl.detach()))
+    }
+
+    fn weights(&self) -> LearnerWeights {
+        let [policy, critic, target] = self.sac.to_bytes();
+        LearnerWeights { policy, critic, target, encoder: sisl_nets::weights::to_bytes(&self.encoder) }
+    }
+
+    /// Writes `checkpoints/learner/`.
+    pub fn checkpoint(&self) -> anyhow::Result<()> {
+        let state = LearnerState {
+            iteration: self.iteration,
+            alpha: self.sac.alpha,
+            beta: self.beta,
+            policy_version: self.io.policy_version,
+            skill_version: self.skill_version,
+            episodes: self.episodes,
+            updates: self.updates,
+        };
+        checkpoint::save(&self.run_dir.join("checkpoints/learner"), &self.weights(), &state)?;
+        Ok(())
+    }
+
+    /// Loads a checkpoint's networks and coefficients (for meta-test of a finished run).
+    pub fn restore(&mut self) -> anyhow::Result<()> {
+        let dir = self.run_dir.join("checkpoints/learner");
+        let (w, state) = checkpoint::load(&dir).map_err(anyhow::Error::msg)?;
+        let load = |e: sisl_nets::NetsError| anyhow::anyhow!("checkpoint {}: {e}", dir.display());
+        self.sac.policy = sisl_nets::weights::load_bytes(self.sac.policy.clone(), &w.policy).map_err(load)?;
+        self.sac.critic = sisl_nets::weights::load_bytes(self.sac.critic.clone(), &w.critic).map_err(load)?;
+        self.sac.target = sisl_nets::weights::load_bytes(self.sac.target.clone(), &w.target).map_err(load)?.no_grad();
+        self.encoder = sisl_nets::weights::load_bytes(self.encoder.clone(), &w.encoder).map_err(load)?;
+        self.sac.alpha = state.alpha;
+        self.beta = state.beta;
+        self.iteration = state.iteration;
+        self.episodes = state.episodes;
+        self.updates = state.updates;
+        Ok(())
+    }
+}
+
+/// e per row: each task's posterior sampled independently for each of its `batch` rows.
+fn per_row_sample(q: &DiagGaussian, batch: usize) -> Tensor<2> {
+    let [t, e] = q.mean.dims();
+    let rep = |x: Tensor<2>| x.unsqueeze_dim::<3>(1).repeat_dim(1, batch).reshape([t * batch, e]);
+    let mean = rep(q.mean.clone());
+    let std = rep(q.std());
+    let eps = Tensor::random([t * batch, e], Distribution::Normal(0.0, 1.0), &mean.device());
+    mean + std * eps
+}
+
+/// Averages over an iteration's updates.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct UpdateMetrics {
+    pub sac: SacMetrics,
+    pub encoder_kl: f64,
+}
+
+impl UpdateMetrics {
+    pub fn add(&mut self, (m, enc_kl): (SacMetrics, f64)) {
+        self.sac.critic_loss += m.critic_loss;
+        self.sac.policy_loss += m.policy_loss;
+        self.sac.q_mean += m.q_mean;
+        self.sac.kl += m.kl;
+        self.sac.alpha = m.alpha;
+        self.encoder_kl += enc_kl;
+    }
+
+    pub fn finish(&mut self, n: usize) {
+        let n = n.max(1) as f64;
+        self.sac.critic_loss /= n;
+        self.sac.policy_loss /= n;
+        self.sac.q_mean /= n;
+        self.sac.kl /= n;
+        self.encoder_kl /= n;
+    }
+}

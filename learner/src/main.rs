@@ -1,0 +1,117 @@
+//! `sisl-learner`: the learner process of a run — waits for skills and actors, meta-trains, meta-tests, checkpoints, and tells everyone to stop.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Duration;
+
+use anyhow::Context;
+use clap::Parser;
+use sisl_config::Config;
+use sisl_config::metrics_csv::MetricsCsv;
+use sisl_envs::TaskSet;
+use sisl_learner::io::{Interrupted, LearnerIo};
+use sisl_learner::learner::COLUMNS;
+use sisl_learner::{Learner, meta_test::meta_test};
+use sisl_protocol::{RunId, ServiceNames, shutdown};
+
+/// Meta-train and meta-test the high level of run RUN_ID.
+#[derive(Debug, Parser)]
+#[command(name = "sisl-learner", version)]
+struct Args {
+    /// The run's resolved config (RUN_DIR/config.toml).
+    config: PathBuf,
+    #[arg(long)]
+    run: String,
+    /// Run directory (metrics, checkpoints).
+    #[arg(long)]
+    out: PathBuf,
+    /// Actors to wait for.
+    #[arg(long)]
+    actors: usize,
+    /// Skip meta-training: load RUN_DIR's learner checkpoint and run meta-test only.
+    #[arg(long)]
+    meta_test_only: bool,
+}
+
+/// Exit code of a run stopped by SIGINT/SIGTERM (128 + SIGINT).
+const INTERRUPTED: u8 = 130;
+
+fn main() -> ExitCode {
+    let args = match Args::try_parse() {
+        Ok(a) => a,
+        Err(e) if !e.use_stderr() => {
+            let _ = e.print();
+            return ExitCode::SUCCESS;
+        }
+        Err(e) => {
+            eprintln!("{}", e.render().to_string().lines().next().unwrap_or("error: bad command line"));
+            return ExitCode::from(2);
+        }
+    };
+    shutdown::install();
+    match run(&args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) if e.is::<Interrupted>() => {
+            eprintln!("learner: interrupted");
+            ExitCode::from(INTERRUPTED)
+        }
+        Err(e) => {
+            eprintln!("error: learner: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(args: &Args) -> anyhow::Result<()> {
+    let config = Config::load(&args.config)?;
+    let _ = rayon::ThreadPoolBuilder::new().num_threads(config.run.threads).build_global();
+    let world = config.world.load(&config.base_dir).with_context(|| format!("config {}", config.path.display()))?;
+    let names = ServiceNames::new(RunId::new(&args.run)?);
+    let spec = world.spec().clone();
+    let dims = config.trajectory_dims(&spec);
+    let mut io = LearnerIo::open(&config, &names, dims)?;
+    let template = config.skills.model.clone().for_dims(dims.state, dims.action).init(&config.run.device.training());
+    let (skills, skill_version) = io.wait_for_skills(template, Duration::from_secs(600))?;
+    let (metrics_name, returns_name) =
+        if args.meta_test_only { ("metrics-meta-test.csv", "returns-meta-test.csv") } else { ("metrics.csv", "returns.csv") };
+    let metrics = MetricsCsv::create(&args.out.join(metrics_name), COLUMNS)?;
+    let mut returns = std::fs::File::create(args.out.join(returns_name))?;
+    std::io::Write::write_all(&mut returns, b"phase,iteration,task,return,success\n")?;
+    let train_tasks = world.num_tasks(TaskSet::Train);
+    let mut learner = Learner::new(config, dims, train_tasks, skills, skill_version, io, args.actors, args.out.clone(), metrics, returns);
+    learner.io.wait_for_actors(args.actors, Duration::from_secs(600))?;
+    let result = drive(&mut learner, args.meta_test_only, world.num_tasks(TaskSet::Test));
+    if let Err(e) = &result
+        && e.is::<Interrupted>()
+        && !args.meta_test_only
+    {
+        learner.checkpoint()?;
+        eprintln!("learner: final checkpoint written at iteration {}", learner.iteration);
+    }
+    learner.io.stop()?;
+    // Give subscribers a moment to read the stop before the service goes away with this process.
+    std::thread::sleep(Duration::from_millis(100));
+    result
+}
+
+fn drive(learner: &mut Learner, meta_test_only: bool, test_tasks: usize) -> anyhow::Result<()> {
+    if meta_test_only {
+        learner.restore()?;
+    } else {
+        while learner.iteration < learner.config.run.iterations {
+            learner.train_iteration()?;
+        }
+    }
+    let final_return = meta_test(learner, test_tasks)?;
+    let summary = serde_json::json!({
+        "final_test_return": final_return,
+        "iterations": learner.iteration,
+        "updates": learner.updates,
+        "episodes": learner.episodes,
+        "wall_s": learner.started.elapsed().as_secs_f64(),
+        "rejected_trajectories": learner.io.rejected(),
+    });
+    let name = if meta_test_only { "summary-meta-test.json" } else { "summary.json" };
+    std::fs::write(learner.run_dir.join(name), serde_json::to_vec_pretty(&summary)?)?;
+    Ok(())
+}

@@ -1,0 +1,103 @@
+//! Meta-test (Algorithm 2) on the unseen tasks: context episodes with e ~ N(0, I), e fixed to the posterior mean, then per-task fine-tuning of π_h and Q_h only, one episode per task and iteration.
+
+use std::time::Instant;
+
+use burn::module::Module;
+use burn::tensor::{Tensor, TensorData};
+use sisl_nets::KlCoefficient;
+use sisl_protocol::WorkOrder;
+
+use crate::buffer::HlBuffer;
+use crate::learner::{EpisodeResult, Learner, UpdateMetrics};
+use crate::sac::{SacBatch, SacSettings};
+use crate::transitions::high_level_rows;
+
+/// Runs meta-test on the configured test tasks and logs `phase = test` rows.
+pub fn meta_test(l: &mut Learner, test_tasks: usize) -> anyhow::Result<f64> {
+    let mt = l.config.meta_test.clone();
+    let n_tasks = if mt.tasks == 0 { test_tasks } else { mt.tasks.min(test_tasks) };
+    let (layout, horizon, action) = (l.layout, l.dims.horizon, l.dims.action);
+    let timeout = l.timeout();
+
+    // Context: episodes with e ~ N(0, I) under the meta-trained π_h (slot 0).
+    let mut contexts: Vec<Vec<f32>> = vec![Vec::new(); n_tasks];
+    let mut episodes = Vec::new();
+    for task in 0..n_tasks {
+        for _ in 0..mt.context_episodes {
+            let latent = l.prior_latent();
+            episodes.push(l.order(1, task, latent, true, 0));
+        }
+    }
+    let version = l.io.publish_policy(l.updates, 0, &sisl_nets::weights::to_bytes(&l.sac.policy))?;
+    let order = WorkOrder { iteration: 0, policy_version: version, skill_version: l.skill_version, episodes };
+    let mut results = Vec::new();
+    let collected = l.io.run_order(order, timeout, |t| {
+        let h = t.header();
+        high_level_rows(t, layout, horizon, action, &mut contexts[h.task as usize]);
+        results.push(EpisodeResult { task: h.task, ret: h.ret, success: h.terminated == 1 });
+    })?;
+    l.log("context", 0, &results, &UpdateMetrics::default(), 0, collected.env_steps, collected.seconds, 1.0, collected.policy_lag)?;
+
+    // e_i = the posterior mean of each task's context (the newest `context_size` transitions).
+    let encoder = l.encoder.valid();
+    let infer = l.device.clone().without_autodiff();
+    let w = layout.width();
+    let max_ctx = l.config.high_level.context_size;
+    let latents: Vec<Vec<f32>> = contexts
+        .iter()
+        .map(|rows| {
+            let keep = (rows.len() / w).min(max_ctx);
+            let rows = rows[rows.len() - keep * w..].to_vec();
+            let q = encoder.forward(Tensor::<3>::from_data(TensorData::new(rows, [1, keep, w]), &infer));
+            q.mean.into_data().try_into_vec::<f32>().unwrap_or_default()
+        })
+        .collect();
+
+    // Fine-tuning: a copy of π_h, Q_h per task, λ starting from the meta-trained value.
+    let hl = &l.config.high_level;
+    let settings = SacSettings { gamma: hl.gamma, tau: hl.tau, lr: hl.lr, kl_clip: mt.kl_clip };
+    let mut learners: Vec<_> =
+        (0..n_tasks).map(|_| l.sac.fork(KlCoefficient::new(l.sac.alpha.value(), mt.target_kl, hl.coefficient_lr), settings)).collect();
+    let mut buffers: Vec<HlBuffer> = (0..n_tasks).map(|_| HlBuffer::new(layout, mt.buffer_size)).collect();
+    let e_dim = hl.net.e_dim;
+    let mut final_return = 0.0;
+    for it in 1..=mt.iterations {
+        let mut version = 0;
+        for (task, sac) in learners.iter().enumerate() {
+            version = l.io.publish_policy(l.updates, 1 + task as u32, &sisl_nets::weights::to_bytes(&sac.policy))?;
+        }
+        let episodes = (0..n_tasks).map(|task| l.order(1, task, latents[task].clone(), true, 1 + task as u32)).collect();
+        let order = WorkOrder { iteration: it as u32, policy_version: version, skill_version: l.skill_version, episodes };
+        let mut results = Vec::new();
+        let mut new_rows = vec![0usize; n_tasks];
+        let collected = l.io.run_order(order, timeout, |t| {
+            let h = t.header();
+            let mut rows = Vec::new();
+            new_rows[h.task as usize] += high_level_rows(t, layout, horizon, action, &mut rows);
+            for r in rows.chunks(w) {
+                buffers[h.task as usize].push(r);
+            }
+            results.push(EpisodeResult { task: h.task, ret: h.ret, success: h.terminated == 1 });
+        })?;
+        let started = Instant::now();
+        let mut m = UpdateMetrics::default();
+        let mut n_updates = 0;
+        for task in 0..n_tasks {
+            let k = (mt.updates_per_transition * new_rows[task] as f64).ceil() as usize;
+            let e_rows: Vec<f32> = latents[task].iter().copied().cycle().take(mt.batch_size * e_dim).collect();
+            let e = Tensor::<2>::from_data(TensorData::new(e_rows, [mt.batch_size, e_dim]), &l.device);
+            for _ in 0..k {
+                let mut rows = Vec::new();
+                buffers[task].sample_into(mt.batch_size, &mut l.rng, &mut rows);
+                let b = SacBatch::from_rows(rows, layout.state, layout.z, &l.device);
+                m.add((learners[task].update_fixed(&b, e.clone(), &l.skills), 0.0));
+                n_updates += 1;
+            }
+        }
+        m.finish(n_updates);
+        let update_s = started.elapsed().as_secs_f64();
+        final_return = results.iter().map(|r| r.ret as f64).sum::<f64>() / results.len().max(1) as f64;
+        l.log("test", it, &results, &m, n_updates, collected.env_steps, collected.seconds, update_s, collected.policy_lag)?;
+    }
+    Ok(final_return)
+}

@@ -1,0 +1,218 @@
+//! KL-regularised SAC on the high level (SPEC §1): twin Q_h with Polyak targets, π_h as a residual on the frozen skill prior, the increase-only λ; the task latent enters as part of the state.
+
+use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
+use burn::tensor::{Device, Gradients, Tensor, TensorData};
+use sisl_nets::{DiagGaussian, HighPolicy, KlCoefficient, SkillModel, TwinQ, clipped_kl, polyak};
+
+/// Hyper-parameters of one SAC learner.
+#[derive(Debug, Clone, Copy)]
+pub struct SacSettings {
+    pub gamma: f64,
+    pub tau: f64,
+    pub lr: f64,
+    pub kl_clip: f64,
+}
+
+/// A sampled batch of high-level transitions, with the task latent of each row.
+///
+/// # Shapes
+/// `s`, `s2`: `[n, state]`; `z`: `[n, z]`; `r`, `done`: `[n, 1]`
+pub struct SacBatch {
+    pub s: Tensor<2>,
+    pub z: Tensor<2>,
+    pub r: Tensor<2>,
+    pub done: Tensor<2>,
+    pub s2: Tensor<2>,
+}
+
+impl SacBatch {
+    /// From rows `[s, z, r, done, s']`.
+    pub fn from_rows(rows: Vec<f32>, state: usize, z: usize, device: &Device) -> Self {
+        let w = 2 * state + z + 2;
+        let n = rows.len() / w;
+        let all = Tensor::<2>::from_data(TensorData::new(rows, [n, w]), device);
+        SacBatch {
+            s: all.clone().narrow(1, 0, state),
+            z: all.clone().narrow(1, state, z),
+            r: all.clone().narrow(1, state + z, 1),
+            done: all.clone().narrow(1, state + z + 1, 1),
+            s2: all.narrow(1, state + z + 2, state),
+        }
+    }
+}
+
+/// The numbers of one update.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct SacMetrics {
+    pub critic_loss: f64,
+    pub policy_loss: f64,
+    pub q_mean: f64,
+    /// Mean KL(π_h ‖ p) on the batch.
+    pub kl: f64,
+    pub alpha: f64,
+}
+
+/// π_h, Q_h, the target Q̄_h, their optimizers and λ.
+pub struct HighLevelSac {
+    pub policy: HighPolicy,
+    pub critic: TwinQ,
+    pub target: TwinQ,
+    policy_optim: ModuleOptimizer,
+    critic_optim: ModuleOptimizer,
+    pub alpha: KlCoefficient,
+    pub settings: SacSettings,
+}
+
+fn scalar(t: Tensor<1>) -> f64 {
+    t.into_scalar::<f32>() as f64
+}
+
+impl HighLevelSac {
+    /// `target` is a second, independently made critic of the same shape: it becomes a copy of
+    /// `critic`. (Not a clone: a burn parameter that is still lazily initialised shares its
+    /// require-grad flag with its clones, so `no_grad` on a clone would freeze the critic too.)
+    pub fn new(policy: HighPolicy, critic: TwinQ, target: TwinQ, alpha: KlCoefficient, settings: SacSettings) -> Self {
+        let target = polyak(target, &critic, 1.0);
+        HighLevelSac {
+            policy,
+            critic,
+            target,
+            policy_optim: AdamConfig::new().init(),
+            critic_optim: AdamConfig::new().init(),
+            alpha,
+            settings,
+        }
+    }
+
+    /// The critic's TD loss; `e` (per row) may carry gradients to the task encoder, the target
+    /// uses it detached. The prior `p(·|s')` comes from the frozen skills.
+    pub fn critic_loss(&self, b: &SacBatch, e: Tensor<2>, skills: &SkillModel) -> (Tensor<1>, f64) {
+        let ed = e.clone().detach();
+        let target = {
+            let prior2 = skills.prior(b.s2.clone()).detach();
+            let s2e = Tensor::cat(vec![b.s2.clone(), ed.clone()], 1);
+            let pi2 = self.policy.forward(s2e.clone(), &prior2).detach();
+            let z2 = pi2.rsample();
+            let kl2 = clipped_kl(pi2.kl(&prior2), self.settings.kl_clip);
+            let q2 = self.target.min(Tensor::cat(vec![s2e, z2], 1));
+            let v = q2 - kl2.mul_scalar(self.alpha.value());
+            (b.r.clone() + b.done.clone().neg().add_scalar(1.0).mul(v).mul_scalar(self.settings.gamma)).detach()
+        };
+        let (q1, q2) = self.critic.forward(Tensor::cat(vec![b.s.clone(), e, b.z.clone()], 1));
+        let q_mean = scalar(q1.clone().mean().detach());
+        let loss = ((q1 - target.clone()).square().mean() + (q2 - target).square().mean()).mul_scalar(0.5);
+        (loss, q_mean)
+    }
+
+    /// Applies the critic's part of `grads` and moves the target toward it.
+    pub fn step_critic(&mut self, grads: &mut Gradients) {
+        let params = GradientsParams::from_module(grads, &self.critic);
+        self.critic = self.critic_optim.step(self.settings.lr, self.critic.clone(), params);
+        self.target = polyak(self.target.clone(), &self.critic, self.settings.tau);
+    }
+
+    /// One policy step on `λ·KL(π_h ‖ p) − min Q(s, e, z̃)` with e detached, then λ's step.
+    /// Returns (policy loss, mean KL).
+    pub fn step_policy(&mut self, s: Tensor<2>, e: Tensor<2>, skills: &SkillModel) -> (f64, f64) {
+        let prior = skills.prior(s.clone()).detach();
+        let se = Tensor::cat(vec![s, e.detach()], 1);
+        let pi: DiagGaussian = self.policy.forward(se.clone(), &prior);
+        let z = pi.rsample();
+        let kl = pi.kl(&prior);
+        // The critic's own gradients from this loss are computed and dropped: only π_h steps.
+        let q = self.critic.min(Tensor::cat(vec![se, z], 1));
+        let kl_mean = kl.clone().mean();
+        let loss = (kl.mul_scalar(self.alpha.value()) - q).mean();
+        let loss_value = scalar(loss.clone().detach());
+        let kl_value = scalar(kl_mean.detach());
+        let mut grads = loss.backward();
+        let params = GradientsParams::from_module(&mut grads, &self.policy);
+        self.policy = self.policy_optim.step(self.settings.lr, self.policy.clone(), params);
+        self.alpha.update(kl_value);
+        (loss_value, kl_value)
+    }
+
+    /// A full update with a fixed latent per row (meta-test, SPiRL): critic, target, policy, λ.
+    pub fn update_fixed(&mut self, b: &SacBatch, e: Tensor<2>, skills: &SkillModel) -> SacMetrics {
+        let (loss, q_mean) = self.critic_loss(b, e.clone(), skills);
+        let critic_loss = scalar(loss.clone().detach());
+        let mut grads = loss.backward();
+        self.step_critic(&mut grads);
+        let (policy_loss, kl) = self.step_policy(b.s.clone(), e, skills);
+        SacMetrics { critic_loss, policy_loss, q_mean, kl, alpha: self.alpha.value() }
+    }
+
+    /// Weights of π_h, Q_h and Q̄_h.
+    pub fn to_bytes(&self) -> [Vec<u8>; 3] {
+        [sisl_nets::weights::to_bytes(&self.policy), sisl_nets::weights::to_bytes(&self.critic), sisl_nets::weights::to_bytes(&self.target)]
+    }
+
+    /// A copy for fine-tuning on one task: same weights, fresh optimizers (Algorithm 2), λ given.
+    pub fn fork(&self, alpha: KlCoefficient, settings: SacSettings) -> Self {
+        HighLevelSac {
+            policy: self.policy.clone(),
+            critic: self.critic.clone(),
+            target: self.target.clone(),
+            policy_optim: AdamConfig::new().init(),
+            critic_optim: AdamConfig::new().init(),
+            alpha,
+            settings,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use burn::module::Module;
+    use sisl_nets::{HighLevelNetConfig, SkillModelConfig};
+
+    fn setup() -> (HighLevelSac, SkillModel, Device) {
+        let device = Device::flex().autodiff();
+        device.seed(5);
+        let skills = SkillModelConfig { decoder_hidden: vec![8], prior_hidden: vec![8], encoder_hidden: 8, ..Default::default() }
+            .for_dims(4, 2)
+            .init(&device)
+            .no_grad();
+        let net = HighLevelNetConfig { hidden: vec![16], e_dim: 2 };
+        let policy = net.init_policy(4, 10, &device);
+        let critic = TwinQ::new(4 + 2 + 10, &[16], &device);
+        let target = TwinQ::new(4 + 2 + 10, &[16], &device);
+        // γ = 0: the TD target is the reward itself, so the critic must fit it.
+        let settings = SacSettings { gamma: 0.0, tau: 0.5, lr: 1e-2, kl_clip: 5.0 };
+        (HighLevelSac::new(policy, critic, target, KlCoefficient::new(0.01, 1.0, 3e-4), settings), skills, device)
+    }
+
+    #[test]
+    fn updates_fit_the_critic_to_a_fixed_batch() {
+        let (mut sac, skills, device) = setup();
+        let rows: Vec<f32> = (0..32 * 20).map(|i| ((i * 13 % 17) as f32) / 17.0).collect();
+        let batch = SacBatch::from_rows(rows, 4, 10, &device);
+        let e = Tensor::<2>::zeros([32, 2], &device);
+        let first = sac.update_fixed(&batch, e.clone(), &skills).critic_loss;
+        let mut last = first;
+        for _ in 0..200 {
+            last = sac.update_fixed(&batch, e.clone(), &skills).critic_loss;
+        }
+        assert!(last < 0.1 * first, "critic loss {first} -> {last}");
+    }
+
+    #[test]
+    fn the_target_starts_as_a_copy_and_stays_out_of_the_graph() {
+        let (sac, _, device) = setup();
+        let x = Tensor::<2>::ones([3, 16], &device);
+        let (a, b) = (sac.critic.min(x.clone()), sac.target.min(x));
+        assert_eq!(a.clone().into_data().try_to_vec::<f32>().unwrap(), b.into_data().try_to_vec::<f32>().unwrap());
+        // The online critic still tracks gradients after the target was made from it.
+        let grads = a.sum().backward();
+        let mut n = 0;
+        struct Count<'a>(&'a burn::tensor::Gradients, &'a mut usize);
+        impl burn::module::ModuleVisitor for Count<'_> {
+            fn visit_float<const D: usize>(&mut self, p: &burn::module::Param<Tensor<D>>) {
+                *self.1 += p.val().grad(self.0).is_some() as usize;
+            }
+        }
+        sac.critic.visit(&mut Count(&grads, &mut n));
+        assert!(n > 0);
+    }
+}

@@ -1,0 +1,92 @@
+//! Opening a run's iceoryx2 services: one node per port owner, the protocol version and a layout as service attributes, one clear error naming the service.
+
+use std::fmt::Debug;
+
+use iceoryx2::prelude::*;
+use iceoryx2::service::attribute::{AttributeKey, AttributeValue};
+use iceoryx2::service::builder::Builder;
+use iceoryx2::service::builder::publish_subscribe::Builder as PubSubBuilder;
+use iceoryx2::service::port_factory::publish_subscribe::PortFactory;
+
+use crate::{PROTOCOL_VERSION, ProtocolError};
+
+/// The attributes every process must agree on to share a service.
+#[derive(Debug, Clone)]
+pub struct Attributes {
+    pairs: Vec<(String, String)>,
+}
+
+impl Attributes {
+    /// `sisl.protocol` and `sisl.kind` set; add more with [`Attributes::with`].
+    pub fn new(kind: &str) -> Self {
+        Attributes { pairs: vec![("sisl.protocol".into(), PROTOCOL_VERSION.to_string()), ("sisl.kind".into(), kind.into())] }
+    }
+
+    pub fn with(mut self, key: &str, value: impl Into<String>) -> Self {
+        self.pairs.push((key.into(), value.into()));
+        self
+    }
+}
+
+/// A node with the port factory of one of its slice services.
+pub(crate) type Opened<E, H> = (Node<ipc::Service>, PortFactory<ipc::Service, [E], H>);
+
+/// A node and the port factory of `service`, created or opened with `attrs` required; `build`
+/// sets the payload types and the service's limits.
+pub(crate) fn open_pubsub<E, H>(
+    service: &str,
+    attrs: &Attributes,
+    build: impl FnOnce(Builder<ipc::Service>) -> PubSubBuilder<[E], H, ipc::Service>,
+) -> Result<Opened<E, H>, ProtocolError>
+where
+    E: Debug + ZeroCopySend + 'static,
+    H: Debug + ZeroCopySend + 'static,
+{
+    let err = |m: String| ProtocolError::Open { service: service.to_string(), message: m };
+    // iceoryx2 warns on every start that it found no config file; only errors concern the user
+    // (IOX2_LOG_LEVEL overrides).
+    set_log_level_from_env_or(LogLevel::Error);
+    let node = NodeBuilder::new().create::<ipc::Service>().map_err(|e| err(format!("{e:?}")))?;
+    let name: ServiceName = service.try_into().map_err(|e| err(format!("bad service name ({e:?})")))?;
+    let mut verifier = AttributeVerifier::new();
+    for (k, v) in &attrs.pairs {
+        let key: AttributeKey = k.as_str().try_into().map_err(|e| err(format!("attribute key {k}: {e:?}")))?;
+        let value: AttributeValue = v.as_str().try_into().map_err(|e| err(format!("attribute value {v}: {e:?}")))?;
+        verifier = verifier.require(&key, &value).map_err(|e| err(format!("{e:?}")))?;
+    }
+    let factory = build(node.service_builder(&name)).open_or_create_with_attributes(&verifier).map_err(|e| {
+        err(format!("{e:?} (is a process of another sisl build, protocol version, world or network size using this run id?)"))
+    })?;
+    Ok((node, factory))
+}
+
+/// Names of the iceoryx2 services that exist now and start with `prefix` (e.g. `sisl/RUN/`).
+pub fn services_with_prefix(prefix: &str) -> Result<Vec<String>, ProtocolError> {
+    set_log_level_from_env_or(LogLevel::Error);
+    let mut found = Vec::new();
+    ipc::Service::list(Config::global_config(), |s| {
+        let name = s.static_details.name().to_string();
+        if name.starts_with(prefix) {
+            found.push(name);
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| ProtocolError::Transport { service: prefix.into(), message: format!("listing services: {e:?}") })?;
+    Ok(found)
+}
+
+/// Removes what dead processes (killed, crashed) left of their nodes and ports; returns how many
+/// dead nodes were cleaned up.
+pub fn clean_dead_nodes() -> usize {
+    set_log_level_from_env_or(LogLevel::Error);
+    let mut dead = 0;
+    let _ = Node::<ipc::Service>::list(Config::global_config(), |state| {
+        if let NodeState::Dead(view) = state
+            && view.try_remove_stale_resources().is_ok()
+        {
+            dead += 1;
+        }
+        CallbackProgression::Continue
+    });
+    dead
+}

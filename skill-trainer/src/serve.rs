@@ -1,0 +1,48 @@
+//! The skill-trainer in a SiMPL run: broadcasts the pre-trained skills (frozen during meta-training) and stays up until the learner says stop.
+
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use anyhow::Context;
+use sisl_config::Config;
+use sisl_nets::weights::load_bytes;
+use sisl_protocol::{BlobKind, BlobSubscriber, Control, RunId, ServiceNames, shutdown};
+
+use crate::broadcast::SkillBroadcaster;
+use crate::checkpoint;
+
+/// Publishes the skills of the pre-training run `skills_dir` as version 1 on run `run`, logging
+/// to `run_dir/published.jsonl`, then waits for the learner's stop (or a signal).
+pub fn serve_skills(config: &Config, skills_dir: &Path, run: &str, run_dir: &Path) -> anyhow::Result<()> {
+    let (bytes, state) = checkpoint::load(&skills_dir.join("checkpoints")).map_err(anyhow::Error::msg)?;
+    let world = config.world.load(&config.base_dir).with_context(|| format!("config {}", config.path.display()))?;
+    let (s, a) = (world.spec().obs_dim, world.spec().act_dim);
+    let device = burn::tensor::Device::flex();
+    let template = config.skills.model.clone().for_dims(s, a).init(&device);
+    let model = load_bytes(template, &bytes).with_context(|| format!("skills of {}", skills_dir.display()))?;
+    let names = ServiceNames::new(RunId::new(run)?);
+    let mut control = BlobSubscriber::new(&names.control(), BlobKind::Control, "postcard/v1")?;
+    let mut broadcaster = SkillBroadcaster::new(run, &model, run_dir).map_err(anyhow::Error::msg)?;
+    let version = broadcaster.publish(state.step, &model, &bytes).map_err(anyhow::Error::msg)?;
+    eprintln!("skill-trainer: serving skills v{version} (step {}) of {}", state.step, skills_dir.display());
+    let started = Instant::now();
+    let mut learner_seen = false;
+    while !shutdown::requested() {
+        broadcaster.refresh().map_err(anyhow::Error::msg)?;
+        while let Some(b) = control.try_receive()? {
+            learner_seen = true;
+            if matches!(Control::from_bytes(&b.bytes), Ok(Control::Stop)) {
+                return Ok(());
+            }
+        }
+        if control.publishers() > 0 {
+            learner_seen = true;
+        } else if learner_seen {
+            anyhow::bail!("the learner of run {run} is gone");
+        } else if started.elapsed() > Duration::from_secs(600) {
+            anyhow::bail!("no learner of run {run} appeared within 600 s");
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    Ok(())
+}

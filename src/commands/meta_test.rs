@@ -1,0 +1,29 @@
+//! `sisl meta-test RUN_DIR`: re-runs meta-test (Algorithm 2) from a run's learner checkpoint with fresh actors, writing `metrics-meta-test.csv`.
+
+use anyhow::Context;
+
+use super::run::{RunInfo, launch};
+use crate::cli::MetaTestArgs;
+use crate::failure::{Interrupted, bad_input};
+use crate::supervise::Outcome;
+
+pub fn run(args: MetaTestArgs) -> anyhow::Result<()> {
+    let info_path = args.run_dir.join("run.json");
+    let text = std::fs::read(&info_path)
+        .map_err(|e| bad_input(format!("cannot read {}: {e} (is it a `sisl run` directory?)", info_path.display())))?;
+    let mut info: RunInfo = serde_json::from_slice(&text).map_err(|e| bad_input(format!("{}: {e}", info_path.display())))?;
+    if !args.run_dir.join("checkpoints/learner/state.json").exists() {
+        return Err(bad_input(format!("{} has no learner checkpoint", args.run_dir.display())));
+    }
+    if let Some(n) = args.actors {
+        info.actors = n;
+    }
+    info.run_id = format!("{}-mt{}", info.run_id.chars().take(50).collect::<String>(), std::process::id() % 100_000);
+    let outcome = launch(&args.run_dir, &info, &["--meta-test-only"]).context("meta-test")?;
+    if outcome == Outcome::Interrupted {
+        return Err(Interrupted.into());
+    }
+    let summary: serde_json::Value = serde_json::from_slice(&std::fs::read(args.run_dir.join("summary-meta-test.json"))?)?;
+    println!("meta-test complete: final test return {:.3}", summary["final_test_return"].as_f64().unwrap_or(f64::NAN));
+    Ok(())
+}

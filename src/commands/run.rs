@@ -1,0 +1,147 @@
+//! `sisl run`: resolves the config and flags, prepares the cached dataset and skills, writes the run directory, launches skill-trainer, learner and actors as processes, and reports.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use sisl_config::{Algo, Config};
+use sisl_protocol::{RunId, ServiceNames, clean_dead_nodes, services_with_prefix};
+
+use super::{run_cache, run_plot};
+use crate::cli::RunArgs;
+use crate::failure::{Interrupted, bad_input};
+use crate::supervise::{Outcome, Role, role_binary, supervise};
+
+/// What a run directory records about how it was launched (`sisl meta-test` reads it back).
+#[derive(Debug, serde::Serialize, serde::Deserialize)]
+pub struct RunInfo {
+    pub run_id: String,
+    pub algo: String,
+    pub actors: usize,
+    pub dataset: PathBuf,
+    pub skills: PathBuf,
+}
+
+fn absolute(p: &Path) -> PathBuf {
+    let p = if p.as_os_str().is_empty() { Path::new(".") } else { p };
+    std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf())
+}
+
+/// A run id unique on this host: the services of two runs never meet.
+fn fresh_run_id() -> RunId {
+    let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.subsec_nanos());
+    RunId::new(&format!("r{}-{:08x}", std::process::id(), nanos)).expect("a valid id")
+}
+
+/// The roles of a run: skill-trainer, learner (the clock, index 1), actors.
+pub fn roles(run_dir: &Path, info: &RunInfo, learner_extra: &[&str]) -> anyhow::Result<Vec<Role>> {
+    let config = run_dir.join("config.toml").display().to_string();
+    let out = run_dir.display().to_string();
+    let mut roles = vec![
+        Role {
+            name: "skill-trainer".into(),
+            program: role_binary("sisl-skill-trainer")?,
+            args: vec![
+                "serve".into(),
+                config.clone(),
+                "--skills".into(),
+                info.skills.display().to_string(),
+                "--run".into(),
+                info.run_id.clone(),
+                "--out".into(),
+                out.clone(),
+            ],
+        },
+        Role {
+            name: "learner".into(),
+            program: role_binary("sisl-learner")?,
+            args: [config.as_str(), "--run", &info.run_id, "--out", &out, "--actors", &info.actors.to_string()]
+                .iter()
+                .map(|s| s.to_string())
+                .chain(learner_extra.iter().map(|s| s.to_string()))
+                .collect(),
+        },
+    ];
+    for i in 0..info.actors {
+        roles.push(Role {
+            name: format!("actor-{i}"),
+            program: role_binary("sisl-actor")?,
+            args: vec![config.clone(), "--run".into(), info.run_id.clone(), "--id".into(), i.to_string()],
+        });
+    }
+    Ok(roles)
+}
+
+/// Launches the roles and checks that nothing of the run is left in shared memory afterwards.
+pub fn launch(run_dir: &Path, info: &RunInfo, learner_extra: &[&str]) -> anyhow::Result<Outcome> {
+    let cleaned = clean_dead_nodes();
+    if cleaned > 0 {
+        eprintln!("sisl: removed the shared-memory leftovers of {cleaned} dead iceoryx2 nodes");
+    }
+    let roles = roles(run_dir, info, learner_extra)?;
+    let outcome = supervise(roles, 1, Some(&run_dir.join("run.log")));
+    let prefix = ServiceNames::new(RunId::new(&info.run_id)?).prefix();
+    let left = services_with_prefix(&prefix).unwrap_or_default();
+    if !left.is_empty() {
+        clean_dead_nodes();
+        let still = services_with_prefix(&prefix).unwrap_or_default();
+        if !still.is_empty() {
+            eprintln!("warning: iceoryx2 services of the run remain: {}", still.join(", "));
+        }
+    }
+    outcome
+}
+
+pub fn run(args: RunArgs) -> anyhow::Result<()> {
+    let mut overrides = args.set.clone();
+    if let Some(a) = &args.algo {
+        Algo::parse(a).map_err(|e| bad_input(format!("--algo: {e}")))?;
+        overrides.push(format!("run.algo={a}"));
+    }
+    if let Some(n) = args.actors {
+        overrides.push(format!("run.actors={n}"));
+    }
+    if let Some(s) = args.seed {
+        overrides.push(format!("run.seed={s}"));
+    }
+    let base = Config::load(&args.config).map_err(bad_input)?;
+    overrides.push(format!("base_dir={:?}", absolute(&base.base_dir).display().to_string()));
+    let config = Config::load_with_overrides(&args.config, &overrides).map_err(bad_input)?;
+    let world = config.world.load(&config.base_dir).map_err(|e| bad_input(format!("config {}: {e}", config.path.display())))?;
+    let run_dir = match &args.out {
+        Some(d) => d.clone(),
+        None => {
+            let secs = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs());
+            PathBuf::from("runs").join(format!("{}__{}__{}__{secs}", world.name(), config.run.algo.name(), config.run.seed))
+        }
+    };
+    if run_dir.join("config.toml").exists() {
+        return Err(bad_input(format!("{} already holds a run: choose another --out", run_dir.display())));
+    }
+    let dataset = run_cache::dataset(&config, &world, &args.cache)?;
+    let skills = run_cache::skills(&config, &dataset, &args.cache)?;
+    std::fs::create_dir_all(&run_dir).with_context(|| format!("creating {}", run_dir.display()))?;
+    std::fs::write(run_dir.join("config.toml"), &config.text).with_context(|| format!("writing {}", run_dir.display()))?;
+    let info = RunInfo {
+        run_id: fresh_run_id().as_str().to_string(),
+        algo: config.run.algo.name().into(),
+        actors: config.run.actors,
+        dataset: absolute(&dataset),
+        skills: absolute(&skills),
+    };
+    std::fs::write(run_dir.join("run.json"), serde_json::to_vec_pretty(&info)?)?;
+    eprintln!("sisl: run {} in {} with {} actors", info.run_id, run_dir.display(), info.actors);
+    let outcome = launch(&run_dir, &info, &[])?;
+    run_plot::learning_curves(&run_dir).context("plotting the learning curves")?;
+    if outcome == Outcome::Interrupted {
+        return Err(Interrupted.into());
+    }
+    let summary: serde_json::Value = serde_json::from_slice(&std::fs::read(run_dir.join("summary.json"))?)?;
+    println!(
+        "run complete: final test return {:.3} after {} iterations, {:.0} s; results in {}",
+        summary["final_test_return"].as_f64().unwrap_or(f64::NAN),
+        summary["iterations"],
+        summary["wall_s"].as_f64().unwrap_or(f64::NAN),
+        run_dir.display()
+    );
+    Ok(())
+}
