@@ -2,5 +2,6 @@
 
 mod bad_input;
 mod dataset;
+mod run;
 mod skills;
 mod support;

@@ -1,0 +1,152 @@
+//! `sisl run` and `sisl meta-test` on the smoke preset with the real role binaries: the run directory, clean shutdown (every child gone, no iceoryx2 service left), Ctrl-C, bad flags.
+
+use std::path::Path;
+use std::process::Stdio;
+use std::time::{Duration, Instant};
+
+use crate::support::{config, run, sisl, stderr};
+
+fn run_id(run_dir: &Path) -> String {
+    let info: serde_json::Value = serde_json::from_slice(&std::fs::read(run_dir.join("run.json")).unwrap()).unwrap();
+    info["run_id"].as_str().unwrap().to_string()
+}
+
+/// Processes whose command line mentions `needle` (the run id is on every role's).
+fn processes_with(needle: &str) -> Vec<String> {
+    let mut found = Vec::new();
+    for entry in std::fs::read_dir("/proc").unwrap().flatten() {
+        if let Ok(cmd) = std::fs::read(entry.path().join("cmdline")) {
+            let cmd = String::from_utf8_lossy(&cmd).replace('\0', " ");
+            if cmd.contains(needle) {
+                found.push(cmd);
+            }
+        }
+    }
+    found
+}
+
+fn assert_nothing_left(run_dir: &Path) {
+    let id = run_id(run_dir);
+    assert!(processes_with(&id).is_empty(), "processes of run {id} remain: {:?}", processes_with(&id));
+    let services = sisl_protocol::services_with_prefix(&format!("sisl/{id}/")).unwrap();
+    assert!(services.is_empty(), "iceoryx2 services of run {id} remain: {services:?}");
+}
+
+fn metrics_rows(run_dir: &Path, file: &str, phase: &str) -> Vec<Vec<f64>> {
+    let text = std::fs::read_to_string(run_dir.join(file)).unwrap();
+    text.lines()
+        .skip(1)
+        .filter_map(|l| l.split_once(','))
+        .filter(|(p, _)| *p == phase)
+        .map(|(_, rest)| rest.split(',').map(|c| c.parse::<f64>().unwrap()).collect())
+        .collect()
+}
+
+#[test]
+fn simpl_runs_meta_train_and_meta_test_across_processes_and_leaves_nothing_behind() {
+    let tmp = tempfile::tempdir().unwrap();
+    let run_dir = tmp.path().join("run");
+    let cache = tmp.path().join("cache");
+    let cfg = config("maze2d-smoke.toml");
+    let args = ["run", cfg.to_str().unwrap(), "--algo", "simpl", "--out", run_dir.to_str().unwrap(), "--cache", cache.to_str().unwrap()];
+    let out = run(&args);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("run complete: final test return"));
+    let train = metrics_rows(&run_dir, "metrics.csv", "train");
+    let test = metrics_rows(&run_dir, "metrics.csv", "test");
+    assert_eq!(train.iter().map(|r| r[0]).collect::<Vec<_>>(), vec![1.0, 2.0, 3.0, 4.0], "iterations 1..4");
+    assert_eq!(test.len(), 3, "3 meta-test iterations");
+    for r in train.iter().chain(&test) {
+        assert!(r.iter().all(|v| v.is_finite()), "finite metrics: {r:?}");
+        assert!((0.0..=1.0).contains(&r[2]), "a Maze2D return is in [0, 1]: {}", r[2]);
+    }
+    // Every ordered episode came back once: 4 tasks × (prior + posterior) per iteration, 3 test tasks per test iteration.
+    assert!(train.iter().all(|r| r[1] == 8.0) && test.iter().all(|r| r[1] == 3.0));
+    assert!(train.iter().all(|r| r[11] >= 1.0), "updates every iteration");
+    for f in [
+        "config.toml",
+        "run.json",
+        "returns.csv",
+        "summary.json",
+        "checkpoints/learner/state.json",
+        "plots/meta-train.png",
+        "plots/meta-test.png",
+    ] {
+        assert!(run_dir.join(f).exists(), "{f} missing");
+    }
+    assert_nothing_left(&run_dir);
+
+    // A second run reuses the cached dataset and skills.
+    let again = tmp.path().join("again");
+    let out = run(&["run", cfg.to_str().unwrap(), "--out", again.to_str().unwrap(), "--cache", cache.to_str().unwrap(), "--actors", "1"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(stderr(&out).contains("(cached)"));
+
+    // Meta-test again from the first run's checkpoint.
+    let out = run(&["meta-test", run_dir.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert_eq!(metrics_rows(&run_dir, "metrics-meta-test.csv", "test").len(), 3);
+    assert_nothing_left(&run_dir);
+}
+
+#[test]
+fn ctrl_c_stops_every_role_within_seconds_with_a_final_checkpoint() {
+    let tmp = tempfile::tempdir().unwrap();
+    let run_dir = tmp.path().join("run");
+    let cache = tmp.path().join("cache");
+    let cfg = config("maze2d-smoke.toml");
+    let mut child = sisl()
+        .args(["run", cfg.to_str().unwrap(), "--out", run_dir.to_str().unwrap(), "--cache", cache.to_str().unwrap()])
+        .args(["--set", "run.iterations=100000", "--set", "run.checkpoint_every=100000"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let started = Instant::now();
+    while metrics_rows_or_empty(&run_dir).len() < 2 {
+        assert!(started.elapsed() < Duration::from_secs(120), "the run did not start iterating");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    // SAFETY: plain kill(2) on our child.
+    unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGINT) };
+    let sent = Instant::now();
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        assert!(sent.elapsed() < Duration::from_secs(10), "sisl run did not stop within 10 s of SIGINT");
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let mut err = String::new();
+    std::io::Read::read_to_string(child.stderr.as_mut().unwrap(), &mut err).unwrap();
+    assert_eq!(status.code(), Some(130), "{err}");
+    let state: serde_json::Value = serde_json::from_slice(&std::fs::read(run_dir.join("checkpoints/learner/state.json")).unwrap()).unwrap();
+    assert!(state["iteration"].as_u64().unwrap() >= 2, "the final checkpoint holds the iterations done: {state}");
+    assert_nothing_left(&run_dir);
+}
+
+fn metrics_rows_or_empty(run_dir: &Path) -> Vec<String> {
+    std::fs::read_to_string(run_dir.join("metrics.csv")).map(|t| t.lines().skip(1).map(String::from).collect()).unwrap_or_default()
+}
+
+#[test]
+fn bad_run_flags_get_one_line_and_exit_2() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = config("maze2d-smoke.toml");
+    let out_dir = tmp.path().join("r");
+    let base = ["run", cfg.to_str().unwrap(), "--out", out_dir.to_str().unwrap()];
+    for (extra, needle) in [
+        (vec!["--algo", "dreamer"], "unknown algorithm 'dreamer'"),
+        (vec!["--set", "nonsense"], "expected key=value"),
+        (vec!["--set", "run.actors=0"], "run.actors"),
+        (vec!["--set", "dataset.noise=-1"], "dataset.noise"),
+        (vec!["--set", "high_level.net.hidden=[0]"], "high_level.net.hidden"),
+    ] {
+        let out = run(&[&base[..], &extra[..]].concat());
+        let err = stderr(&out);
+        assert_eq!(out.status.code(), Some(2), "{extra:?}: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "{extra:?}: {err}");
+        assert!(err.contains(needle), "{extra:?}: {err}");
+        assert!(!out_dir.exists(), "{extra:?} left a run directory");
+    }
+}
