@@ -212,24 +212,29 @@ impl Learner {
         let order =
             WorkOrder { iteration: self.iteration as u32 + 1, policy_version: version, skill_version: self.skill_version, episodes };
         let (layout, horizon, action) = (self.layout, self.dims.horizon, self.dims.action);
-        let mut results = Vec::new();
-        let mut new_rows = 0usize;
-        let (rl, enc) = (&mut self.rl, &mut self.enc);
+        // Episodes are stored in episode-id order once all have arrived, not in arrival order, so
+        // the buffers (and the run) do not depend on how many actors there are or how fast they are.
+        let mut arrived = std::collections::BTreeMap::new();
         let timeout = Duration::from_secs_f64(self.config.run.episode_timeout_s);
         let collected = self.io.run_order(order, timeout, |t| {
             let h = t.header();
-            let task = h.task as usize;
             let mut rows = Vec::new();
-            let n = high_level_rows(t, layout, horizon, action, &mut rows);
-            new_rows += n;
-            for r in rows.chunks(layout.width()) {
-                rl[task].push(r);
-                if prior_ids.contains(&h.episode) {
-                    enc[task].push(r);
-                }
-            }
-            results.push(EpisodeResult { task: h.task, ret: h.ret, success: h.terminated == 1 });
+            high_level_rows(t, layout, horizon, action, &mut rows);
+            arrived.insert(h.episode, (EpisodeResult { task: h.task, ret: h.ret, success: h.terminated == 1 }, rows));
         })?;
+        let mut results = Vec::new();
+        let mut new_rows = 0usize;
+        for (episode, (result, rows)) in arrived {
+            let task = result.task as usize;
+            for r in rows.chunks(layout.width()) {
+                self.rl[task].push(r);
+                if prior_ids.contains(&episode) {
+                    self.enc[task].push(r);
+                }
+                new_rows += 1;
+            }
+            results.push(result);
+        }
         let hl = &self.config.high_level;
         let tasks_per_update = hl.prior_tasks + hl.posterior_tasks;
         let n_updates = (hl.reuse_rate * new_rows / (tasks_per_update * hl.batch_size)).max(1);

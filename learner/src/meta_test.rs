@@ -1,5 +1,6 @@
 //! Meta-test (Algorithm 2) on the unseen tasks: context episodes with e ~ N(0, I), e fixed to the posterior mean, then per-task fine-tuning of π_h and Q_h only, one episode per task and iteration.
 
+use std::collections::BTreeMap;
 use std::time::Instant;
 
 use burn::module::Module;
@@ -30,12 +31,18 @@ pub fn meta_test(l: &mut Learner, test_tasks: usize) -> anyhow::Result<f64> {
     }
     let version = l.io.publish_policy(l.updates, 0, &sisl_nets::weights::to_bytes(&l.sac.policy))?;
     let order = WorkOrder { iteration: 0, policy_version: version, skill_version: l.skill_version, episodes };
-    let mut results = Vec::new();
+    let mut arrived = BTreeMap::new();
     let collected = l.io.run_order(order, timeout, |t| {
         let h = t.header();
-        high_level_rows(t, layout, horizon, action, &mut contexts[h.task as usize]);
-        results.push(EpisodeResult { task: h.task, ret: h.ret, success: h.terminated == 1 });
+        let mut rows = Vec::new();
+        high_level_rows(t, layout, horizon, action, &mut rows);
+        arrived.insert(h.episode, (EpisodeResult { task: h.task, ret: h.ret, success: h.terminated == 1 }, rows));
     })?;
+    let mut results = Vec::new();
+    for (result, rows) in arrived.into_values() {
+        contexts[result.task as usize].extend(rows);
+        results.push(result);
+    }
     l.log("context", 0, &results, &UpdateMetrics::default(), 0, collected.env_steps, collected.seconds, 1.0, collected.policy_lag)?;
 
     // e_i = the posterior mean of each task's context (the newest `context_size` transitions).
@@ -68,17 +75,23 @@ pub fn meta_test(l: &mut Learner, test_tasks: usize) -> anyhow::Result<f64> {
         }
         let episodes = (0..n_tasks).map(|task| l.order(1, task, latents[task].clone(), true, 1 + task as u32)).collect();
         let order = WorkOrder { iteration: it as u32, policy_version: version, skill_version: l.skill_version, episodes };
-        let mut results = Vec::new();
-        let mut new_rows = vec![0usize; n_tasks];
+        let mut arrived = BTreeMap::new();
         let collected = l.io.run_order(order, timeout, |t| {
             let h = t.header();
             let mut rows = Vec::new();
-            new_rows[h.task as usize] += high_level_rows(t, layout, horizon, action, &mut rows);
-            for r in rows.chunks(w) {
-                buffers[h.task as usize].push(r);
-            }
-            results.push(EpisodeResult { task: h.task, ret: h.ret, success: h.terminated == 1 });
+            high_level_rows(t, layout, horizon, action, &mut rows);
+            arrived.insert(h.episode, (EpisodeResult { task: h.task, ret: h.ret, success: h.terminated == 1 }, rows));
         })?;
+        let mut results = Vec::new();
+        let mut new_rows = vec![0usize; n_tasks];
+        for (result, rows) in arrived.into_values() {
+            let task = result.task as usize;
+            for r in rows.chunks(w) {
+                buffers[task].push(r);
+                new_rows[task] += 1;
+            }
+            results.push(result);
+        }
         let started = Instant::now();
         let mut m = UpdateMetrics::default();
         let mut n_updates = 0;

@@ -90,3 +90,24 @@ pub fn clean_dead_nodes() -> usize {
     });
     dead
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn open(name: &str, attrs: &Attributes) -> Result<Opened<f32, u64>, ProtocolError> {
+        open_pubsub(name, attrs, |b| b.publish_subscribe::<[f32]>().user_header::<u64>())
+    }
+
+    #[test]
+    fn a_process_of_another_protocol_version_is_refused() {
+        let name = format!("sisl/test-{}-protocol/trajectories", std::process::id());
+        let _ours = open(&name, &Attributes::new("trajectory")).unwrap();
+        let old = Attributes {
+            pairs: vec![("sisl.protocol".into(), (PROTOCOL_VERSION - 1).to_string()), ("sisl.kind".into(), "trajectory".into())],
+        };
+        let err = open(&name, &old).err().expect("another protocol version is refused").to_string();
+        assert!(err.contains(&name) && err.contains("another sisl build, protocol version"), "{err}");
+        assert_eq!(services_with_prefix(&format!("sisl/test-{}-protocol/", std::process::id())).unwrap(), vec![name]);
+    }
+}

@@ -72,13 +72,13 @@ pub fn roles(run_dir: &Path, info: &RunInfo, learner_extra: &[&str]) -> anyhow::
 }
 
 /// Launches the roles and checks that nothing of the run is left in shared memory afterwards.
-pub fn launch(run_dir: &Path, info: &RunInfo, learner_extra: &[&str]) -> anyhow::Result<Outcome> {
+pub fn launch(run_dir: &Path, info: &RunInfo, learner_extra: &[&str], log_name: &str) -> anyhow::Result<Outcome> {
     let cleaned = clean_dead_nodes();
     if cleaned > 0 {
         eprintln!("sisl: removed the shared-memory leftovers of {cleaned} dead iceoryx2 nodes");
     }
     let roles = roles(run_dir, info, learner_extra)?;
-    let outcome = supervise(roles, 1, Some(&run_dir.join("run.log")));
+    let outcome = supervise(roles, 1, Some(&run_dir.join(log_name)));
     let prefix = ServiceNames::new(RunId::new(&info.run_id)?).prefix();
     let left = services_with_prefix(&prefix).unwrap_or_default();
     if !left.is_empty() {
@@ -130,7 +130,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     };
     std::fs::write(run_dir.join("run.json"), serde_json::to_vec_pretty(&info)?)?;
     eprintln!("sisl: run {} in {} with {} actors", info.run_id, run_dir.display(), info.actors);
-    let outcome = launch(&run_dir, &info, &[])?;
+    let outcome = launch(&run_dir, &info, &[], "run.log")?;
     run_plot::learning_curves(&run_dir).context("plotting the learning curves")?;
     if outcome == Outcome::Interrupted {
         return Err(Interrupted.into());

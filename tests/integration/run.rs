@@ -81,6 +81,10 @@ fn simpl_runs_meta_train_and_meta_test_across_processes_and_leaves_nothing_behin
     let out = run(&["run", cfg.to_str().unwrap(), "--out", again.to_str().unwrap(), "--cache", cache.to_str().unwrap(), "--actors", "1"]);
     assert!(out.status.success(), "{}", stderr(&out));
     assert!(stderr(&out).contains("(cached)"));
+    // The learner draws every latent and seed and stores episodes in id order: one actor or two,
+    // the same episodes come back with the same returns.
+    let returns = |d: &Path| std::fs::read_to_string(d.join("returns.csv")).unwrap();
+    assert_eq!(returns(&run_dir), returns(&again), "the run depends on the number of actors");
 
     // Meta-test again from the first run's checkpoint.
     let out = run(&["meta-test", run_dir.to_str().unwrap()]);
