@@ -106,7 +106,7 @@ mod tests {
         let old = Attributes {
             pairs: vec![("sisl.protocol".into(), (PROTOCOL_VERSION - 1).to_string()), ("sisl.kind".into(), "trajectory".into())],
         };
-        let err = open(&name, &old).err().expect("another protocol version is refused").to_string();
+        let err = open(&name, &old).map(|_| ()).expect_err("another protocol version is refused").to_string();
         assert!(err.contains(&name) && err.contains("another sisl build, protocol version"), "{err}");
         assert_eq!(services_with_prefix(&format!("sisl/test-{}-protocol/", std::process::id())).unwrap(), vec![name]);
     }
