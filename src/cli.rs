@@ -50,6 +50,9 @@ pub struct RunArgs {
     /// Where datasets and pre-trained skills are cached by their parameters.
     #[arg(long, value_name = "DIR", default_value = "runs/cache")]
     pub cache: PathBuf,
+    /// Write one Chrome/Perfetto trace of every role's spans to FILE (open it in ui.perfetto.dev).
+    #[arg(long, value_name = "FILE")]
+    pub trace: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]

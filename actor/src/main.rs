@@ -26,21 +26,18 @@ struct Args {
     /// Most episodes this actor steps at once (its environments).
     #[arg(long, default_value_t = 128)]
     max_envs: usize,
+    /// Write a Chrome/Perfetto trace of the spans here.
+    #[arg(long, value_name = "FILE")]
+    trace: Option<PathBuf>,
 }
 
 fn main() -> ExitCode {
-    let args = match Args::try_parse() {
+    let args = match sisl_config::cli::parse_or_exit::<Args>() {
         Ok(a) => a,
-        Err(e) if !e.use_stderr() => {
-            let _ = e.print();
-            return ExitCode::SUCCESS;
-        }
-        Err(e) => {
-            eprintln!("{}", e.render().to_string().lines().next().unwrap_or("error: bad command line"));
-            return ExitCode::from(2);
-        }
+        Err(code) => return code,
     };
     shutdown::install();
+    let _trace = sisl_config::trace::init(args.trace.as_deref());
     match run(&args) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
@@ -85,6 +82,7 @@ fn run(args: &Args) -> anyhow::Result<()> {
                 std::thread::sleep(Duration::from_millis(1));
                 continue;
             }
+            let _span = tracing::info_span!("order", iteration = order.iteration, episodes = mine.len()).entered();
             for chunk in mine.chunks(args.max_envs) {
                 let ctx = RolloutContext { world: &world, dims, actor: args.id, run_hash, iteration: order.iteration, device: &device };
                 run_order(chunk, &nets, &mut publisher, &ctx)?;

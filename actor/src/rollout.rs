@@ -50,6 +50,7 @@ pub struct RolloutContext<'a> {
 
 /// Picks skills for the live episodes at a skill boundary, one batched π_h pass per slot.
 fn choose_skills(live: &mut [&mut Live], nets: &NetsCache, ctx: &RolloutContext) -> anyhow::Result<()> {
+    let _span = tracing::info_span!("pi_h", episodes = live.len()).entered();
     let skills = nets.skills.as_ref().context("no skill weights")?;
     let (s, z) = (ctx.dims.state, ctx.dims.z);
     let mut by_slot: BTreeMap<u32, Vec<usize>> = BTreeMap::new();
@@ -118,7 +119,11 @@ pub fn run_order(
             states.extend_from_slice(l.env.observation());
             zs.extend_from_slice(&l.z);
         }
-        let actions = to_vec(skills.decode(tensor(states, n, s, ctx.device), tensor(zs, n, ctx.dims.z, ctx.device)));
+        let actions = {
+            let _span = tracing::info_span!("pi_l", episodes = n).entered();
+            to_vec(skills.decode(tensor(states, n, s, ctx.device), tensor(zs, n, ctx.dims.z, ctx.device)))
+        };
+        let env_span = tracing::info_span!("env_step", episodes = n).entered();
         let mut finished = Vec::new();
         for (i, l) in live.iter_mut().enumerate() {
             let t = l.env.elapsed_steps();
@@ -138,7 +143,9 @@ pub fn run_order(
                 finished.push((i, len, step.terminated));
             }
         }
+        drop(env_span);
         for (i, len, terminated) in finished.into_iter().rev() {
+            let _span = tracing::info_span!("publish", steps = len).entered();
             let l = live.swap_remove(i);
             let header = TrajectoryHeader {
                 actor: ctx.actor,

@@ -1,10 +1,12 @@
 //! The run config file: TOML with unknown keys rejected, resolved into the world, its datasets and the roles' settings; every error is one line naming the file.
 
+pub mod cli;
 pub mod high_level;
 pub mod metrics_csv;
 pub mod overrides;
 pub mod run;
 pub mod skills;
+pub mod trace;
 
 use std::path::{Path, PathBuf};
 

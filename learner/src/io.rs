@@ -98,6 +98,7 @@ impl LearnerIo {
         timeout: Duration,
         mut on_episode: impl FnMut(&ReceivedTrajectory),
     ) -> anyhow::Result<Collected> {
+        let _span = tracing::info_span!("collect", episodes = order.episodes.len()).entered();
         let started = Instant::now();
         let mut waiting: BTreeSet<u64> = order.episodes.iter().map(|e| e.episode).collect();
         let actor_of = |id: u64| order.episodes.iter().find(|e| e.episode == id).map(|e| e.actor);
@@ -112,6 +113,7 @@ impl LearnerIo {
                         self.duplicates += 1;
                         continue;
                     }
+                    let _span = tracing::info_span!("receive", steps = t.len()).entered();
                     got.env_steps += t.len();
                     lag_sum += self.policy_version.saturating_sub(t.header().policy_version) as f64;
                     on_episode(&t);

@@ -17,7 +17,7 @@ use sisl_protocol::{EpisodeOrder, TrajectoryDims, WorkOrder};
 
 use crate::buffer::{HlBuffer, HlLayout};
 use crate::checkpoint::{self, LearnerState, LearnerWeights};
-use crate::io::LearnerIo;
+use crate::io::{Collected, LearnerIo};
 use crate::sac::{HighLevelSac, SacBatch, SacMetrics, SacSettings};
 use crate::transitions::high_level_rows;
 
@@ -43,6 +43,9 @@ pub const COLUMNS: &[&str] = &[
     "rejected",
     "wall_s",
 ];
+
+/// A collected episode: its id, outcome and high-level rows.
+pub type Arrived = (u64, EpisodeResult, Vec<f32>);
 
 /// One episode's outcome, for `returns.csv`.
 #[derive(Debug, Clone, Copy)]
@@ -182,13 +185,14 @@ impl Learner {
     }
 
     fn publish_policy(&mut self) -> anyhow::Result<u64> {
+        let _span = tracing::info_span!("publish_policy").entered();
         let bytes = sisl_nets::weights::to_bytes(&self.sac.policy);
         self.io.publish_policy(self.updates, 0, &bytes)
     }
 
     /// One meta-training iteration: collect, update, log.
     pub fn train_iteration(&mut self) -> anyhow::Result<()> {
-        let iter_started = Instant::now();
+        let _span = tracing::info_span!("iteration", n = self.iteration + 1).entered();
         let n_train = self.rl.len();
         let mut tasks: Vec<usize> = (0..n_train).collect();
         tasks.shuffle(&mut self.rng);
@@ -211,20 +215,11 @@ impl Learner {
         let version = self.publish_policy()?;
         let order =
             WorkOrder { iteration: self.iteration as u32 + 1, policy_version: version, skill_version: self.skill_version, episodes };
-        let (layout, horizon, action) = (self.layout, self.dims.horizon, self.dims.action);
-        // Episodes are stored in episode-id order once all have arrived, not in arrival order, so
-        // the buffers (and the run) do not depend on how many actors there are or how fast they are.
-        let mut arrived = std::collections::BTreeMap::new();
-        let timeout = Duration::from_secs_f64(self.config.run.episode_timeout_s);
-        let collected = self.io.run_order(order, timeout, |t| {
-            let h = t.header();
-            let mut rows = Vec::new();
-            high_level_rows(t, layout, horizon, action, &mut rows);
-            arrived.insert(h.episode, (EpisodeResult { task: h.task, ret: h.ret, success: h.terminated == 1 }, rows));
-        })?;
+        let layout = self.layout;
+        let (collected, arrived) = self.collect_in_order(order)?;
         let mut results = Vec::new();
         let mut new_rows = 0usize;
-        for (episode, (result, rows)) in arrived {
+        for (episode, result, rows) in arrived {
             let task = result.task as usize;
             for r in rows.chunks(layout.width()) {
                 self.rl[task].push(r);
@@ -241,6 +236,7 @@ impl Learner {
         let update_started = Instant::now();
         let mut m = UpdateMetrics::default();
         for _ in 0..n_updates {
+            let _span = tracing::info_span!("update").entered();
             m.add(self.update());
         }
         m.finish(n_updates);
@@ -248,11 +244,25 @@ impl Learner {
         self.iteration += 1;
         let of = self.config.run.iterations;
         self.log("train", self.iteration, &results, &m, n_updates, collected.env_steps, collected.seconds, update_s, collected.policy_lag)?;
-        let _ = iter_started;
         if self.iteration.is_multiple_of(self.config.run.checkpoint_every) || self.iteration == of {
             self.checkpoint()?;
         }
         Ok(())
+    }
+
+    /// Sends `order` and returns its episodes — outcome and high-level rows — in episode-id order
+    /// once all have arrived: not in arrival order, so that the buffers (and the whole run) do
+    /// not depend on how many actors there are or how fast each is.
+    pub fn collect_in_order(&mut self, order: WorkOrder) -> anyhow::Result<(Collected, Vec<Arrived>)> {
+        let (layout, horizon, action) = (self.layout, self.dims.horizon, self.dims.action);
+        let mut arrived = std::collections::BTreeMap::new();
+        let collected = self.io.run_order(order, self.timeout(), |t| {
+            let h = t.header();
+            let mut rows = Vec::new();
+            high_level_rows(t, layout, horizon, action, &mut rows);
+            arrived.insert(h.episode, (EpisodeResult { task: h.task, ret: h.ret, success: h.terminated == 1 }, rows));
+        })?;
+        Ok((collected, arrived.into_iter().map(|(id, (r, rows))| (id, r, rows)).collect()))
     }
 
     /// Writes the metrics row, the per-episode returns and the progress line.
@@ -346,6 +356,7 @@ impl Learner {
         }
         let e = Tensor::cat(es, 0);
         let batch = SacBatch::from_rows(rows_all, self.layout.state, self.layout.z, &self.device);
+        let critic_span = tracing::info_span!("critic_and_encoder").entered();
         let (critic_loss, q_mean) = self.sac.critic_loss(&batch, e.clone(), &self.skills);
         let enc_kl = Tensor::cat(enc_kl_all, 0).mean();
         let loss = critic_loss.clone() + enc_kl.clone().mul_scalar(self.beta.value());
@@ -355,6 +366,8 @@ impl Learner {
         self.encoder = self.encoder_optim.step(hl.lr, self.encoder.clone(), params);
         let post_kl = enc_kl_post.map(|k| scalar(k.mean().detach())).unwrap_or_else(|| scalar(enc_kl.clone().detach()));
         self.beta.update(post_kl);
+        drop(critic_span);
+        let _span = tracing::info_span!("policy").entered();
         let (policy_loss, kl) = self.sac.step_policy(batch.s.clone(), e, &self.skills);
         self.updates += 1;
         let m = SacMetrics { critic_loss: scalar(critic_loss.detach()), policy_loss, q_mean, kl, alpha: self.sac.alpha.value() };
@@ -368,6 +381,7 @@ impl Learner {
 
     /// Writes `checkpoints/learner/`.
     pub fn checkpoint(&self) -> anyhow::Result<()> {
+        let _span = tracing::info_span!("checkpoint").entered();
         let state = LearnerState {
             iteration: self.iteration,
             alpha: self.sac.alpha,

@@ -31,24 +31,21 @@ struct Args {
     /// Skip meta-training: load RUN_DIR's learner checkpoint and run meta-test only.
     #[arg(long)]
     meta_test_only: bool,
+    /// Write a Chrome/Perfetto trace of the spans here.
+    #[arg(long, value_name = "FILE")]
+    trace: Option<PathBuf>,
 }
 
 /// Exit code of a run stopped by SIGINT/SIGTERM (128 + SIGINT).
 const INTERRUPTED: u8 = 130;
 
 fn main() -> ExitCode {
-    let args = match Args::try_parse() {
+    let args = match sisl_config::cli::parse_or_exit::<Args>() {
         Ok(a) => a,
-        Err(e) if !e.use_stderr() => {
-            let _ = e.print();
-            return ExitCode::SUCCESS;
-        }
-        Err(e) => {
-            eprintln!("{}", e.render().to_string().lines().next().unwrap_or("error: bad command line"));
-            return ExitCode::from(2);
-        }
+        Err(code) => return code,
     };
     shutdown::install();
+    let _trace = sisl_config::trace::init(args.trace.as_deref());
     match run(&args) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) if e.is::<Interrupted>() => {

@@ -1,6 +1,5 @@
 //! Meta-test (Algorithm 2) on the unseen tasks: context episodes with e ~ N(0, I), e fixed to the posterior mean, then per-task fine-tuning of π_h and Q_h only, one episode per task and iteration.
 
-use std::collections::BTreeMap;
 use std::time::Instant;
 
 use burn::module::Module;
@@ -9,16 +8,14 @@ use sisl_nets::KlCoefficient;
 use sisl_protocol::WorkOrder;
 
 use crate::buffer::HlBuffer;
-use crate::learner::{EpisodeResult, Learner, UpdateMetrics};
+use crate::learner::{Learner, UpdateMetrics};
 use crate::sac::{SacBatch, SacSettings};
-use crate::transitions::high_level_rows;
 
 /// Runs meta-test on the configured test tasks and logs `phase = test` rows.
 pub fn meta_test(l: &mut Learner, test_tasks: usize) -> anyhow::Result<f64> {
     let mt = l.config.meta_test.clone();
     let n_tasks = if mt.tasks == 0 { test_tasks } else { mt.tasks.min(test_tasks) };
-    let (layout, horizon, action) = (l.layout, l.dims.horizon, l.dims.action);
-    let timeout = l.timeout();
+    let layout = l.layout;
 
     // Context: episodes with e ~ N(0, I) under the meta-trained π_h (slot 0).
     let mut contexts: Vec<Vec<f32>> = vec![Vec::new(); n_tasks];
@@ -31,15 +28,9 @@ pub fn meta_test(l: &mut Learner, test_tasks: usize) -> anyhow::Result<f64> {
     }
     let version = l.io.publish_policy(l.updates, 0, &sisl_nets::weights::to_bytes(&l.sac.policy))?;
     let order = WorkOrder { iteration: 0, policy_version: version, skill_version: l.skill_version, episodes };
-    let mut arrived = BTreeMap::new();
-    let collected = l.io.run_order(order, timeout, |t| {
-        let h = t.header();
-        let mut rows = Vec::new();
-        high_level_rows(t, layout, horizon, action, &mut rows);
-        arrived.insert(h.episode, (EpisodeResult { task: h.task, ret: h.ret, success: h.terminated == 1 }, rows));
-    })?;
+    let (collected, arrived) = l.collect_in_order(order)?;
     let mut results = Vec::new();
-    for (result, rows) in arrived.into_values() {
+    for (_, result, rows) in arrived {
         contexts[result.task as usize].extend(rows);
         results.push(result);
     }
@@ -69,22 +60,17 @@ pub fn meta_test(l: &mut Learner, test_tasks: usize) -> anyhow::Result<f64> {
     let e_dim = hl.net.e_dim;
     let mut final_return = 0.0;
     for it in 1..=mt.iterations {
+        let _span = tracing::info_span!("meta_test_iteration", n = it).entered();
         let mut version = 0;
         for (task, sac) in learners.iter().enumerate() {
             version = l.io.publish_policy(l.updates, 1 + task as u32, &sisl_nets::weights::to_bytes(&sac.policy))?;
         }
         let episodes = (0..n_tasks).map(|task| l.order(1, task, latents[task].clone(), true, 1 + task as u32)).collect();
         let order = WorkOrder { iteration: it as u32, policy_version: version, skill_version: l.skill_version, episodes };
-        let mut arrived = BTreeMap::new();
-        let collected = l.io.run_order(order, timeout, |t| {
-            let h = t.header();
-            let mut rows = Vec::new();
-            high_level_rows(t, layout, horizon, action, &mut rows);
-            arrived.insert(h.episode, (EpisodeResult { task: h.task, ret: h.ret, success: h.terminated == 1 }, rows));
-        })?;
+        let (collected, arrived) = l.collect_in_order(order)?;
         let mut results = Vec::new();
         let mut new_rows = vec![0usize; n_tasks];
-        for (result, rows) in arrived.into_values() {
+        for (_, result, rows) in arrived {
             let task = result.task as usize;
             for r in rows.chunks(w) {
                 buffers[task].push(r);
@@ -93,6 +79,7 @@ pub fn meta_test(l: &mut Learner, test_tasks: usize) -> anyhow::Result<f64> {
             results.push(result);
         }
         let started = Instant::now();
+        let _fine_tune = tracing::info_span!("fine_tune").entered();
         let mut m = UpdateMetrics::default();
         let mut n_updates = 0;
         for task in 0..n_tasks {

@@ -54,16 +54,9 @@ struct Args {
 }
 
 fn main() -> ExitCode {
-    let args = match Cli::try_parse() {
+    let args = match sisl_config::cli::parse_or_exit::<Cli>() {
         Ok(a) => a,
-        Err(e) if !e.use_stderr() => {
-            let _ = e.print();
-            return ExitCode::SUCCESS;
-        }
-        Err(e) => {
-            eprintln!("{}", e.render().to_string().lines().next().unwrap_or("error: bad command line"));
-            return ExitCode::from(2);
-        }
+        Err(code) => return code,
     };
     let args = match args {
         Cli::Train(a) => a,

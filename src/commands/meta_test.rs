@@ -19,7 +19,7 @@ pub fn run(args: MetaTestArgs) -> anyhow::Result<()> {
         info.actors = n;
     }
     info.run_id = format!("{}-mt{}", info.run_id.chars().take(50).collect::<String>(), std::process::id() % 100_000);
-    let outcome = launch(&args.run_dir, &info, &["--meta-test-only"], "meta-test.log").context("meta-test")?;
+    let outcome = launch(&args.run_dir, &info, &["--meta-test-only"], "meta-test.log", None).context("meta-test")?;
     if outcome == Outcome::Interrupted {
         return Err(Interrupted.into());
     }

@@ -32,8 +32,14 @@ fn fresh_run_id() -> RunId {
     RunId::new(&format!("r{}-{:08x}", std::process::id(), nanos)).expect("a valid id")
 }
 
-/// The roles of a run: skill-trainer, learner (the clock, index 1), actors.
-pub fn roles(run_dir: &Path, info: &RunInfo, learner_extra: &[&str]) -> anyhow::Result<Vec<Role>> {
+/// Where role `name` writes its part of a `--trace`.
+fn trace_part(run_dir: &Path, name: &str) -> PathBuf {
+    run_dir.join(format!(".trace-{name}.json"))
+}
+
+/// The roles of a run: skill-trainer, learner (the clock, index 1), actors; with `trace`, the
+/// learner and actors write trace parts.
+pub fn roles(run_dir: &Path, info: &RunInfo, learner_extra: &[&str], trace: bool) -> anyhow::Result<Vec<Role>> {
     let config = run_dir.join("config.toml").display().to_string();
     let out = run_dir.display().to_string();
     let mut roles = vec![
@@ -68,17 +74,28 @@ pub fn roles(run_dir: &Path, info: &RunInfo, learner_extra: &[&str]) -> anyhow::
             args: vec![config.clone(), "--run".into(), info.run_id.clone(), "--id".into(), i.to_string()],
         });
     }
+    if trace {
+        for role in roles.iter_mut().skip(1) {
+            role.args.extend(["--trace".to_string(), trace_part(run_dir, &role.name).display().to_string()]);
+        }
+    }
     Ok(roles)
 }
 
 /// Launches the roles and checks that nothing of the run is left in shared memory afterwards.
-pub fn launch(run_dir: &Path, info: &RunInfo, learner_extra: &[&str], log_name: &str) -> anyhow::Result<Outcome> {
+pub fn launch(run_dir: &Path, info: &RunInfo, learner_extra: &[&str], log_name: &str, trace: Option<&Path>) -> anyhow::Result<Outcome> {
     let cleaned = clean_dead_nodes();
     if cleaned > 0 {
         eprintln!("sisl: removed the shared-memory leftovers of {cleaned} dead iceoryx2 nodes");
     }
-    let roles = roles(run_dir, info, learner_extra)?;
+    let roles = roles(run_dir, info, learner_extra, trace.is_some())?;
+    let names: Vec<String> = roles.iter().skip(1).map(|r| r.name.clone()).collect();
     let outcome = supervise(roles, 1, Some(&run_dir.join(log_name)));
+    if let Some(out) = trace {
+        let parts: Vec<(String, PathBuf)> = names.iter().map(|n| (n.clone(), trace_part(run_dir, n))).collect();
+        let events = sisl_config::trace::merge(&parts, out).with_context(|| format!("writing the trace {}", out.display()))?;
+        eprintln!("sisl: trace of {} roles ({events} events) in {}", parts.len(), out.display());
+    }
     let prefix = ServiceNames::new(RunId::new(&info.run_id)?).prefix();
     let left = services_with_prefix(&prefix).unwrap_or_default();
     if !left.is_empty() {
@@ -130,7 +147,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     };
     std::fs::write(run_dir.join("run.json"), serde_json::to_vec_pretty(&info)?)?;
     eprintln!("sisl: run {} in {} with {} actors", info.run_id, run_dir.display(), info.actors);
-    let outcome = launch(&run_dir, &info, &[], "run.log")?;
+    let outcome = launch(&run_dir, &info, &[], "run.log", args.trace.as_deref())?;
     run_plot::learning_curves(&run_dir).context("plotting the learning curves")?;
     if outcome == Outcome::Interrupted {
         return Err(Interrupted.into());

@@ -78,9 +78,25 @@ fn simpl_runs_meta_train_and_meta_test_across_processes_and_leaves_nothing_behin
 
     // A second run reuses the cached dataset and skills.
     let again = tmp.path().join("again");
-    let out = run(&["run", cfg.to_str().unwrap(), "--out", again.to_str().unwrap(), "--cache", cache.to_str().unwrap(), "--actors", "1"]);
+    let trace = tmp.path().join("trace.json");
+    let out = run(&[
+        "run",
+        cfg.to_str().unwrap(),
+        "--out",
+        again.to_str().unwrap(),
+        "--cache",
+        cache.to_str().unwrap(),
+        "--actors",
+        "1",
+        "--trace",
+        trace.to_str().unwrap(),
+    ]);
     assert!(out.status.success(), "{}", stderr(&out));
     assert!(stderr(&out).contains("(cached)"));
+    // One Chrome trace with a named track per process and the spans of both roles.
+    let events: Vec<serde_json::Value> = serde_json::from_slice(&std::fs::read(&trace).unwrap()).unwrap();
+    let has = |pid: u64, name: &str| events.iter().any(|e| e["pid"] == pid && e["name"] == name);
+    assert!(has(1, "process_name") && has(1, "update") && has(1, "collect") && has(2, "pi_l") && has(2, "env_step"));
     // The learner draws every latent and seed and stores episodes in id order: one actor or two,
     // the same episodes come back with the same returns.
     let returns = |d: &Path| std::fs::read_to_string(d.join("returns.csv")).unwrap();
