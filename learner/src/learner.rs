@@ -18,31 +18,9 @@ use sisl_protocol::{EpisodeOrder, TrajectoryDims, WorkOrder};
 use crate::buffer::{HlBuffer, HlLayout};
 use crate::checkpoint::{self, LearnerState, LearnerWeights};
 use crate::io::{Collected, LearnerIo};
+use crate::report::{UpdateMetrics, report_progress};
 use crate::sac::{HighLevelSac, SacBatch, SacMetrics, SacSettings};
 use crate::transitions::high_level_rows;
-
-/// Columns of `metrics.csv`: one row per iteration and phase.
-pub const COLUMNS: &[&str] = &[
-    "phase",
-    "iteration",
-    "episodes",
-    "return",
-    "success",
-    "critic_loss",
-    "policy_loss",
-    "q_mean",
-    "kl",
-    "alpha",
-    "beta",
-    "encoder_kl",
-    "updates",
-    "env_steps",
-    "env_steps_per_s",
-    "updates_per_s",
-    "policy_lag",
-    "rejected",
-    "wall_s",
-];
 
 /// A collected episode: its id, outcome and high-level rows.
 pub type Arrived = (u64, EpisodeResult, Vec<f32>);
@@ -83,13 +61,6 @@ pub struct Learner {
 
 fn scalar(t: Tensor<1>) -> f64 {
     t.into_scalar::<f32>() as f64
-}
-
-/// Progress as one machine-readable line on stdout; `sisl run` turns it into its progress bar.
-pub fn report_progress(phase: &str, iteration: usize, of: usize, ret: f64, success: f64, steps_per_s: f64, updates_per_s: f64) {
-    println!(
-        "@progress {{\"phase\":\"{phase}\",\"iteration\":{iteration},\"of\":{of},\"return\":{ret:.4},\"success\":{success:.4},\"env_steps_per_s\":{steps_per_s:.0},\"updates_per_s\":{updates_per_s:.1}}}"
-    );
 }
 
 impl Learner {
@@ -421,31 +392,4 @@ fn per_row_sample(q: &DiagGaussian, batch: usize) -> Tensor<2> {
     let std = rep(q.std());
     let eps = Tensor::random([t * batch, e], Distribution::Normal(0.0, 1.0), &mean.device());
     mean + std * eps
-}
-
-/// Averages over an iteration's updates.
-#[derive(Debug, Clone, Copy, Default)]
-pub struct UpdateMetrics {
-    pub sac: SacMetrics,
-    pub encoder_kl: f64,
-}
-
-impl UpdateMetrics {
-    pub fn add(&mut self, (m, enc_kl): (SacMetrics, f64)) {
-        self.sac.critic_loss += m.critic_loss;
-        self.sac.policy_loss += m.policy_loss;
-        self.sac.q_mean += m.q_mean;
-        self.sac.kl += m.kl;
-        self.sac.alpha = m.alpha;
-        self.encoder_kl += enc_kl;
-    }
-
-    pub fn finish(&mut self, n: usize) {
-        let n = n.max(1) as f64;
-        self.sac.critic_loss /= n;
-        self.sac.policy_loss /= n;
-        self.sac.q_mean /= n;
-        self.sac.kl /= n;
-        self.encoder_kl /= n;
-    }
 }

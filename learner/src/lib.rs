@@ -5,6 +5,7 @@ pub mod checkpoint;
 pub mod io;
 pub mod learner;
 pub mod meta_test;
+pub mod report;
 pub mod sac;
 pub mod transitions;
 

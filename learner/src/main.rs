@@ -10,7 +10,7 @@ use sisl_config::Config;
 use sisl_config::metrics_csv::MetricsCsv;
 use sisl_envs::TaskSet;
 use sisl_learner::io::{Interrupted, LearnerIo};
-use sisl_learner::learner::COLUMNS;
+use sisl_learner::report::COLUMNS;
 use sisl_learner::{Learner, meta_test::meta_test};
 use sisl_protocol::{RunId, ServiceNames, shutdown};
 

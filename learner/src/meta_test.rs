@@ -8,7 +8,8 @@ use sisl_nets::KlCoefficient;
 use sisl_protocol::WorkOrder;
 
 use crate::buffer::HlBuffer;
-use crate::learner::{Learner, UpdateMetrics};
+use crate::learner::Learner;
+use crate::report::UpdateMetrics;
 use crate::sac::{SacBatch, SacSettings};
 
 /// Runs meta-test on the configured test tasks and logs `phase = test` rows.
