@@ -255,11 +255,6 @@ impl ReceivedTrajectory {
     pub fn state(&self, t: usize) -> &[f32] {
         if t == self.len() { self.final_state() } else { &self.row(t)[..self.dims.state] }
     }
-
-    /// Address of the payload in this process (the tests use it to show the data was not copied).
-    pub fn payload_ptr(&self) -> *const f32 {
-        self.sample.payload().as_ptr()
-    }
 }
 
 fn check(h: &TrajectoryHeader, payload: &[f32], dims: &TrajectoryDims, run: u64) -> Result<(), Rejection> {
