@@ -4,12 +4,11 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
-use anyhow::Context;
 use clap::Parser;
 use sisl_actor::NetsCache;
 use sisl_actor::rollout::{RolloutContext, run_order};
-use sisl_config::Config;
-use sisl_protocol::{BlobKind, BlobSubscriber, Control, MAX_ACTORS, RunId, ServiceNames, TrajectoryPublisher, WorkOrder, shutdown};
+use sisl_config::role::RoleSetup;
+use sisl_protocol::{BlobKind, BlobSubscriber, Control, MAX_ACTORS, TrajectoryPublisher, WorkOrder, shutdown};
 
 /// Run episodes for the learner of run RUN_ID.
 #[derive(Debug, Parser)]
@@ -48,12 +47,8 @@ fn main() -> ExitCode {
 }
 
 fn run(args: &Args) -> anyhow::Result<()> {
-    let config = Config::load(&args.config)?;
+    let RoleSetup { config, world, spec, names, dims } = RoleSetup::load(&args.config, &args.run)?;
     let _ = rayon::ThreadPoolBuilder::new().num_threads(1).build_global();
-    let world = config.world.load(&config.base_dir).with_context(|| format!("config {}", config.path.display()))?;
-    let names = ServiceNames::new(RunId::new(&args.run)?);
-    let spec = world.spec().clone();
-    let dims = config.trajectory_dims(&spec);
     let device = burn::tensor::Device::flex();
     let mut nets = NetsCache::new(&config, &names, spec.obs_dim, spec.act_dim, &device)?;
     let mut control = BlobSubscriber::new(&names.control(), BlobKind::Control, "postcard/v1")?;

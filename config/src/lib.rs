@@ -4,6 +4,7 @@ pub mod cli;
 pub mod high_level;
 pub mod metrics_csv;
 pub mod overrides;
+pub mod role;
 pub mod run;
 pub mod skills;
 pub mod trace;

@@ -4,15 +4,14 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
 
-use anyhow::Context;
 use clap::Parser;
-use sisl_config::Config;
 use sisl_config::metrics_csv::MetricsCsv;
+use sisl_config::role::RoleSetup;
 use sisl_envs::TaskSet;
 use sisl_learner::io::{Interrupted, LearnerIo};
 use sisl_learner::report::COLUMNS;
 use sisl_learner::{Learner, meta_test::meta_test};
-use sisl_protocol::{RunId, ServiceNames, shutdown};
+use sisl_protocol::shutdown;
 
 /// Meta-train and meta-test the high level of run RUN_ID.
 #[derive(Debug, Parser)]
@@ -60,12 +59,8 @@ fn main() -> ExitCode {
 }
 
 fn run(args: &Args) -> anyhow::Result<()> {
-    let config = Config::load(&args.config)?;
+    let RoleSetup { config, world, names, dims, .. } = RoleSetup::load(&args.config, &args.run)?;
     let _ = rayon::ThreadPoolBuilder::new().num_threads(config.run.threads).build_global();
-    let world = config.world.load(&config.base_dir).with_context(|| format!("config {}", config.path.display()))?;
-    let names = ServiceNames::new(RunId::new(&args.run)?);
-    let spec = world.spec().clone();
-    let dims = config.trajectory_dims(&spec);
     let mut io = LearnerIo::open(&config, &names, dims)?;
     let template = config.skills.model.clone().for_dims(dims.state, dims.action).init(&config.run.device.training());
     let (skills, skill_version) = io.wait_for_skills(template, Duration::from_secs(600))?;

@@ -92,9 +92,9 @@ fn main() -> ExitCode {
 
 fn serve(args: &ServeArgs) -> ExitCode {
     sisl_protocol::shutdown::install();
-    let result = Config::load(&args.config)
+    let result = sisl_config::role::RoleSetup::load(&args.config, &args.run)
         .map_err(anyhow::Error::from)
-        .and_then(|c| sisl_skill_trainer::serve::serve_skills(&c, &args.skills, &args.run, &args.out));
+        .and_then(|r| sisl_skill_trainer::serve::serve_skills(&r, &args.skills, &args.out));
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

@@ -4,23 +4,22 @@ use std::path::Path;
 use std::time::{Duration, Instant};
 
 use anyhow::Context;
-use sisl_config::Config;
+use sisl_config::role::RoleSetup;
 use sisl_nets::weights::load_bytes;
-use sisl_protocol::{BlobKind, BlobSubscriber, Control, RunId, ServiceNames, shutdown};
+use sisl_protocol::{BlobKind, BlobSubscriber, Control, shutdown};
 
 use crate::broadcast::SkillBroadcaster;
 use crate::checkpoint;
 
-/// Publishes the skills of the pre-training run `skills_dir` as version 1 on run `run`, logging
-/// to `run_dir/published.jsonl`, then waits for the learner's stop (or a signal).
-pub fn serve_skills(config: &Config, skills_dir: &Path, run: &str, run_dir: &Path) -> anyhow::Result<()> {
+/// Publishes the skills of the pre-training run `skills_dir` as version 1 on the role's run,
+/// logging to `run_dir/published.jsonl`, then waits for the learner's stop (or a signal).
+pub fn serve_skills(role: &RoleSetup, skills_dir: &Path, run_dir: &Path) -> anyhow::Result<()> {
+    let (config, names, run) = (&role.config, &role.names, role.names.run().as_str());
     let (bytes, state) = checkpoint::load(&skills_dir.join("checkpoints")).map_err(anyhow::Error::msg)?;
-    let world = config.world.load(&config.base_dir).with_context(|| format!("config {}", config.path.display()))?;
-    let (s, a) = (world.spec().obs_dim, world.spec().act_dim);
+    let (s, a) = (role.spec.obs_dim, role.spec.act_dim);
     let device = burn::tensor::Device::flex();
     let template = config.skills.model.clone().for_dims(s, a).init(&device);
     let model = load_bytes(template, &bytes).with_context(|| format!("skills of {}", skills_dir.display()))?;
-    let names = ServiceNames::new(RunId::new(run)?);
     let mut control = BlobSubscriber::new(&names.control(), BlobKind::Control, "postcard/v1")?;
     let mut broadcaster = SkillBroadcaster::new(run, &model, run_dir).map_err(anyhow::Error::msg)?;
     let version = broadcaster.publish(state.step, &model, &bytes).map_err(anyhow::Error::msg)?;
