@@ -17,13 +17,17 @@ pub fn clipped_kl(kl: Tensor<2>, clip: f64) -> Tensor<2> {
 
 /// A coefficient λ = softplus(p) learned toward a target KL with loss `λ · (target − KL)`, whose
 /// gradient is clamped to ≤ 0 so that λ can only grow (SiMPL's `LearnableKLReg` with
-/// `allow_decrease=False`). A scalar, so it carries its own Adam.
+/// `allow_decrease=False`). A scalar, so it carries its own Adam. [`KlCoefficient::entropy`]
+/// makes the two-sided version SAC's temperature α needs.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct KlCoefficient {
     /// The pre-softplus parameter p.
     pub param: f64,
     pub target: f64,
     pub lr: f64,
+    /// False for the KL coefficients (λ only grows); true for an entropy temperature.
+    #[serde(default)]
+    pub two_sided: bool,
     m: f64,
     v: f64,
     t: u64,
@@ -40,7 +44,14 @@ fn sigmoid(x: f64) -> f64 {
 impl KlCoefficient {
     /// λ starts at `init` (> 0).
     pub fn new(init: f64, target: f64, lr: f64) -> Self {
-        KlCoefficient { param: init.exp_m1().ln(), target, lr, m: 0.0, v: 0.0, t: 0 }
+        KlCoefficient { param: init.exp_m1().ln(), target, lr, two_sided: false, m: 0.0, v: 0.0, t: 0 }
+    }
+
+    /// SAC's entropy temperature α toward `target_entropy`, free to grow and shrink: fed the batch's
+    /// mean log π(a|s) as the measured "KL", its loss `α·(−H_target − log π)` is SAC's
+    /// `−α·(log π + H_target)`.
+    pub fn entropy(init: f64, target_entropy: f64, lr: f64) -> Self {
+        KlCoefficient { two_sided: true, ..KlCoefficient::new(init, -target_entropy, lr) }
     }
 
     /// The current λ.
@@ -50,7 +61,8 @@ impl KlCoefficient {
 
     /// One Adam step on `λ · (target − kl)` for the batch's mean KL; returns the new λ.
     pub fn update(&mut self, kl: f64) -> f64 {
-        let grad = (sigmoid(self.param) * (self.target - kl)).min(0.0);
+        let grad = sigmoid(self.param) * (self.target - kl);
+        let grad = if self.two_sided { grad } else { grad.min(0.0) };
         let (b1, b2, eps) = (0.9, 0.999, 1e-8);
         self.t += 1;
         self.m = b1 * self.m + (1.0 - b1) * grad;
@@ -132,6 +144,18 @@ mod tests {
             c.update(0.0);
         }
         assert!(c.value() >= grown);
+    }
+
+    #[test]
+    fn the_entropy_temperature_moves_both_ways() {
+        // Target entropy -2: log π = 3 (entropy -3, too low) raises α; log π = 0 lowers it.
+        let mut a = KlCoefficient::entropy(0.1, -2.0, 1e-2);
+        assert!((a.value() - 0.1).abs() < 1e-12);
+        let up = (0..10).map(|_| a.update(3.0)).last().unwrap();
+        assert!(up > 0.1, "{up}");
+        let mut b = KlCoefficient::entropy(0.1, -2.0, 1e-2);
+        let down = (0..10).map(|_| b.update(0.0)).last().unwrap();
+        assert!(down < 0.1, "{down}");
     }
 
     #[test]

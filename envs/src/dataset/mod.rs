@@ -1,11 +1,13 @@
-//! Offline datasets: the `.npz` format, collecting them from a world's expert under a noise model, and presets.
+//! Offline datasets (the `.npz` format, collecting them from a world's expert under a noise model, presets) and SISL's online buffer of the best trajectories.
 
 pub mod format;
 pub mod generate;
 pub mod npy;
 pub mod npz;
+pub mod online;
 pub mod presets;
 
 pub use format::OfflineDataset;
 pub use generate::{CollectionStats, GenerateOptions, generate};
+pub use online::{OnlineBuffer, OnlineError, OnlineTrajectory};
 pub use presets::{DatasetConfig, DatasetPreset};
