@@ -50,7 +50,8 @@ fn run(args: &Args) -> anyhow::Result<()> {
     let RoleSetup { config, world, spec, names, dims } = RoleSetup::load(&args.config, &args.run)?;
     let _ = rayon::ThreadPoolBuilder::new().num_threads(1).build_global();
     let device = burn::tensor::Device::flex();
-    let mut nets = NetsCache::new(&config, &names, spec.obs_dim, spec.act_dim, &device)?;
+    let train_tasks = world.num_tasks(sisl_envs::TaskSet::Train);
+    let mut nets = NetsCache::new(&config, &names, spec.obs_dim, spec.act_dim, train_tasks, &device)?;
     let mut control = BlobSubscriber::new(&names.control(), BlobKind::Control, "postcard/v1")?;
     let mut publisher = TrajectoryPublisher::new(&names.trajectories(), dims, MAX_ACTORS, args.max_envs)?;
     let run_hash = names.run().hash();
@@ -64,6 +65,7 @@ fn run(args: &Args) -> anyhow::Result<()> {
             match Control::from_bytes(&blob.bytes) {
                 Ok(Control::Stop) => return Ok(()),
                 Ok(Control::Work(order)) => pending = Some(order),
+                Ok(Control::Refresh { .. }) => {}
                 Err(e) => eprintln!("warning: actor {}: dropped a control message: {e}", args.id),
             }
         }
@@ -72,14 +74,22 @@ fn run(args: &Args) -> anyhow::Result<()> {
             if mine.is_empty() {
                 continue;
             }
-            if !nets.ready(order.skill_version, order.policy_version, mine.iter().map(|e| e.slot)) {
+            if !nets.ready(&order, &mine) {
                 pending = Some(order);
                 std::thread::sleep(Duration::from_millis(1));
                 continue;
             }
             let _span = tracing::info_span!("order", iteration = order.iteration, episodes = mine.len()).entered();
             for chunk in mine.chunks(args.max_envs) {
-                let ctx = RolloutContext { world: &world, dims, actor: args.id, run_hash, iteration: order.iteration, device: &device };
+                let ctx = RolloutContext {
+                    world: &world,
+                    dims,
+                    actor: args.id,
+                    run_hash,
+                    iteration: order.iteration,
+                    train_tasks,
+                    device: &device,
+                };
                 run_order(chunk, &nets, &mut publisher, &ctx)?;
             }
             idle_since = Instant::now();

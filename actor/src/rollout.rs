@@ -1,4 +1,4 @@
-//! Runs one work order's episodes in lockstep: per H_s steps one batched π_h pass per policy slot picks the skills, per step one batched π_l pass decodes the actions of every live episode.
+//! Runs one work order's episodes in lockstep: per H_s steps one batched π_h pass per policy slot picks the skills, per step one batched π_l pass decodes the actions of the π_h episodes and one batched π_imp pass acts in the π_imp episodes.
 
 use std::collections::BTreeMap;
 use std::time::Instant;
@@ -9,6 +9,7 @@ use rand::RngExt;
 use rand_distr::StandardNormal;
 use sisl_envs::rng::{SislRng, seeded};
 use sisl_envs::{Env, LoadedWorld, TaskSet};
+use sisl_nets::imp_policy::with_task_one_hot;
 use sisl_protocol::{EpisodeOrder, PolicyKind, TrajectoryDims, TrajectoryHeader, TrajectoryPublisher, TrajectoryWriter};
 
 use crate::NetsCache;
@@ -45,7 +46,46 @@ pub struct RolloutContext<'a> {
     pub actor: u32,
     pub run_hash: u64,
     pub iteration: u32,
+    /// Training tasks: the width of π_imp's task one-hot.
+    pub train_tasks: usize,
     pub device: &'a Device,
+}
+
+fn is_improvement(o: &EpisodeOrder) -> bool {
+    o.policy == PolicyKind::Improvement as u32
+}
+
+/// Actions of the π_imp episodes `members` of `live`, one batched pass: tanh(mean + std·ε), ε from
+/// each episode's own RNG (or ε = 0 when not stochastic). Written into `actions` by row.
+fn improvement_actions(
+    live: &mut [Live],
+    members: &[usize],
+    nets: &NetsCache,
+    ctx: &RolloutContext,
+    actions: &mut [f32],
+) -> anyhow::Result<()> {
+    let _span = tracing::info_span!("pi_imp", episodes = members.len()).entered();
+    let pi = nets.improvement.as_ref().context("no π_imp weights")?;
+    let (s, a) = (ctx.dims.state, ctx.dims.action);
+    let mut states = Vec::with_capacity(members.len() * s);
+    let mut tasks = Vec::with_capacity(members.len());
+    for &i in members {
+        states.extend_from_slice(live[i].env.observation());
+        tasks.push(live[i].order.task as usize);
+    }
+    let n = members.len();
+    let x = with_task_one_hot(&states, s, &tasks, ctx.train_tasks);
+    let dist = pi.forward(tensor(x, n, s + ctx.train_tasks, ctx.device));
+    let mean = to_vec(dist.mean);
+    let std = to_vec(dist.log_std.exp());
+    for (row, &i) in members.iter().enumerate() {
+        let l = &mut live[i];
+        for k in 0..a {
+            let eps: f32 = if l.order.stochastic { l.rng.sample(StandardNormal) } else { 0.0 };
+            actions[i * a + k] = (mean[row * a + k] + std[row * a + k] * eps).tanh();
+        }
+    }
+    Ok(())
 }
 
 /// Picks skills for the live episodes at a skill boundary, one batched π_h pass per slot.
@@ -94,7 +134,6 @@ pub fn run_order(
     ctx: &RolloutContext,
 ) -> anyhow::Result<RolloutStats> {
     let started = Instant::now();
-    let skills = nets.skills.as_ref().context("no skill weights")?;
     let (s, a, h) = (ctx.dims.state, ctx.dims.action, ctx.dims.horizon);
     let spec = ctx.world.spec().clone();
     let mut live = Vec::with_capacity(episodes.len());
@@ -108,21 +147,32 @@ pub fn run_order(
     }
     let mut stats = RolloutStats { episodes: episodes.len(), ..Default::default() };
     while !live.is_empty() {
-        let mut at_boundary: Vec<&mut Live> = live.iter_mut().filter(|l| l.env.elapsed_steps() % h == 0).collect();
+        let mut at_boundary: Vec<&mut Live> =
+            live.iter_mut().filter(|l| !is_improvement(&l.order) && l.env.elapsed_steps() % h == 0).collect();
         if !at_boundary.is_empty() {
             choose_skills(&mut at_boundary, nets, ctx)?;
         }
         let n = live.len();
-        let mut states = Vec::with_capacity(n * s);
-        let mut zs = Vec::with_capacity(n * ctx.dims.z);
-        for l in &live {
-            states.extend_from_slice(l.env.observation());
-            zs.extend_from_slice(&l.z);
+        let (imp, high): (Vec<usize>, Vec<usize>) = (0..n).partition(|&i| is_improvement(&live[i].order));
+        let mut actions = vec![0.0f32; n * a];
+        if !high.is_empty() {
+            let skills = nets.skills.as_ref().context("no skill weights")?;
+            let mut states = Vec::with_capacity(high.len() * s);
+            let mut zs = Vec::with_capacity(high.len() * ctx.dims.z);
+            for &i in &high {
+                states.extend_from_slice(live[i].env.observation());
+                zs.extend_from_slice(&live[i].z);
+            }
+            let _span = tracing::info_span!("pi_l", episodes = high.len()).entered();
+            let m = high.len();
+            let decoded = to_vec(skills.decode(tensor(states, m, s, ctx.device), tensor(zs, m, ctx.dims.z, ctx.device)));
+            for (row, &i) in high.iter().enumerate() {
+                actions[i * a..(i + 1) * a].copy_from_slice(&decoded[row * a..(row + 1) * a]);
+            }
         }
-        let actions = {
-            let _span = tracing::info_span!("pi_l", episodes = n).entered();
-            to_vec(skills.decode(tensor(states, n, s, ctx.device), tensor(zs, n, ctx.dims.z, ctx.device)))
-        };
+        if !imp.is_empty() {
+            improvement_actions(&mut live, &imp, nets, ctx, &mut actions)?;
+        }
         let env_span = tracing::info_span!("env_step", episodes = n).entered();
         let mut finished = Vec::new();
         for (i, l) in live.iter_mut().enumerate() {
@@ -154,8 +204,8 @@ pub fn run_order(
                 iteration: ctx.iteration,
                 task: l.order.task,
                 task_set: l.order.task_set,
-                policy: PolicyKind::High as u32,
-                policy_version: nets.policy_version,
+                policy: if is_improvement(&l.order) { PolicyKind::Improvement as u32 } else { PolicyKind::High as u32 },
+                policy_version: if is_improvement(&l.order) { nets.improvement_version } else { nets.policy_version },
                 skill_version: nets.skill_version,
                 len: len as u32,
                 terminated: terminated as u32,

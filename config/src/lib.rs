@@ -6,6 +6,7 @@ pub mod metrics_csv;
 pub mod overrides;
 pub mod role;
 pub mod run;
+pub mod sisl;
 pub mod skills;
 pub mod trace;
 
@@ -18,6 +19,7 @@ use sisl_envs::{WORLDS, WorldConfig};
 
 pub use high_level::{HighLevelConfig, MetaTestConfig};
 pub use run::{Algo, RunConfig};
+pub use sisl::{Ablation, OnlineStart, SislConfig};
 pub use skills::SkillTrainConfig;
 
 /// A config that cannot be used; the message is one line and names the file.
@@ -52,6 +54,9 @@ struct ConfigFile {
     /// Fine-tuning on the unseen tasks.
     #[serde(default)]
     meta_test: MetaTestConfig,
+    /// SISL's π_imp, online buffers, reward model, relabelling, refresh and ablations.
+    #[serde(default)]
+    sisl: SislConfig,
 }
 
 /// A validated config.
@@ -67,6 +72,7 @@ pub struct Config {
     pub run: RunConfig,
     pub high_level: HighLevelConfig,
     pub meta_test: MetaTestConfig,
+    pub sisl: SislConfig,
     /// The file's text, recorded in run directories.
     pub text: String,
 }
@@ -128,7 +134,8 @@ impl Config {
             other => return Err(ConfigError(format!("config {shown}: unknown world '{other}' (known: {})", WORLDS.join(", ")))),
         };
         file.dataset.validate().map_err(|e| ConfigError(format!("config {shown}: {e}")))?;
-        let checks = [file.skills.validate(), file.run.validate(), file.high_level.validate(), file.meta_test.validate()];
+        let checks =
+            [file.skills.validate(), file.run.validate(), file.high_level.validate(), file.meta_test.validate(), file.sisl.validate()];
         if let Some(Err(e)) = checks.into_iter().find(Result::is_err) {
             return Err(ConfigError(format!("config {shown}: {e}")));
         }
@@ -141,6 +148,7 @@ impl Config {
             run: file.run,
             high_level: file.high_level,
             meta_test: file.meta_test,
+            sisl: file.sisl,
             text,
         })
     }

@@ -2,11 +2,19 @@
 
 /// Applies every `dotted.key=value` to the TOML `text` and returns the resolved text. A value
 /// that parses as TOML (number, bool, array, quoted string) is taken as such, anything else as a
-/// bare string.
+/// bare string. `ablation=a,b` is short for `sisl.ablations=["a","b"]` (the paper's ablations).
 pub fn apply(text: &str, overrides: &[String]) -> Result<String, String> {
     let mut root: toml::Table = toml::from_str(text).map_err(|e| e.message().trim().replace('\n', " "))?;
     for o in overrides {
         let (key, raw) = o.split_once('=').ok_or_else(|| format!("--set {o}: expected key=value"))?;
+        if key.trim() == "ablation" {
+            let list: Vec<toml::Value> =
+                raw.split(',').map(str::trim).filter(|a| !a.is_empty()).map(|a| toml::Value::String(a.into())).collect();
+            let sisl = root.entry("sisl").or_insert_with(|| toml::Value::Table(toml::Table::new()));
+            let sisl = sisl.as_table_mut().ok_or_else(|| format!("--set {o}: `sisl` is not a section"))?;
+            sisl.insert("ablations".into(), toml::Value::Array(list));
+            continue;
+        }
         let path: Vec<&str> = key.trim().split('.').collect();
         if path.iter().any(|p| p.is_empty()) {
             return Err(format!("--set {o}: empty key segment"));
@@ -41,5 +49,13 @@ mod tests {
         assert_eq!(t["run"]["algo"].as_str(), Some("simpl"));
         assert!(apply("a = 1\n", &["a.b=2".into()]).unwrap_err().contains("not a section"));
         assert!(apply("a = 1\n", &["nonsense".into()]).unwrap_err().contains("key=value"));
+    }
+
+    #[test]
+    fn ablation_is_short_for_the_sisl_list() {
+        let out = apply("world = \"maze2d\"\n", &["ablation=no_rnd, no_reinit".into()]).unwrap();
+        let t: toml::Table = toml::from_str(&out).unwrap();
+        let list: Vec<&str> = t["sisl"]["ablations"].as_array().unwrap().iter().map(|v| v.as_str().unwrap()).collect();
+        assert_eq!(list, vec!["no_rnd", "no_reinit"]);
     }
 }

@@ -9,19 +9,23 @@ use sisl_nets::DeviceKind;
 pub enum Algo {
     /// Skills frozen after pre-training, meta-trained π_h with a Set Transformer task encoder.
     Simpl,
+    /// SiMPL plus the skill-improvement policy π_imp, the online buffers and periodic skill refresh.
+    Sisl,
 }
 
 impl Algo {
     pub fn name(self) -> &'static str {
         match self {
             Algo::Simpl => "simpl",
+            Algo::Sisl => "sisl",
         }
     }
 
     pub fn parse(s: &str) -> Result<Self, String> {
         match s {
             "simpl" => Ok(Algo::Simpl),
-            other => Err(format!("unknown algorithm '{other}' (known: simpl)")),
+            "sisl" => Ok(Algo::Sisl),
+            other => Err(format!("unknown algorithm '{other}' (known: simpl, sisl)")),
         }
     }
 }

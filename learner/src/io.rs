@@ -4,12 +4,12 @@ use std::collections::BTreeSet;
 use std::time::{Duration, Instant};
 
 use anyhow::bail;
-use sisl_config::Config;
+use sisl_config::{Algo, Config};
 use sisl_nets::SkillModel;
 use sisl_nets::weights::load_bytes;
 use sisl_protocol::{
-    BlobKind, BlobPublisher, BlobSubscriber, Control, MAX_ACTORS, ReceivedTrajectory, ServiceNames, TrajectoryDims, TrajectorySubscriber,
-    WorkOrder, shutdown,
+    BlobKind, BlobPublisher, BlobSubscriber, Control, MAX_ACTORS, PolicyKind, ReceivedTrajectory, ServiceNames, TrajectoryDims,
+    TrajectorySubscriber, WorkOrder, shutdown,
 };
 
 /// Stopped by SIGINT/SIGTERM while waiting.
@@ -20,6 +20,9 @@ pub struct Interrupted;
 /// Ports of the learner.
 pub struct LearnerIo {
     pub policy: BlobPublisher,
+    /// π_imp's and R̂'s weights (SISL runs).
+    improvement: Option<BlobPublisher>,
+    reward_model: Option<BlobPublisher>,
     control: BlobPublisher,
     trajectories: TrajectorySubscriber,
     skills: BlobSubscriber,
@@ -38,9 +41,23 @@ pub struct Collected {
 }
 
 impl LearnerIo {
-    pub fn open(config: &Config, names: &ServiceNames, dims: TrajectoryDims) -> anyhow::Result<Self> {
+    /// `train_tasks` sizes π_imp's task one-hot (SISL runs).
+    pub fn open(config: &Config, names: &ServiceNames, dims: TrajectoryDims, train_tasks: usize) -> anyhow::Result<Self> {
         let skill_layout = config.skills.model.clone().for_dims(dims.state, dims.action).layout();
+        let (improvement, reward_model) = if config.run.algo == Algo::Sisl {
+            let s = &config.sisl;
+            let layout = s.imp.net.policy_layout(dims.state, train_tasks, dims.action);
+            let reward_layout = s.reward_model.layout(dims.state, dims.action, train_tasks);
+            (
+                Some(BlobPublisher::new(&names.improvement(), BlobKind::Improvement, &layout)?),
+                Some(BlobPublisher::new(&names.reward_model(), BlobKind::RewardModel, &reward_layout)?),
+            )
+        } else {
+            (None, None)
+        };
         Ok(LearnerIo {
+            improvement,
+            reward_model,
             policy: BlobPublisher::new(&names.policy(), BlobKind::Policy, &config.high_level.net.policy_layout(dims.state, dims.z))?,
             control: BlobPublisher::new(&names.control(), BlobKind::Control, "postcard/v1")?,
             trajectories: TrajectorySubscriber::new(&names.trajectories(), dims, MAX_ACTORS, names.run().hash())?,
@@ -91,6 +108,24 @@ impl LearnerIo {
         Ok(self.policy_version)
     }
 
+    /// Publishes π_imp's weights; returns the new version.
+    pub fn publish_improvement(&mut self, step: u64, bytes: &[u8]) -> anyhow::Result<u64> {
+        let p = self.improvement.as_mut().ok_or_else(|| anyhow::anyhow!("this run has no π_imp service"))?;
+        Ok(p.publish(step, bytes)?)
+    }
+
+    /// Publishes R̂'s weights for the skill-trainer.
+    pub fn publish_reward_model(&mut self, step: u64, bytes: &[u8]) -> anyhow::Result<u64> {
+        let p = self.reward_model.as_mut().ok_or_else(|| anyhow::anyhow!("this run has no reward-model service"))?;
+        Ok(p.publish(step, bytes)?)
+    }
+
+    /// Asks the skill-trainer to publish its refined skills (SISL, every K_iter iterations).
+    pub fn request_refresh(&mut self, iteration: u32) -> anyhow::Result<()> {
+        self.control.publish(iteration as u64, &Control::Refresh { iteration }.to_bytes())?;
+        Ok(())
+    }
+
     /// Sends `order` and calls `on_episode` once for each of its episodes as they arrive.
     pub fn run_order(
         &mut self,
@@ -115,7 +150,9 @@ impl LearnerIo {
                     }
                     let _span = tracing::info_span!("receive", steps = t.len()).entered();
                     got.env_steps += t.len();
-                    lag_sum += self.policy_version.saturating_sub(t.header().policy_version) as f64;
+                    if t.header().policy == PolicyKind::High as u32 {
+                        lag_sum += self.policy_version.saturating_sub(t.header().policy_version) as f64;
+                    }
                     on_episode(&t);
                 }
                 None => {
@@ -144,6 +181,9 @@ impl LearnerIo {
     fn refresh(&self) -> anyhow::Result<()> {
         self.policy.refresh()?;
         self.control.refresh()?;
+        for p in [&self.improvement, &self.reward_model].into_iter().flatten() {
+            p.refresh()?;
+        }
         Ok(())
     }
 

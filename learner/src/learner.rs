@@ -1,4 +1,4 @@
-//! The learner's state (networks, optimizers, per-task buffers) and meta-training (SiMPL): per iteration and task one prior-e and one posterior-e episode, then the paper's number of KL-regularised SAC updates with the task encoder trained through the critic.
+//! The learner's state (networks, optimizers, per-task buffers) and meta-training: per iteration and π_h task one prior-e and one posterior-e episode (SiMPL), per π_imp task one π_imp episode (SISL's fairness rule), then the paper's number of KL-regularised SAC updates with the task encoder trained through the critic, and π_imp's.
 
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -9,21 +9,32 @@ use burn::tensor::{Device, Distribution, Tensor, TensorData};
 use rand::RngExt;
 use rand::seq::SliceRandom;
 use rand_distr::StandardNormal;
-use sisl_config::Config;
 use sisl_config::metrics_csv::MetricsCsv;
+use sisl_config::{Ablation, Algo, Config};
+use sisl_envs::dataset::OnlineTrajectory;
 use sisl_envs::rng::{SislRng, seeded};
 use sisl_nets::{DiagGaussian, KlCoefficient, SkillModel, TaskEncoder, TwinQ};
-use sisl_protocol::{EpisodeOrder, TrajectoryDims, WorkOrder};
+use sisl_protocol::{EpisodeOrder, PolicyKind, TrajectoryDims, WorkOrder};
 
 use crate::buffer::{HlBuffer, HlLayout};
 use crate::checkpoint::{self, LearnerState, LearnerWeights};
-use crate::io::{Collected, LearnerIo};
-use crate::report::{UpdateMetrics, report_progress};
+use crate::improvement::Improvement;
+use crate::io::{Collected, Interrupted, LearnerIo};
+use crate::report::{UpdateMetrics, improvement_cells, report_progress};
 use crate::sac::{HighLevelSac, SacBatch, SacMetrics, SacSettings};
-use crate::transitions::high_level_rows;
+use crate::transitions::{high_level_rows, low_level_rows, online_trajectory};
 
-/// A collected episode: its id, outcome and high-level rows.
-pub type Arrived = (u64, EpisodeResult, Vec<f32>);
+/// A collected episode.
+pub struct Arrived {
+    pub episode: u64,
+    pub result: EpisodeResult,
+    /// [`PolicyKind`] as a number.
+    pub policy: u32,
+    /// High-level rows `[s, z, Σr, done, s']` (π_h episodes).
+    pub rows: Vec<f32>,
+    /// SISL runs: the low-level rows `[s, a, r, done, s']` and the trajectory `B_on` is offered.
+    pub low: Option<(Vec<f32>, OnlineTrajectory)>,
+}
 
 /// One episode's outcome, for `returns.csv`.
 #[derive(Debug, Clone, Copy)]
@@ -31,6 +42,8 @@ pub struct EpisodeResult {
     pub task: u32,
     pub ret: f32,
     pub success: bool,
+    /// [`PolicyKind`] as a number.
+    pub policy: u32,
 }
 
 /// Everything the learner holds.
@@ -57,6 +70,8 @@ pub struct Learner {
     pub metrics: MetricsCsv,
     pub returns: std::fs::File,
     pub started: Instant,
+    /// SISL's π_imp, `B_imp`, `B_on` and R̂ (None for SiMPL).
+    pub improvement: Option<Improvement>,
 }
 
 fn scalar(t: Tensor<1>) -> f64 {
@@ -83,17 +98,14 @@ impl Learner {
         let hl = &config.high_level;
         let layout = HlLayout { state: dims.state, z: dims.z };
         let e = hl.net.e_dim;
-        let policy = hl.net.init_policy(dims.state, dims.z, &device);
-        let critic = TwinQ::new(dims.state + e + dims.z, &hl.net.hidden, &device);
-        let target = TwinQ::new(dims.state + e + dims.z, &hl.net.hidden, &device);
-        let settings = SacSettings { gamma: hl.gamma, tau: hl.tau, lr: hl.lr, kl_clip: hl.kl_clip };
-        let alpha = KlCoefficient::new(hl.policy_kl_init, hl.policy_target_kl, hl.coefficient_lr);
         let tasks = train_tasks;
+        let improvement = (config.run.algo == Algo::Sisl).then(|| Improvement::new(&config, dims, tasks, &device));
         Learner {
+            improvement,
             layout,
             skills: skills.no_grad(),
             skill_version,
-            sac: HighLevelSac::new(policy, critic, target, alpha, settings),
+            sac: fresh_sac(&config, dims, &device),
             encoder: hl.encoder.init(layout.width(), e, &device),
             encoder_optim: AdamConfig::new().init(),
             beta: KlCoefficient::new(hl.encoder_kl_init, hl.encoder_target_kl, hl.coefficient_lr),
@@ -137,7 +149,13 @@ impl Learner {
             latent,
             stochastic,
             slot,
+            policy: PolicyKind::High as u32,
         }
+    }
+
+    /// A π_imp episode on training task `task`.
+    fn improvement_order(&mut self, task: usize) -> EpisodeOrder {
+        EpisodeOrder { policy: PolicyKind::Improvement as u32, ..self.order(0, task, Vec::new(), true, 0) }
     }
 
     /// e ~ q_e(· | c) with c the task's newest `context_size` encoder transitions.
@@ -153,6 +171,14 @@ impl Learner {
         let mean = q.mean.into_data().try_into_vec::<f32>().unwrap_or_default();
         let std = q.log_std.exp().into_data().try_into_vec::<f32>().unwrap_or_default();
         mean.iter().zip(&std).zip(&eps).map(|((m, s), e)| m + s * e).collect()
+    }
+
+    /// Publishes π_imp (SISL); returns its version (0 without π_imp).
+    fn publish_improvement(&mut self) -> anyhow::Result<u64> {
+        let Some(imp) = &self.improvement else { return Ok(0) };
+        let _span = tracing::info_span!("publish_improvement").entered();
+        let bytes = sisl_nets::weights::to_bytes(&imp.sac.policy);
+        self.io.publish_improvement(self.updates, &bytes)
     }
 
     fn publish_policy(&mut self) -> anyhow::Result<u64> {
@@ -172,6 +198,11 @@ impl Learner {
             k => k.min(n_train),
         };
         tasks.truncate(per_iter);
+        // SISL's fairness rule: half of the sampled tasks run π_h, the other half π_imp.
+        let imp_tasks: Vec<usize> = match &self.improvement {
+            Some(_) if !self.config.sisl.has(Ablation::NoImp) => tasks.split_off(tasks.len() / 2),
+            _ => Vec::new(),
+        };
         tasks.sort_unstable();
         let mut episodes = Vec::new();
         let mut prior_ids = std::collections::BTreeSet::new();
@@ -183,40 +214,104 @@ impl Learner {
             let latent = if self.enc[task].is_empty() { self.prior_latent() } else { self.posterior_latent(task) };
             episodes.push(self.order(0, task, latent, true, 0));
         }
+        for &task in &imp_tasks {
+            let o = self.improvement_order(task);
+            episodes.push(o);
+        }
         let version = self.publish_policy()?;
-        let order =
-            WorkOrder { iteration: self.iteration as u32 + 1, policy_version: version, skill_version: self.skill_version, episodes };
+        let improvement_version = self.publish_improvement()?;
+        let order = WorkOrder {
+            iteration: self.iteration as u32 + 1,
+            policy_version: version,
+            skill_version: self.skill_version,
+            improvement_version,
+            episodes,
+        };
         let layout = self.layout;
         let (collected, arrived) = self.collect_in_order(order)?;
         let mut results = Vec::new();
+        let mut imp_results = Vec::new();
+        // (π_imp results are logged beside π_h's: `log` tells them apart by policy.)
         let mut new_rows = 0usize;
-        for (episode, result, rows) in arrived {
-            let task = result.task as usize;
-            for r in rows.chunks(layout.width()) {
+        let mut new_imp_rows = 0usize;
+        for a in arrived {
+            let task = a.result.task as usize;
+            let is_imp = a.policy == PolicyKind::Improvement as u32;
+            if let (Some(imp), Some((low, traj))) = (self.improvement.as_mut(), a.low) {
+                if is_imp {
+                    new_imp_rows += imp.store_improvement_rows(task, &low);
+                }
+                imp.offer_online(task, traj)?;
+            }
+            if is_imp {
+                imp_results.push(a.result);
+                continue;
+            }
+            for r in a.rows.chunks(layout.width()) {
                 self.rl[task].push(r);
-                if prior_ids.contains(&episode) {
+                if prior_ids.contains(&a.episode) {
                     self.enc[task].push(r);
                 }
                 new_rows += 1;
             }
-            results.push(result);
+            results.push(a.result);
         }
         let hl = &self.config.high_level;
         let tasks_per_update = hl.prior_tasks + hl.posterior_tasks;
-        let n_updates = (hl.reuse_rate * new_rows / (tasks_per_update * hl.batch_size)).max(1);
+        let n_updates = if new_rows == 0 { 0 } else { (hl.reuse_rate * new_rows / (tasks_per_update * hl.batch_size)).max(1) };
         let update_started = Instant::now();
         let mut m = UpdateMetrics::default();
         for _ in 0..n_updates {
+            // Ctrl-C is answered within one update, not after the iteration's (tens of seconds).
+            if sisl_protocol::shutdown::requested() {
+                return Err(Interrupted.into());
+            }
             let _span = tracing::info_span!("update").entered();
             m.add(self.update());
         }
         m.finish(n_updates);
+        if let Some(imp) = self.improvement.as_mut() {
+            m.improvement = Some(imp.update(new_imp_rows, &mut self.rng));
+            let bytes = sisl_nets::weights::to_bytes(&imp.reward);
+            self.io.publish_reward_model(self.updates, &bytes)?;
+        }
         let update_s = update_started.elapsed().as_secs_f64();
         self.iteration += 1;
         let of = self.config.run.iterations;
+        results.extend(imp_results);
         self.log("train", self.iteration, &results, &m, n_updates, collected.env_steps, collected.seconds, update_s, collected.policy_lag)?;
         if self.iteration.is_multiple_of(self.config.run.checkpoint_every) || self.iteration == of {
             self.checkpoint()?;
+        }
+        if self.improvement.is_some() && self.iteration.is_multiple_of(self.config.sisl.k_iter) && self.iteration < of {
+            self.refresh_skills()?;
+        }
+        Ok(())
+    }
+
+    /// SISL's periodic refresh: the skill-trainer's refined skills become the acting skills and
+    /// the KL prior; π_h, Q_h, λ and the π_h buffers start over (unless `no_reinit`). Actors pick
+    /// the new version up at the next work order, never mid-episode.
+    fn refresh_skills(&mut self) -> anyhow::Result<()> {
+        let _span = tracing::info_span!("skill_refresh").entered();
+        self.io.request_refresh(self.iteration as u32)?;
+        let (skills, version) = self.io.wait_for_skills(self.skills.clone(), self.timeout())?;
+        self.skills = skills.no_grad();
+        self.skill_version = version;
+        if !self.config.sisl.has(Ablation::NoReinit) {
+            self.sac = fresh_sac(&self.config, self.dims, &self.device);
+            let hl = &self.config.high_level;
+            self.rl = (0..self.rl.len()).map(|_| HlBuffer::new(self.layout, hl.buffer_size)).collect();
+        }
+        eprintln!("learner: skills v{version} after iteration {}", self.iteration);
+        Ok(())
+    }
+
+    /// Writes the episode ids of the learner's `B_on` copies (SISL), to compare with the skill-trainer's.
+    pub fn write_online_digest(&self) -> anyhow::Result<()> {
+        if let Some(imp) = &self.improvement {
+            let ids: Vec<Vec<u64>> = imp.online.iter().map(sisl_envs::dataset::OnlineBuffer::episode_ids).collect();
+            std::fs::write(self.run_dir.join("online-learner.json"), serde_json::to_vec(&ids)?)?;
         }
         Ok(())
     }
@@ -226,14 +321,26 @@ impl Learner {
     /// not depend on how many actors there are or how fast each is.
     pub fn collect_in_order(&mut self, order: WorkOrder) -> anyhow::Result<(Collected, Vec<Arrived>)> {
         let (layout, horizon, action) = (self.layout, self.dims.horizon, self.dims.action);
+        let low_level = self.improvement.is_some();
         let mut arrived = std::collections::BTreeMap::new();
         let collected = self.io.run_order(order, self.timeout(), |t| {
             let h = t.header();
             let mut rows = Vec::new();
-            high_level_rows(t, layout, horizon, action, &mut rows);
-            arrived.insert(h.episode, (EpisodeResult { task: h.task, ret: h.ret, success: h.terminated == 1 }, rows));
+            let high = h.policy == PolicyKind::High as u32;
+            if high {
+                high_level_rows(t, layout, horizon, action, &mut rows);
+            }
+            let low = low_level.then(|| {
+                let mut low = Vec::new();
+                if !high {
+                    low_level_rows(t, layout.state, action, &mut low);
+                }
+                (low, online_trajectory(t, layout.state, action))
+            });
+            let result = EpisodeResult { task: h.task, ret: h.ret, success: h.terminated == 1, policy: h.policy };
+            arrived.insert(h.episode, Arrived { episode: h.episode, result, policy: h.policy, rows, low });
         })?;
-        Ok((collected, arrived.into_iter().map(|(id, (r, rows))| (id, r, rows)).collect()))
+        Ok((collected, arrived.into_values().collect()))
     }
 
     /// Writes the metrics row, the per-episode returns and the progress line.
@@ -251,16 +358,18 @@ impl Learner {
         lag: f64,
     ) -> anyhow::Result<()> {
         use std::io::Write;
-        let n = results.len().max(1) as f64;
-        let ret = results.iter().map(|r| r.ret as f64).sum::<f64>() / n;
-        let success = results.iter().filter(|r| r.success).count() as f64 / n;
+        let imp = PolicyKind::Improvement as u32;
+        let (imp_results, high): (Vec<EpisodeResult>, Vec<EpisodeResult>) = results.iter().partition(|r| r.policy == imp);
+        let n = high.len().max(1) as f64;
+        let ret = high.iter().map(|r| r.ret as f64).sum::<f64>() / n;
+        let success = high.iter().filter(|r| r.success).count() as f64 / n;
         let steps_per_s = env_steps as f64 / collect_s.max(1e-9);
         let updates_per_s = updates as f64 / update_s.max(1e-9);
         self.metrics.labeled_row(
             phase,
             &[
                 iteration as f64,
-                results.len() as f64,
+                high.len() as f64,
                 ret,
                 success,
                 m.sac.critic_loss,
@@ -277,10 +386,14 @@ impl Learner {
                 lag,
                 self.io.rejected() as f64,
                 self.started.elapsed().as_secs_f64(),
-            ],
+            ]
+            .into_iter()
+            .chain(improvement_cells(m.improvement.as_ref(), mean_return(&imp_results), self.skill_version))
+            .collect::<Vec<f64>>(),
         )?;
         for r in results {
-            writeln!(self.returns, "{phase},{iteration},{},{},{}", r.task, r.ret, r.success as u8)?;
+            let policy = if r.policy == imp { "imp" } else { "high" };
+            writeln!(self.returns, "{phase},{iteration},{},{},{},{policy}", r.task, r.ret, r.success as u8)?;
         }
         let of = if phase == "train" { self.config.run.iterations } else { self.config.meta_test.iterations };
         report_progress(phase, iteration, of, ret, success, steps_per_s, updates_per_s);
@@ -382,6 +495,23 @@ impl Learner {
         self.updates = state.updates;
         Ok(())
     }
+}
+
+/// π_h, Q_h, Q̄_h and λ freshly initialised.
+fn fresh_sac(config: &Config, dims: TrajectoryDims, device: &Device) -> HighLevelSac {
+    let hl = &config.high_level;
+    let input = dims.state + hl.net.e_dim + dims.z;
+    let policy = hl.net.init_policy(dims.state, dims.z, device);
+    let critic = TwinQ::new(input, &hl.net.hidden, device);
+    let target = TwinQ::new(input, &hl.net.hidden, device);
+    let settings = SacSettings { gamma: hl.gamma, tau: hl.tau, lr: hl.lr, kl_clip: hl.kl_clip };
+    let alpha = KlCoefficient::new(hl.policy_kl_init, hl.policy_target_kl, hl.coefficient_lr);
+    HighLevelSac::new(policy, critic, target, alpha, settings)
+}
+
+/// Mean return of `results`, NaN when there are none.
+fn mean_return(results: &[EpisodeResult]) -> f64 {
+    if results.is_empty() { f64::NAN } else { results.iter().map(|r| r.ret as f64).sum::<f64>() / results.len() as f64 }
 }
 
 /// e per row: each task's posterior sampled independently for each of its `batch` rows.

@@ -1,7 +1,9 @@
-//! The learner role: per-task high-level buffers, KL-regularised SAC with the Set Transformer task encoder (SiMPL), meta-test fine-tuning, checkpoints; the clock of the run.
+//! The learner role: per-task high-level buffers, KL-regularised SAC with the Set Transformer task encoder (SiMPL), SISL's π_imp with RND, meta-test fine-tuning, checkpoints; the clock of the run.
 
 pub mod buffer;
 pub mod checkpoint;
+pub mod imp_sac;
+pub mod improvement;
 pub mod io;
 pub mod learner;
 pub mod meta_test;

@@ -61,15 +61,15 @@ fn main() -> ExitCode {
 fn run(args: &Args) -> anyhow::Result<()> {
     let RoleSetup { config, world, names, dims, .. } = RoleSetup::load(&args.config, &args.run)?;
     let _ = rayon::ThreadPoolBuilder::new().num_threads(config.run.threads).build_global();
-    let mut io = LearnerIo::open(&config, &names, dims)?;
+    let train_tasks = world.num_tasks(TaskSet::Train);
+    let mut io = LearnerIo::open(&config, &names, dims, train_tasks)?;
     let template = config.skills.model.clone().for_dims(dims.state, dims.action).init(&config.run.device.training());
     let (skills, skill_version) = io.wait_for_skills(template, Duration::from_secs(600))?;
     let (metrics_name, returns_name) =
         if args.meta_test_only { ("metrics-meta-test.csv", "returns-meta-test.csv") } else { ("metrics.csv", "returns.csv") };
     let metrics = MetricsCsv::create(&args.out.join(metrics_name), COLUMNS)?;
     let mut returns = std::fs::File::create(args.out.join(returns_name))?;
-    std::io::Write::write_all(&mut returns, b"phase,iteration,task,return,success\n")?;
-    let train_tasks = world.num_tasks(TaskSet::Train);
+    std::io::Write::write_all(&mut returns, b"phase,iteration,task,return,success,policy\n")?;
     let mut learner = Learner::new(config, dims, train_tasks, skills, skill_version, io, args.actors, args.out.clone(), metrics, returns);
     learner.io.wait_for_actors(args.actors, Duration::from_secs(600))?;
     let result = drive(&mut learner, args.meta_test_only, world.num_tasks(TaskSet::Test));
@@ -93,6 +93,7 @@ fn drive(learner: &mut Learner, meta_test_only: bool, test_tasks: usize) -> anyh
         while learner.iteration < learner.config.run.iterations {
             learner.train_iteration()?;
         }
+        learner.write_online_digest()?;
     }
     let final_return = meta_test(learner, test_tasks)?;
     let summary = serde_json::json!({

@@ -28,12 +28,12 @@ pub fn meta_test(l: &mut Learner, test_tasks: usize) -> anyhow::Result<f64> {
         }
     }
     let version = l.io.publish_policy(l.updates, 0, &sisl_nets::weights::to_bytes(&l.sac.policy))?;
-    let order = WorkOrder { iteration: 0, policy_version: version, skill_version: l.skill_version, episodes };
+    let order = WorkOrder { iteration: 0, policy_version: version, skill_version: l.skill_version, improvement_version: 0, episodes };
     let (collected, arrived) = l.collect_in_order(order)?;
     let mut results = Vec::new();
-    for (_, result, rows) in arrived {
-        contexts[result.task as usize].extend(rows);
-        results.push(result);
+    for a in arrived {
+        contexts[a.result.task as usize].extend(a.rows);
+        results.push(a.result);
     }
     l.log("context", 0, &results, &UpdateMetrics::default(), 0, collected.env_steps, collected.seconds, 1.0, collected.policy_lag)?;
 
@@ -67,17 +67,18 @@ pub fn meta_test(l: &mut Learner, test_tasks: usize) -> anyhow::Result<f64> {
             version = l.io.publish_policy(l.updates, 1 + task as u32, &sisl_nets::weights::to_bytes(&sac.policy))?;
         }
         let episodes = (0..n_tasks).map(|task| l.order(1, task, latents[task].clone(), true, 1 + task as u32)).collect();
-        let order = WorkOrder { iteration: it as u32, policy_version: version, skill_version: l.skill_version, episodes };
+        let order =
+            WorkOrder { iteration: it as u32, policy_version: version, skill_version: l.skill_version, improvement_version: 0, episodes };
         let (collected, arrived) = l.collect_in_order(order)?;
         let mut results = Vec::new();
         let mut new_rows = vec![0usize; n_tasks];
-        for (_, result, rows) in arrived {
-            let task = result.task as usize;
-            for r in rows.chunks(w) {
+        for a in arrived {
+            let task = a.result.task as usize;
+            for r in a.rows.chunks(w) {
                 buffers[task].push(r);
                 new_rows[task] += 1;
             }
-            results.push(result);
+            results.push(a.result);
         }
         let started = Instant::now();
         let _fine_tune = tracing::info_span!("fine_tune").entered();
@@ -88,6 +89,9 @@ pub fn meta_test(l: &mut Learner, test_tasks: usize) -> anyhow::Result<f64> {
             let e_rows: Vec<f32> = latents[task].iter().copied().cycle().take(mt.batch_size * e_dim).collect();
             let e = Tensor::<2>::from_data(TensorData::new(e_rows, [mt.batch_size, e_dim]), &l.device);
             for _ in 0..k {
+                if sisl_protocol::shutdown::requested() {
+                    return Err(crate::io::Interrupted.into());
+                }
                 let mut rows = Vec::new();
                 buffers[task].sample_into(mt.batch_size, &mut l.rng, &mut rows);
                 let b = SacBatch::from_rows(rows, layout.state, layout.z, &l.device);

@@ -1,5 +1,6 @@
 //! What the learner reports: the columns of `metrics.csv`, the `@progress` line `sisl run` shows, and the averages of an iteration's updates.
 
+use crate::improvement::ImprovementMetrics;
 use crate::sac::SacMetrics;
 
 /// Columns of `metrics.csv`: one row per iteration and phase.
@@ -23,7 +24,44 @@ pub const COLUMNS: &[&str] = &[
     "policy_lag",
     "rejected",
     "wall_s",
+    // SISL (NaN in other runs): π_imp's return and updates, its SAC, RND and R̂, the online buffers.
+    "return_imp",
+    "imp_updates",
+    "imp_critic_loss",
+    "imp_alpha",
+    "imp_log_pi",
+    "imp_bc_nll",
+    "rnd_loss",
+    "intrinsic_reward",
+    "reward_mse",
+    "online_return",
+    "online_size",
+    "skill_version",
 ];
+
+/// The SISL columns' values of an iteration (NaN where a run has no π_imp).
+pub fn improvement_cells(m: Option<&ImprovementMetrics>, imp_return: f64, skill_version: u64) -> [f64; 12] {
+    let Some(m) = m else {
+        let mut nan = [f64::NAN; 12];
+        nan[11] = skill_version as f64;
+        return nan;
+    };
+    let i = &m.imp;
+    [
+        imp_return,
+        m.imp_updates as f64,
+        i.critic_loss,
+        i.alpha,
+        i.log_pi,
+        i.bc_nll,
+        i.rnd_loss,
+        i.intrinsic,
+        m.reward_mse,
+        m.online_return,
+        m.online_size,
+        skill_version as f64,
+    ]
+}
 
 /// Progress as one machine-readable line on stdout; `sisl run` turns it into its progress bar.
 pub fn report_progress(phase: &str, iteration: usize, of: usize, ret: f64, success: f64, steps_per_s: f64, updates_per_s: f64) {
@@ -37,6 +75,8 @@ pub fn report_progress(phase: &str, iteration: usize, of: usize, ret: f64, succe
 pub struct UpdateMetrics {
     pub sac: SacMetrics,
     pub encoder_kl: f64,
+    /// SISL's π_imp / R̂ / B_on numbers of the iteration.
+    pub improvement: Option<ImprovementMetrics>,
 }
 
 impl UpdateMetrics {

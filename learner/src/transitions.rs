@@ -1,5 +1,6 @@
-//! Cuts a received episode into high-level transitions: one per skill, the reward summed over its H_s steps, done only on a true terminal.
+//! Cuts a received episode into high-level transitions (one per skill, the reward summed over its H_s steps, done only on a true terminal), low-level transitions for π_imp, and the trajectory `B_on` keeps.
 
+use sisl_envs::dataset::OnlineTrajectory;
 use sisl_protocol::ReceivedTrajectory;
 
 use crate::buffer::HlLayout;
@@ -20,4 +21,22 @@ pub fn high_level_rows(traj: &ReceivedTrajectory, layout: HlLayout, horizon: usi
         out.extend_from_slice(traj.state(t1));
     }
     skills
+}
+
+/// The rows `[s, a, r, done, s']` of every step of `traj` (π_imp's buffer `B_imp^i`), appended to
+/// `out`; returns how many.
+pub fn low_level_rows(traj: &ReceivedTrajectory, state: usize, action: usize, out: &mut Vec<f32>) -> usize {
+    let len = traj.len();
+    for t in 0..len {
+        out.extend_from_slice(&traj.row(t)[..state + action + 2]);
+        out.extend_from_slice(traj.state(t + 1));
+    }
+    len
+}
+
+/// `traj` as `B_on` keeps it: states, actions and rewards of its steps, cut after the last
+/// rewarded step.
+pub fn online_trajectory(traj: &ReceivedTrajectory, state: usize, action: usize) -> OnlineTrajectory {
+    let h = traj.header();
+    OnlineTrajectory::from_rows(h.episode, h.ret as f64, state, action, (0..traj.len()).map(|t| traj.row(t)))
 }

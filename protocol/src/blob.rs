@@ -18,6 +18,10 @@ pub enum BlobKind {
     Policy = 2,
     /// A control message of the learner (postcard bytes of [`crate::Control`]).
     Control = 3,
+    /// SISL's skill-improvement policy π_imp (burn record bytes), published by the learner.
+    Improvement = 4,
+    /// SISL's reward model R̂ (burn record bytes), learner → skill-trainer.
+    RewardModel = 5,
 }
 
 impl BlobKind {
@@ -27,6 +31,7 @@ impl BlobKind {
             BlobKind::Skills => 4,
             BlobKind::Policy => 64,
             BlobKind::Control => 16,
+            BlobKind::Improvement | BlobKind::RewardModel => 4,
         }
     }
 }
@@ -67,6 +72,8 @@ fn kind_name(kind: BlobKind) -> &'static str {
         BlobKind::Skills => "skills",
         BlobKind::Policy => "policy",
         BlobKind::Control => "control",
+        BlobKind::Improvement => "improvement",
+        BlobKind::RewardModel => "reward_model",
     }
 }
 

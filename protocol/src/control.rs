@@ -20,6 +20,8 @@ pub struct EpisodeOrder {
     pub stochastic: bool,
     /// Which policy slot acts (0: the meta-trained π_h; 1 + i: the one fine-tuned on test task i).
     pub slot: u32,
+    /// Which policy acts: [`crate::PolicyKind`] as a number (π_imp ignores `latent` and `slot`).
+    pub policy: u32,
 }
 
 /// One batch of work: the episodes of an iteration (or a part of meta-test) and the weight
@@ -31,6 +33,8 @@ pub struct WorkOrder {
     pub policy_version: u64,
     /// ... and skills of at least this version.
     pub skill_version: u64,
+    /// ... and, when an episode runs π_imp, π_imp weights of at least this version (0: none needed).
+    pub improvement_version: u64,
     pub episodes: Vec<EpisodeOrder>,
 }
 
@@ -38,6 +42,11 @@ pub struct WorkOrder {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum Control {
     Work(WorkOrder),
+    /// SISL: the learner finished meta-training iteration `iteration` (a multiple of K_iter) and
+    /// waits for the skill-trainer to publish its refined skills as a new version.
+    Refresh {
+        iteration: u32,
+    },
     /// The run is over (or was interrupted): finish nothing more and exit 0.
     Stop,
 }
@@ -63,6 +72,7 @@ mod tests {
             iteration: 3,
             policy_version: 4,
             skill_version: 1,
+            improvement_version: 2,
             episodes: vec![EpisodeOrder {
                 episode: 9,
                 actor: 1,
@@ -72,6 +82,7 @@ mod tests {
                 latent: vec![0.5, -1.0],
                 stochastic: true,
                 slot: 0,
+                policy: 1,
             }],
         });
         assert_eq!(Control::from_bytes(&order.to_bytes()).unwrap(), order);

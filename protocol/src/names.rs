@@ -47,6 +47,16 @@ impl ServiceNames {
         format!("sisl/{}/policy", self.run.as_str())
     }
 
+    /// π_imp weights (SISL), published by the learner.
+    pub fn improvement(&self) -> String {
+        format!("sisl/{}/improvement", self.run.as_str())
+    }
+
+    /// Reward-model weights (SISL), published by the learner for the skill-trainer.
+    pub fn reward_model(&self) -> String {
+        format!("sisl/{}/reward_model", self.run.as_str())
+    }
+
     /// The learner's control messages (work orders, stop).
     pub fn control(&self) -> String {
         format!("sisl/{}/control", self.run.as_str())

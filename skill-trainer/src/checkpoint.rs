@@ -10,8 +10,13 @@ use sisl_envs::atomic_file::write_atomic;
 pub struct CheckpointState {
     /// Updates done when it was written.
     pub step: usize,
-    /// Held-out reconstruction MSE at that point (NaN when not measured).
+    /// Held-out reconstruction MSE at that point (NaN when not measured: written as null).
+    #[serde(deserialize_with = "nan_if_null")]
     pub holdout_mse: f64,
+}
+
+fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
 }
 
 /// Writes `model.bpk`, `optim.bpk` and `state.json` into `dir` (created if needed).
@@ -30,4 +35,18 @@ pub fn load(dir: &Path) -> Result<(Vec<u8>, CheckpointState), String> {
         std::fs::read_to_string(dir.join("state.json")).map_err(|e| format!("cannot read {}: {e}", dir.join("state.json").display()))?;
     let state = serde_json::from_str(&text).map_err(|e| format!("{}: {e}", dir.join("state.json").display()))?;
     Ok((model, state))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_unmeasured_error_round_trips() {
+        let dir = tempfile::tempdir().unwrap();
+        save(dir.path(), b"m", b"o", &CheckpointState { step: 7, holdout_mse: f64::NAN }).unwrap();
+        let (model, state) = load(dir.path()).unwrap();
+        assert_eq!((model.as_slice(), state.step), (&b"m"[..], 7));
+        assert!(state.holdout_mse.is_nan());
+    }
 }

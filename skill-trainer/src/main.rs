@@ -30,6 +30,10 @@ struct ServeArgs {
     /// Run directory: published.jsonl goes here.
     #[arg(long)]
     out: PathBuf,
+    /// SISL: keep refining the skills on DATASET and the run's online trajectories, publishing a
+    /// new version whenever the learner asks for a refresh.
+    #[arg(long, value_name = "DATASET")]
+    refine: Option<PathBuf>,
 }
 
 #[derive(Debug, clap::Args)]
@@ -92,9 +96,11 @@ fn main() -> ExitCode {
 
 fn serve(args: &ServeArgs) -> ExitCode {
     sisl_protocol::shutdown::install();
-    let result = sisl_config::role::RoleSetup::load(&args.config, &args.run)
-        .map_err(anyhow::Error::from)
-        .and_then(|r| sisl_skill_trainer::serve::serve_skills(&r, &args.skills, &args.out));
+    let result =
+        sisl_config::role::RoleSetup::load(&args.config, &args.run).map_err(anyhow::Error::from).and_then(|r| match &args.refine {
+            Some(dataset) => sisl_skill_trainer::refine::refine_skills(&r, &args.skills, dataset, &args.out),
+            None => sisl_skill_trainer::serve::serve_skills(&r, &args.skills, &args.out),
+        });
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

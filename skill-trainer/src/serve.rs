@@ -24,24 +24,41 @@ pub fn serve_skills(role: &RoleSetup, skills_dir: &Path, run_dir: &Path) -> anyh
     let mut broadcaster = SkillBroadcaster::new(run, &model, run_dir).map_err(anyhow::Error::msg)?;
     let version = broadcaster.publish(state.step, &model, &bytes).map_err(anyhow::Error::msg)?;
     eprintln!("skill-trainer: serving skills v{version} (step {}) of {}", state.step, skills_dir.display());
-    let started = Instant::now();
-    let mut learner_seen = false;
+    let mut watch = LearnerWatch::new(run);
     while !shutdown::requested() {
         broadcaster.refresh().map_err(anyhow::Error::msg)?;
         while let Some(b) = control.try_receive()? {
-            learner_seen = true;
             if matches!(Control::from_bytes(&b.bytes), Ok(Control::Stop)) {
                 return Ok(());
             }
         }
-        if control.publishers() > 0 {
-            learner_seen = true;
-        } else if learner_seen {
-            anyhow::bail!("the learner of run {run} is gone");
-        } else if started.elapsed() > Duration::from_secs(600) {
-            anyhow::bail!("no learner of run {run} appeared within 600 s");
-        }
+        watch.check(&control)?;
         std::thread::sleep(Duration::from_millis(5));
     }
     Ok(())
+}
+
+/// Ends the skill-trainer with an error when the learner it serves is gone, or never came.
+pub struct LearnerWatch {
+    run: String,
+    started: Instant,
+    seen: bool,
+}
+
+impl LearnerWatch {
+    pub fn new(run: &str) -> Self {
+        LearnerWatch { run: run.into(), started: Instant::now(), seen: false }
+    }
+
+    /// Errs once the learner's control publisher has gone away, or none appeared within 600 s.
+    pub fn check(&mut self, control: &BlobSubscriber) -> anyhow::Result<()> {
+        if control.publishers() > 0 {
+            self.seen = true;
+        } else if self.seen {
+            anyhow::bail!("the learner of run {} is gone", self.run);
+        } else if self.started.elapsed() > Duration::from_secs(600) {
+            anyhow::bail!("no learner of run {} appeared within 600 s", self.run);
+        }
+        Ok(())
+    }
 }

@@ -58,6 +58,12 @@ impl SkillTrainer {
         SkillTrainer { model, optim: AdamConfig::new().init(), cfg: cfg.clone(), device, steps: 0 }
     }
 
+    /// Replaces the weights with a record's (a pre-trained model to refine); the optimizer starts fresh.
+    pub fn load_model(&mut self, bytes: &[u8]) -> Result<(), sisl_nets::NetsError> {
+        self.model = sisl_nets::weights::load_bytes(self.model.clone(), bytes)?;
+        Ok(())
+    }
+
     /// The device batches must be built on.
     pub fn device(&self) -> &Device {
         &self.device

@@ -106,10 +106,11 @@ fn spaced(v: &[usize], max: usize) -> Vec<usize> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
-    fn dataset(lengths: &[usize]) -> OfflineDataset {
+    /// Episodes of the given lengths; observation i = i, action i = −i.
+    pub(crate) fn dataset(lengths: &[usize]) -> OfflineDataset {
         let n: usize = lengths.iter().sum();
         let mut timeouts = vec![false; n];
         let mut end = 0;

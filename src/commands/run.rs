@@ -42,21 +42,17 @@ fn trace_part(run_dir: &Path, name: &str) -> PathBuf {
 pub fn roles(run_dir: &Path, info: &RunInfo, learner_extra: &[&str], trace: bool) -> anyhow::Result<Vec<Role>> {
     let config = run_dir.join("config.toml").display().to_string();
     let out = run_dir.display().to_string();
+    let meta_test_only = learner_extra.contains(&"--meta-test-only");
+    // SISL: the skill-trainer refines during meta-training; a meta-test serves the last refined skills.
+    let refined = run_dir.join("skills");
+    let skills = if meta_test_only && refined.join("checkpoints/model.bpk").exists() { refined } else { info.skills.clone() };
+    let mut serve_args = vec!["serve".into(), config.clone(), "--skills".into(), skills.display().to_string()];
+    serve_args.extend(["--run".into(), info.run_id.clone(), "--out".into(), out.clone()]);
+    if info.algo == Algo::Sisl.name() && !meta_test_only {
+        serve_args.extend(["--refine".into(), info.dataset.display().to_string()]);
+    }
     let mut roles = vec![
-        Role {
-            name: "skill-trainer".into(),
-            program: role_binary("sisl-skill-trainer")?,
-            args: vec![
-                "serve".into(),
-                config.clone(),
-                "--skills".into(),
-                info.skills.display().to_string(),
-                "--run".into(),
-                info.run_id.clone(),
-                "--out".into(),
-                out.clone(),
-            ],
-        },
+        Role { name: "skill-trainer".into(), program: role_binary("sisl-skill-trainer")?, args: serve_args },
         Role {
             name: "learner".into(),
             program: role_binary("sisl-learner")?,

@@ -57,7 +57,9 @@ fn simpl_runs_meta_train_and_meta_test_across_processes_and_leaves_nothing_behin
     assert_eq!(train.iter().map(|r| r[0]).collect::<Vec<_>>(), vec![1.0, 2.0, 3.0, 4.0], "iterations 1..4");
     assert_eq!(test.len(), 3, "3 meta-test iterations");
     for r in train.iter().chain(&test) {
-        assert!(r.iter().all(|v| v.is_finite()), "finite metrics: {r:?}");
+        // The first 18 columns are SiMPL's; the SISL ones are NaN here.
+        assert!(r[..18].iter().all(|v| v.is_finite()), "finite metrics: {r:?}");
+        assert!(r[18].is_nan(), "no π_imp in a SiMPL run");
         assert!((0.0..=1.0).contains(&r[2]), "a Maze2D return is in [0, 1]: {}", r[2]);
     }
     // Every ordered episode came back once: 4 tasks × (prior + posterior) per iteration, 3 test tasks per test iteration.
@@ -107,6 +109,66 @@ fn simpl_runs_meta_train_and_meta_test_across_processes_and_leaves_nothing_behin
     assert!(out.status.success(), "{}", stderr(&out));
     assert_eq!(metrics_rows(&run_dir, "metrics-meta-test.csv", "test").len(), 3);
     assert_nothing_left(&run_dir);
+}
+
+#[test]
+fn sisl_runs_pi_imp_refines_and_refreshes_the_skills_with_agreeing_online_buffers() {
+    let tmp = tempfile::tempdir().unwrap();
+    let run_dir = tmp.path().join("run");
+    let cache = tmp.path().join("cache");
+    let cfg = config("maze2d-smoke.toml");
+    let args = ["run", cfg.to_str().unwrap(), "--algo", "sisl", "--out", run_dir.to_str().unwrap(), "--cache", cache.to_str().unwrap()];
+    let out = run(&args);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let train = metrics_rows(&run_dir, "metrics.csv", "train");
+    assert_eq!(train.len(), 4);
+    for r in &train {
+        // Fairness rule: of 4 tasks, 2 run π_h (prior + posterior episode each), 2 run π_imp.
+        assert_eq!(r[1], 4.0, "π_h episodes per iteration");
+        assert!((0.0..=1.0).contains(&r[18]), "π_imp return {}", r[18]);
+        assert!(r[19] >= 1.0 && r[20].is_finite() && r[24] > 0.0, "π_imp and RND updated: {r:?}");
+        assert!(r[26].is_finite(), "reward model trained");
+    }
+    // K_iter = 2: the skills refreshed after iteration 2 and iteration 4 is the last, so v2 acts in 3 and 4.
+    assert_eq!(train.iter().map(|r| r[29]).collect::<Vec<_>>(), vec![1.0, 1.0, 2.0, 2.0], "skill versions");
+    let returns = std::fs::read_to_string(run_dir.join("returns.csv")).unwrap();
+    assert_eq!(returns.lines().filter(|l| l.starts_with("train,") && l.ends_with(",imp")).count(), 8, "2 π_imp episodes × 4 iterations");
+    // The learner and the skill-trainer built the same B_on from the one trajectory stream.
+    let ids = |f: &str| -> Vec<Vec<u64>> { serde_json::from_slice(&std::fs::read(run_dir.join(f)).unwrap()).unwrap() };
+    let (learner, trainer) = (ids("online-learner.json"), ids("online-skill-trainer.json"));
+    assert!(learner.iter().map(Vec::len).sum::<usize>() > 0, "B_on is empty");
+    assert_eq!(learner, trainer, "the two copies of B_on differ");
+    // Refinement steps every iteration (20 each), and the refreshed skills were published and saved.
+    let refine = std::fs::read_to_string(run_dir.join("skills-online.csv")).unwrap();
+    let steps: Vec<f64> = refine.lines().skip(1).map(|l| l.split(',').nth(1).unwrap().parse().unwrap()).collect();
+    assert_eq!(steps, vec![20.0, 40.0, 60.0, 80.0]);
+    let published = std::fs::read_to_string(run_dir.join("published.jsonl")).unwrap();
+    assert_eq!(published.lines().count(), 2, "v1 (pre-trained) and v2 (refined)");
+    assert!(run_dir.join("skills/checkpoints/model.bpk").exists());
+    assert_nothing_left(&run_dir);
+
+    // A meta-test rerun acts with the refined skills; an ablation is one flag.
+    let out = run(&["meta-test", run_dir.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(stderr(&out).contains("step 440"), "the refined skills (400 pre-training + 40 refinement steps) are served: {}", stderr(&out));
+    let ablated = tmp.path().join("no-imp");
+    let args = [
+        "run",
+        cfg.to_str().unwrap(),
+        "--algo",
+        "sisl",
+        "--set",
+        "ablation=no_imp",
+        "--out",
+        ablated.to_str().unwrap(),
+        "--cache",
+        cache.to_str().unwrap(),
+    ];
+    let out = run(&args);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let train = metrics_rows(&ablated, "metrics.csv", "train");
+    assert!(train.iter().all(|r| r[1] == 8.0 && r[18].is_nan()), "no_imp: every task runs π_h");
+    assert_nothing_left(&ablated);
 }
 
 #[test]

@@ -1,0 +1,221 @@
+//! The `[sisl]` section: π_imp with RND, the online buffers, the reward model, relabelling and the skill refresh (SPEC §1–2, the paper's Maze2D values), and the paper's ablations as switches.
+
+use serde::{Deserialize, Serialize};
+use sisl_nets::{ImpNetConfig, RewardModelConfig, RndConfig};
+
+/// Where `B_on^i` starts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum OnlineStart {
+    /// From the offline trajectories (the paper).
+    Offline,
+    /// Empty (the authors' release).
+    Empty,
+}
+
+/// One of the paper's ablations (Section 5.3), chosen with `--set sisl.ablations=["no_rnd"]`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Ablation {
+    /// The skill loss ignores `B_off` (β = 1).
+    NoOffline,
+    /// `B_off` is sampled uniformly, not by `P_B_off` (no relabelling).
+    UniformOffline,
+    /// No `B_on`: the skills see only `B_off` (β = 0).
+    NoOnline,
+    /// No π_imp: every sampled task runs π_h.
+    NoImp,
+    /// π_imp without the RND bonus (δ_int = 0).
+    NoRnd,
+    /// π_h, its coefficient and its buffer are kept across skill refreshes.
+    NoReinit,
+}
+
+/// π_imp's SAC.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ImpConfig {
+    pub net: ImpNetConfig,
+    pub rnd: RndConfig,
+    /// Low-level transitions of `B_imp^i` per task.
+    pub buffer_size: usize,
+    /// Transitions per task in an update.
+    pub batch_size: usize,
+    /// Tasks per update.
+    pub tasks_per_update: usize,
+    /// Updates per iteration = update_ratio · new π_imp transitions / (tasks_per_update · batch_size), at least 1.
+    pub update_ratio: f64,
+    /// γ_imp.
+    pub gamma: f64,
+    pub tau: f64,
+    pub lr: f64,
+    /// δ_ext and δ_int.
+    pub extrinsic: f64,
+    pub intrinsic: f64,
+    /// λ_ent_imp, α at the start.
+    pub entropy_init: f64,
+    /// Target entropy per action dimension (the authors use −1.5·dim(a)).
+    pub target_entropy_per_dim: f64,
+    /// λ_kld_imp, the weight of −log π_imp on `B_on`'s pairs.
+    pub bc: f64,
+}
+
+impl Default for ImpConfig {
+    fn default() -> Self {
+        ImpConfig {
+            net: ImpNetConfig::default(),
+            rnd: RndConfig::default(),
+            buffer_size: 100_000,
+            batch_size: 256,
+            tasks_per_update: 30,
+            update_ratio: 5.0,
+            gamma: 0.99,
+            tau: 0.005,
+            lr: 3e-4,
+            extrinsic: 10.0,
+            intrinsic: 0.01,
+            entropy_init: 0.1,
+            target_entropy_per_dim: -1.5,
+            bc: 0.001,
+        }
+    }
+}
+
+/// SISL's additions to SiMPL; the defaults are the paper's Maze2D values.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SislConfig {
+    pub imp: ImpConfig,
+    pub reward_model: RewardModelConfig,
+    /// Learning rate of R̂.
+    pub reward_lr: f64,
+    /// R̂ updates per iteration, and their batch (transitions per task).
+    pub reward_updates: usize,
+    pub reward_batch_size: usize,
+    /// Low-level transitions of `B_on^i` per task.
+    pub online_capacity: usize,
+    /// Where `B_on` starts. Only `empty` (the authors' release) is implemented so far; the
+    /// paper's `offline` start is refused rather than silently ignored.
+    pub online_start: OnlineStart,
+    /// Offline trajectories whose relabelled return Ĝ is refreshed per iteration.
+    pub n_priority: usize,
+    /// T of `P_B_off = softmax(Ĝ/T)` and of β (Eq. 7).
+    pub temperature: f64,
+    /// Iterations between skill refreshes (K_iter).
+    pub k_iter: usize,
+    /// Skill-refinement steps the skill-trainer takes per learner iteration (the paper refines in
+    /// the background every step; a fixed count keeps runs comparable across machines).
+    pub skill_steps_per_iteration: usize,
+    pub ablations: Vec<Ablation>,
+}
+
+impl Default for SislConfig {
+    fn default() -> Self {
+        SislConfig {
+            imp: ImpConfig::default(),
+            reward_model: RewardModelConfig::default(),
+            reward_lr: 3e-4,
+            reward_updates: 10,
+            reward_batch_size: 256,
+            online_capacity: 10_000,
+            online_start: OnlineStart::Empty,
+            n_priority: 200,
+            temperature: 0.5,
+            k_iter: 1000,
+            skill_steps_per_iteration: 100,
+            ablations: Vec::new(),
+        }
+    }
+}
+
+impl SislConfig {
+    pub fn has(&self, a: Ablation) -> bool {
+        self.ablations.contains(&a)
+    }
+
+    /// δ_int after the ablations.
+    pub fn intrinsic(&self) -> f64 {
+        if self.has(Ablation::NoRnd) { 0.0 } else { self.imp.intrinsic }
+    }
+
+    pub fn validate(&self) -> Result<(), String> {
+        let i = &self.imp;
+        for (k, h) in
+            [("imp.net.hidden", &i.net.hidden), ("imp.rnd.hidden", &i.rnd.hidden), ("reward_model.hidden", &self.reward_model.hidden)]
+        {
+            if h.is_empty() || h.contains(&0) {
+                return Err(format!("invalid setting sisl.{k}: needs layers of at least 1 unit"));
+            }
+        }
+        let counts = [
+            ("imp.rnd.output", i.rnd.output),
+            ("imp.buffer_size", i.buffer_size),
+            ("imp.batch_size", i.batch_size),
+            ("imp.tasks_per_update", i.tasks_per_update),
+            ("reward_batch_size", self.reward_batch_size),
+            ("online_capacity", self.online_capacity),
+            ("k_iter", self.k_iter),
+        ];
+        for (k, v) in counts {
+            if v == 0 {
+                return Err(format!("invalid setting sisl.{k}: must be at least 1"));
+            }
+        }
+        for (k, v) in [
+            ("imp.update_ratio", i.update_ratio),
+            ("imp.lr", i.lr),
+            ("imp.entropy_init", i.entropy_init),
+            ("reward_lr", self.reward_lr),
+            ("temperature", self.temperature),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(format!("invalid setting sisl.{k}: must be > 0, got {v}"));
+            }
+        }
+        for (k, v) in [("imp.gamma", i.gamma), ("imp.tau", i.tau)] {
+            if !(v > 0.0 && v <= 1.0) {
+                return Err(format!("invalid setting sisl.{k}: must be in (0, 1], got {v}"));
+            }
+        }
+        if !(0.0..1.0).contains(&i.rnd.input_dropout) {
+            return Err(format!("invalid setting sisl.imp.rnd.input_dropout: must be in [0, 1), got {}", i.rnd.input_dropout));
+        }
+        for (k, v) in [("imp.extrinsic", i.extrinsic), ("imp.intrinsic", i.intrinsic), ("imp.bc", i.bc)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(format!("invalid setting sisl.{k}: must be ≥ 0, got {v}"));
+            }
+        }
+        if self.online_start == OnlineStart::Offline {
+            return Err("invalid setting sisl.online_start: \"offline\" (the paper's B_on start) is not implemented yet; use \"empty\" (the authors' release)".into());
+        }
+        if !i.target_entropy_per_dim.is_finite() {
+            return Err("invalid setting sisl.imp.target_entropy_per_dim: must be finite".into());
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ablations_parse_from_toml_and_unknown_ones_are_refused() {
+        let c: SislConfig = toml::from_str("ablations = [\"no_rnd\", \"no_reinit\"]").unwrap();
+        assert!(c.has(Ablation::NoRnd) && c.has(Ablation::NoReinit) && !c.has(Ablation::NoImp));
+        assert_eq!(c.intrinsic(), 0.0);
+        let err = toml::from_str::<SislConfig>("ablations = [\"no_skills\"]").unwrap_err().to_string();
+        assert!(err.contains("no_skills") && err.contains("no_rnd"), "{err}");
+    }
+
+    #[test]
+    fn bad_values_name_their_key() {
+        let mut c = SislConfig::default();
+        assert!(c.validate().is_ok());
+        c.imp.gamma = 1.5;
+        assert_eq!(c.validate().unwrap_err(), "invalid setting sisl.imp.gamma: must be in (0, 1], got 1.5");
+        let mut c = SislConfig::default();
+        c.imp.rnd.input_dropout = 1.0;
+        assert!(c.validate().unwrap_err().contains("input_dropout"));
+    }
+}

@@ -1,0 +1,256 @@
+//! SAC for the skill-improvement policy π_imp (SISL, SPEC §1 and Eq. B.3): twin Q_imp with Polyak targets, auto entropy, reward δ_ext·r + δ_int·r_RND, and the behaviour-cloning pull toward the best online trajectories.
+
+use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
+use burn::tensor::{Device, Tensor, TensorData};
+use sisl_nets::imp_policy::with_task_one_hot;
+use sisl_nets::{ImpPolicy, KlCoefficient, Rnd, TwinQ, polyak};
+
+/// Hyper-parameters of π_imp's SAC (SPEC §2 per world).
+#[derive(Debug, Clone, Copy)]
+pub struct ImpSettings {
+    pub gamma: f64,
+    pub tau: f64,
+    pub lr: f64,
+    /// δ_ext, δ_int: weights of the task reward and the RND bonus.
+    pub extrinsic: f64,
+    pub intrinsic: f64,
+    /// λ_kld_imp: weight of −log π_imp(a|s,i) on `(s, a)` from `B_on^i`.
+    pub bc: f64,
+}
+
+/// A batch of low-level transitions of several tasks, the task one-hot already appended to the
+/// states.
+///
+/// # Shapes
+/// `x`, `x2`: `[n, state + tasks]`; `s2`: `[n, state]`; `a`: `[n, action]`; `r`, `done`: `[n, 1]`
+pub struct ImpBatch {
+    pub x: Tensor<2>,
+    pub a: Tensor<2>,
+    pub r: Tensor<2>,
+    pub done: Tensor<2>,
+    pub s2: Tensor<2>,
+    pub x2: Tensor<2>,
+}
+
+/// Row geometry of `[s, a, r, done, s']` transitions.
+#[derive(Debug, Clone, Copy)]
+pub struct ImpShape {
+    pub state: usize,
+    pub action: usize,
+    pub tasks: usize,
+}
+
+impl ImpBatch {
+    /// From rows `[s, a, r, done, s']` and the training-task index of each row.
+    pub fn from_rows(rows: &[f32], tasks: &[usize], shape: ImpShape, device: &Device) -> Self {
+        let (sd, ad) = (shape.state, shape.action);
+        let w = 2 * sd + ad + 2;
+        let n = rows.len() / w;
+        assert_eq!(n, tasks.len(), "one task index per row");
+        let (mut s, mut a, mut r, mut d, mut s2) = (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        for row in rows.chunks_exact(w) {
+            s.extend_from_slice(&row[..sd]);
+            a.extend_from_slice(&row[sd..sd + ad]);
+            r.push(row[sd + ad]);
+            d.push(row[sd + ad + 1]);
+            s2.extend_from_slice(&row[sd + ad + 2..]);
+        }
+        let tensor = |v: Vec<f32>, cols: usize| Tensor::<2>::from_data(TensorData::new(v, [n, cols]), device);
+        let x = with_task_one_hot(&s, sd, tasks, shape.tasks);
+        let x2 = with_task_one_hot(&s2, sd, tasks, shape.tasks);
+        ImpBatch {
+            x: tensor(x, sd + shape.tasks),
+            a: tensor(a, ad),
+            r: tensor(r, 1),
+            done: tensor(d, 1),
+            s2: tensor(s2, sd),
+            x2: tensor(x2, sd + shape.tasks),
+        }
+    }
+}
+
+/// `(s ⊕ one-hot, a)` pairs from `B_on` for the behaviour-cloning term.
+pub struct BcBatch {
+    pub x: Tensor<2>,
+    pub a: Tensor<2>,
+}
+
+/// The numbers of one π_imp update.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct ImpMetrics {
+    pub critic_loss: f64,
+    pub policy_loss: f64,
+    pub q_mean: f64,
+    /// Mean log π_imp of the sampled actions (−entropy).
+    pub log_pi: f64,
+    pub alpha: f64,
+    /// Mean −log π_imp(a|s,i) on `B_on` pairs (0 without a BC batch).
+    pub bc_nll: f64,
+    pub rnd_loss: f64,
+    /// Mean normalised intrinsic reward of the batch.
+    pub intrinsic: f64,
+}
+
+/// π_imp, Q_imp, Q̄_imp, RND and their optimizers, and α.
+pub struct ImpSac {
+    pub policy: ImpPolicy,
+    pub critic: TwinQ,
+    pub target: TwinQ,
+    pub rnd: Rnd,
+    pub alpha: KlCoefficient,
+    pub settings: ImpSettings,
+    policy_optim: ModuleOptimizer,
+    critic_optim: ModuleOptimizer,
+    rnd_optim: ModuleOptimizer,
+}
+
+fn scalar(t: Tensor<1>) -> f64 {
+    t.into_scalar::<f32>() as f64
+}
+
+impl ImpSac {
+    /// `target` is a second, independently made critic (see `HighLevelSac::new` for why).
+    pub fn new(policy: ImpPolicy, critic: TwinQ, target: TwinQ, rnd: Rnd, alpha: KlCoefficient, settings: ImpSettings) -> Self {
+        let target = polyak(target, &critic, 1.0);
+        ImpSac {
+            policy,
+            critic,
+            target,
+            rnd,
+            alpha,
+            settings,
+            policy_optim: AdamConfig::new().init(),
+            critic_optim: AdamConfig::new().init(),
+            rnd_optim: AdamConfig::new().init(),
+        }
+    }
+
+    /// One update of critic, target, policy, α and the RND predictor.
+    pub fn update(&mut self, b: &ImpBatch, bc: Option<&BcBatch>) -> ImpMetrics {
+        let st = self.settings;
+        let mut m = ImpMetrics::default();
+        // Critic.
+        let r_int = if st.intrinsic != 0.0 { self.rnd.intrinsic_reward(b.s2.clone()) } else { b.r.zeros_like() };
+        m.intrinsic = scalar(r_int.clone().mean());
+        let target = {
+            let pi2 = self.policy.forward(b.x2.clone());
+            let (a2, logp2) = pi2.rsample();
+            let q2 = self.target.min(Tensor::cat(vec![b.x2.clone(), a2.detach()], 1));
+            let v = q2 - logp2.detach().mul_scalar(self.alpha.value());
+            let r = b.r.clone().mul_scalar(st.extrinsic) + r_int.mul_scalar(st.intrinsic);
+            (r + b.done.clone().neg().add_scalar(1.0).mul(v).mul_scalar(st.gamma)).detach()
+        };
+        let (q1, q2) = self.critic.forward(Tensor::cat(vec![b.x.clone(), b.a.clone()], 1));
+        m.q_mean = scalar(q1.clone().mean().detach());
+        let loss = ((q1 - target.clone()).square().mean() + (q2 - target).square().mean()).mul_scalar(0.5);
+        m.critic_loss = scalar(loss.clone().detach());
+        let mut grads = loss.backward();
+        let params = GradientsParams::from_module(&mut grads, &self.critic);
+        self.critic = self.critic_optim.step(st.lr, self.critic.clone(), params);
+        self.target = polyak(self.target.clone(), &self.critic, st.tau);
+        // Policy: α·log π − min Q, plus λ·(−log π) on B_on's pairs.
+        let pi = self.policy.forward(b.x.clone());
+        let (a, logp) = pi.rsample();
+        let q = self.critic.min(Tensor::cat(vec![b.x.clone(), a], 1));
+        let mut loss = (logp.clone().mul_scalar(self.alpha.value()) - q).mean();
+        if let Some(bc) = bc.filter(|_| st.bc != 0.0) {
+            let nll = self.policy.forward(bc.x.clone()).log_prob(bc.a.clone()).neg().mean();
+            m.bc_nll = scalar(nll.clone().detach());
+            loss = loss + nll.mul_scalar(st.bc);
+        }
+        m.policy_loss = scalar(loss.clone().detach());
+        m.log_pi = scalar(logp.mean().detach());
+        let mut grads = loss.backward();
+        let params = GradientsParams::from_module(&mut grads, &self.policy);
+        self.policy = self.policy_optim.step(st.lr, self.policy.clone(), params);
+        m.alpha = self.alpha.update(m.log_pi);
+        // RND predictor on the next states.
+        if st.intrinsic != 0.0 {
+            let loss = self.rnd.loss(b.s2.clone());
+            m.rnd_loss = scalar(loss.clone().detach());
+            let mut grads = loss.backward();
+            let params = GradientsParams::from_module(&mut grads, &self.rnd);
+            self.rnd = self.rnd_optim.step(st.lr, self.rnd.clone(), params);
+        }
+        m
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::RngExt;
+    use sisl_envs::rng::seeded;
+    use sisl_nets::{ImpNetConfig, RndConfig};
+
+    const SHAPE: ImpShape = ImpShape { state: 1, action: 1, tasks: 2 };
+
+    fn sac(device: &Device, settings: ImpSettings) -> ImpSac {
+        let net = ImpNetConfig { hidden: vec![32, 32] };
+        let input = SHAPE.state + SHAPE.tasks + SHAPE.action;
+        ImpSac::new(
+            net.init_policy(SHAPE.state, SHAPE.tasks, SHAPE.action, device),
+            TwinQ::new(input, &net.hidden, device),
+            TwinQ::new(input, &net.hidden, device),
+            RndConfig { hidden: vec![16], output: 4, input_dropout: 0.0 }.init(SHAPE.state, device),
+            KlCoefficient::entropy(0.05, -1.0, 3e-4),
+            settings,
+        )
+    }
+
+    /// One-step bandit: task 0 pays a, task 1 pays −a. π_imp must learn the sign from the one-hot.
+    fn bandit(n: usize, rng: &mut impl rand::Rng) -> (Vec<f32>, Vec<usize>) {
+        let (mut rows, mut tasks) = (Vec::new(), Vec::new());
+        for _ in 0..n {
+            let task = rng.random_range(0..2usize);
+            let a: f32 = rng.random_range(-1.0..1.0);
+            let r = if task == 0 { a } else { -a };
+            rows.extend_from_slice(&[0.0, a, r, 1.0, 0.0]);
+            tasks.push(task);
+        }
+        (rows, tasks)
+    }
+
+    fn mean_action(s: &ImpSac, task: usize, device: &Device) -> f32 {
+        let x = with_task_one_hot(&[0.0], 1, &[task], 2);
+        let x = Tensor::<2>::from_data(TensorData::new(x, [1, 3]), device);
+        s.policy.forward(x).mode().into_scalar::<f32>()
+    }
+
+    #[test]
+    fn learns_the_task_conditioned_bandit() {
+        let device = Device::flex().autodiff();
+        device.seed(5);
+        let mut rng = seeded(5, 0);
+        let settings = ImpSettings { gamma: 0.99, tau: 0.05, lr: 3e-3, extrinsic: 1.0, intrinsic: 0.01, bc: 0.0 };
+        let mut s = sac(&device, settings);
+        let mut last = ImpMetrics::default();
+        for _ in 0..300 {
+            let (rows, tasks) = bandit(128, &mut rng);
+            last = s.update(&ImpBatch::from_rows(&rows, &tasks, SHAPE, &device), None);
+        }
+        let (a0, a1) = (mean_action(&s, 0, &device), mean_action(&s, 1, &device));
+        assert!(a0 > 0.5 && a1 < -0.5, "task 0 → {a0}, task 1 → {a1}");
+        assert!(last.critic_loss.is_finite() && last.rnd_loss > 0.0 && last.alpha > 0.0);
+    }
+
+    #[test]
+    fn the_bc_term_pulls_toward_online_actions() {
+        // No reward at all: only behaviour cloning toward a = 0.6 for task 1 shapes the policy.
+        let device = Device::flex().autodiff();
+        device.seed(6);
+        let mut rng = seeded(6, 0);
+        let settings = ImpSettings { gamma: 0.99, tau: 0.05, lr: 3e-3, extrinsic: 0.0, intrinsic: 0.0, bc: 1.0 };
+        let mut s = sac(&device, settings);
+        let x = Tensor::<2>::from_data(TensorData::new(with_task_one_hot(&[0.0; 64], 1, &[1; 64], 2), [64, 3]), &device);
+        let bc = BcBatch { x, a: Tensor::<2>::ones([64, 1], &device).mul_scalar(0.6) };
+        let mut nll = Vec::new();
+        for _ in 0..200 {
+            let (rows, tasks) = bandit(64, &mut rng);
+            nll.push(s.update(&ImpBatch::from_rows(&rows, &tasks, SHAPE, &device), Some(&bc)).bc_nll);
+        }
+        let a1 = mean_action(&s, 1, &device);
+        assert!((a1 - 0.6).abs() < 0.15, "task 1 → {a1}");
+        assert!(nll.last().unwrap() < &nll[0], "{} → {}", nll[0], nll.last().unwrap());
+    }
+}

@@ -1,0 +1,206 @@
+//! SISL's learner-side state: π_imp with RND and its buffers `B_imp^i`, the online buffers `B_on^i` of the best trajectories, and the reward model R̂; what the π_h and π_imp episodes of an iteration feed into them, and their updates.
+
+use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
+use burn::tensor::{Device, Tensor, TensorData};
+use rand::RngExt;
+use sisl_config::{Ablation, Config};
+use sisl_envs::dataset::{OnlineBuffer, OnlineTrajectory};
+use sisl_envs::rng::SislRng;
+use sisl_nets::imp_policy::with_task_one_hot;
+use sisl_nets::{KlCoefficient, RewardModel, TwinQ};
+use sisl_protocol::TrajectoryDims;
+
+use crate::buffer::{HlBuffer, HlLayout};
+use crate::imp_sac::{BcBatch, ImpBatch, ImpMetrics, ImpSac, ImpSettings, ImpShape};
+
+/// Averages over an iteration's π_imp and R̂ updates, and the state of the online buffers.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct ImprovementMetrics {
+    pub imp: ImpMetrics,
+    pub imp_updates: usize,
+    pub reward_mse: f64,
+    /// Mean over tasks with data of the mean return in `B_on^i` (Ḡ_on), NaN when all are empty.
+    pub online_return: f64,
+    /// Mean transitions per task in `B_on`.
+    pub online_size: f64,
+}
+
+/// π_imp, `B_imp^i`, `B_on^i`, R̂.
+pub struct Improvement {
+    pub sac: ImpSac,
+    imp: Vec<HlBuffer>,
+    pub online: Vec<OnlineBuffer>,
+    pub reward: RewardModel,
+    reward_optim: ModuleOptimizer,
+    shape: ImpShape,
+    config: Config,
+    device: Device,
+}
+
+/// Indices of `k` tasks drawn with replacement from `ready`.
+fn pick(rng: &mut SislRng, ready: &[usize], k: usize) -> Vec<usize> {
+    (0..k).map(|_| ready[rng.random_range(0..ready.len())]).collect()
+}
+
+impl Improvement {
+    pub fn new(config: &Config, dims: TrajectoryDims, tasks: usize, device: &Device) -> Self {
+        let c = &config.sisl;
+        let i = &c.imp;
+        let (sd, ad) = (dims.state, dims.action);
+        let input = sd + tasks + ad;
+        let settings = ImpSettings {
+            gamma: i.gamma,
+            tau: i.tau,
+            lr: i.lr,
+            extrinsic: i.extrinsic,
+            intrinsic: c.intrinsic(),
+            bc: if c.has(Ablation::NoOnline) { 0.0 } else { i.bc },
+        };
+        let alpha = KlCoefficient::entropy(i.entropy_init, i.target_entropy_per_dim * ad as f64, config.high_level.coefficient_lr);
+        let sac = ImpSac::new(
+            i.net.init_policy(sd, tasks, ad, device),
+            TwinQ::new(input, &i.net.hidden, device),
+            TwinQ::new(input, &i.net.hidden, device),
+            i.rnd.init(sd, device),
+            alpha,
+            settings,
+        );
+        let layout = HlLayout { state: sd, z: ad };
+        Improvement {
+            sac,
+            imp: (0..tasks).map(|_| HlBuffer::new(layout, i.buffer_size)).collect(),
+            online: (0..tasks).map(|_| OnlineBuffer::new(c.online_capacity, sd, ad)).collect(),
+            reward: c.reward_model.init(sd, ad, tasks, device),
+            reward_optim: AdamConfig::new().init(),
+            shape: ImpShape { state: sd, action: ad, tasks },
+            config: config.clone(),
+            device: device.clone(),
+        }
+    }
+
+    /// Stores the low-level rows `[s, a, r, done, s']` of a π_imp episode of `task`.
+    pub fn store_improvement_rows(&mut self, task: usize, rows: &[f32]) -> usize {
+        let w = 2 * self.shape.state + self.shape.action + 2;
+        for r in rows.chunks_exact(w) {
+            self.imp[task].push(r);
+        }
+        rows.len() / w
+    }
+
+    /// Offers an episode of either policy to `B_on^task`; true when it entered.
+    pub fn offer_online(&mut self, task: usize, t: OnlineTrajectory) -> anyhow::Result<bool> {
+        if self.config.sisl.has(Ablation::NoOnline) || t.is_empty() {
+            return Ok(false);
+        }
+        self.online[task].offer(t).map_err(|e| anyhow::anyhow!("B_on of task {task}: {e}"))
+    }
+
+    /// π_imp updates for `new_rows` new π_imp transitions: update_ratio · new / (tasks · batch), at least 1.
+    pub fn update(&mut self, new_rows: usize, rng: &mut SislRng) -> ImprovementMetrics {
+        let i = self.config.sisl.imp.clone();
+        let mut m = ImprovementMetrics::default();
+        let ready: Vec<usize> = (0..self.imp.len()).filter(|&t| !self.imp[t].is_empty()).collect();
+        if !ready.is_empty() && new_rows > 0 {
+            let n = ((i.update_ratio * new_rows as f64 / (i.tasks_per_update * i.batch_size) as f64) as usize).max(1);
+            for _ in 0..n {
+                if sisl_protocol::shutdown::requested() {
+                    break;
+                }
+                let _span = tracing::info_span!("imp_update").entered();
+                let got = self.update_once(&ready, rng);
+                add(&mut m.imp, &got, 1.0 / n as f64);
+            }
+            m.imp_updates = n;
+        }
+        m.reward_mse = self.update_reward_model(rng);
+        let with_data: Vec<f64> = self.online.iter().filter_map(OnlineBuffer::mean_return).collect();
+        m.online_return = if with_data.is_empty() { f64::NAN } else { with_data.iter().sum::<f64>() / with_data.len() as f64 };
+        m.online_size = self.online.iter().map(|b| b.transitions() as f64).sum::<f64>() / self.online.len().max(1) as f64;
+        m
+    }
+
+    fn update_once(&mut self, ready: &[usize], rng: &mut SislRng) -> ImpMetrics {
+        let i = &self.config.sisl.imp;
+        let tasks = pick(rng, ready, i.tasks_per_update);
+        let (mut rows, mut row_tasks) = (Vec::new(), Vec::new());
+        let (mut bs, mut ba, mut bt, mut unused) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        for &t in &tasks {
+            self.imp[t].sample_into(i.batch_size, rng, &mut rows);
+            row_tasks.extend(std::iter::repeat_n(t, i.batch_size));
+            let before = ba.len();
+            self.online[t].sample_into(i.batch_size, rng, &mut bs, &mut ba, &mut unused);
+            bt.extend(std::iter::repeat_n(t, (ba.len() - before) / self.shape.action));
+        }
+        let batch = ImpBatch::from_rows(&rows, &row_tasks, self.shape, &self.device);
+        let bc = (!bt.is_empty()).then(|| {
+            let x = with_task_one_hot(&bs, self.shape.state, &bt, self.shape.tasks);
+            let n = bt.len();
+            BcBatch {
+                x: Tensor::from_data(TensorData::new(x, [n, self.shape.state + self.shape.tasks]), &self.device),
+                a: Tensor::from_data(TensorData::new(ba, [n, self.shape.action]), &self.device),
+            }
+        });
+        self.sac.update(&batch, bc.as_ref())
+    }
+
+    /// `reward_updates` MSE steps of R̂ on transitions of `B_imp^i ∪ B_on^i`; returns the mean MSE (NaN without data).
+    fn update_reward_model(&mut self, rng: &mut SislRng) -> f64 {
+        let c = &self.config.sisl;
+        let (sd, ad) = (self.shape.state, self.shape.action);
+        let ready: Vec<usize> = (0..self.imp.len()).filter(|&t| !self.imp[t].is_empty() || self.online[t].transitions() > 0).collect();
+        if ready.is_empty() || c.reward_updates == 0 {
+            return f64::NAN;
+        }
+        let w = 2 * sd + ad + 2;
+        let mut total = 0.0;
+        for _ in 0..c.reward_updates {
+            let _span = tracing::info_span!("reward_update").entered();
+            let tasks = pick(rng, &ready, c.imp.tasks_per_update);
+            let (mut s, mut a, mut r, mut task_of) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+            for &t in &tasks {
+                let half = c.reward_batch_size / 2;
+                let before = r.len();
+                if !self.imp[t].is_empty() {
+                    let mut rows = Vec::new();
+                    let k = if self.online[t].transitions() > 0 { half } else { c.reward_batch_size };
+                    self.imp[t].sample_into(k, rng, &mut rows);
+                    for row in rows.chunks_exact(w) {
+                        s.extend_from_slice(&row[..sd]);
+                        a.extend_from_slice(&row[sd..sd + ad]);
+                        r.push(row[sd + ad]);
+                    }
+                }
+                let rest = c.reward_batch_size - (r.len() - before);
+                self.online[t].sample_into(rest, rng, &mut s, &mut a, &mut r);
+                task_of.extend(std::iter::repeat_n(t, r.len() - before));
+            }
+            let n = r.len();
+            let mut x = Vec::with_capacity(n * (sd + ad + self.shape.tasks));
+            let onehot = with_task_one_hot(&s, sd, &task_of, self.shape.tasks);
+            for (k, row) in onehot.chunks_exact(sd + self.shape.tasks).enumerate() {
+                x.extend_from_slice(&row[..sd]);
+                x.extend_from_slice(&a[k * ad..(k + 1) * ad]);
+                x.extend_from_slice(&row[sd..]);
+            }
+            let x = Tensor::<2>::from_data(TensorData::new(x, [n, sd + ad + self.shape.tasks]), &self.device);
+            let y = Tensor::<2>::from_data(TensorData::new(r, [n, 1]), &self.device);
+            let loss = self.reward.loss(x, y);
+            total += loss.clone().detach().into_scalar::<f32>() as f64;
+            let mut grads = loss.backward();
+            let params = GradientsParams::from_module(&mut grads, &self.reward);
+            self.reward = self.reward_optim.step(c.reward_lr, self.reward.clone(), params);
+        }
+        total / c.reward_updates as f64
+    }
+}
+
+fn add(acc: &mut ImpMetrics, m: &ImpMetrics, w: f64) {
+    acc.critic_loss += w * m.critic_loss;
+    acc.policy_loss += w * m.policy_loss;
+    acc.q_mean += w * m.q_mean;
+    acc.log_pi += w * m.log_pi;
+    acc.alpha = m.alpha;
+    acc.bc_nll += w * m.bc_nll;
+    acc.rnd_loss += w * m.rnd_loss;
+    acc.intrinsic += w * m.intrinsic;
+}

@@ -1,0 +1,203 @@
+//! The skill-trainer in a SISL run: refines (π_l, q, p) on P_B_off-weighted offline windows mixed with windows of the online buffers by β (Eq. 6), a fixed number of steps per learner iteration, and publishes the refined skills as a new version whenever the learner asks for a refresh.
+
+use std::path::Path;
+use std::time::Duration;
+
+use anyhow::Context;
+use sisl_config::metrics_csv::MetricsCsv;
+use sisl_config::role::RoleSetup;
+use sisl_config::{Ablation, Config};
+use sisl_envs::TaskSet;
+use sisl_envs::dataset::OfflineDataset;
+use sisl_envs::rng::{SislRng, seeded};
+use sisl_nets::weights::load_bytes;
+use sisl_nets::{RewardModel, SkillBatch};
+use sisl_protocol::{BlobKind, BlobSubscriber, Control, MAX_ACTORS, TrajectorySubscriber, shutdown};
+
+use crate::broadcast::SkillBroadcaster;
+use crate::checkpoint::{self, CheckpointState};
+use crate::online::OnlineCopies;
+use crate::relabel::{OfflinePriorities, mixing_weight};
+use crate::serve::LearnerWatch;
+use crate::trainer::SkillTrainer;
+
+/// Columns of `skills-online.csv`, one row per learner iteration.
+const COLUMNS: &[&str] =
+    &["iteration", "step", "beta", "online_return", "offline_return", "online_windows", "loss", "recon", "kl_q", "kl_prior", "version"];
+
+/// What one refinement step reports: β, the windows taken from `B_on`, the loss terms.
+type Step = (f64, usize, crate::trainer::StepMetrics);
+
+/// Everything the refinement holds.
+struct Refiner {
+    config: Config,
+    trainer: SkillTrainer,
+    dataset: OfflineDataset,
+    priorities: OfflinePriorities,
+    online: OnlineCopies,
+    reward: Option<RewardModel>,
+    reward_sub: BlobSubscriber,
+    reward_template: RewardModel,
+    rng: SislRng,
+}
+
+impl Refiner {
+    /// One step of Eq. 6 on a batch split (1 − β) : β between P_B_off and the online buffers;
+    /// returns (β, windows taken from B_on, the step's loss terms).
+    fn step(&mut self) -> Step {
+        let c = &self.config.sisl;
+        let h = self.trainer.model().config().horizon;
+        let n = self.config.skills.batch_size;
+        let beta = if c.has(Ablation::NoOnline) {
+            0.0
+        } else if c.has(Ablation::NoOffline) {
+            1.0
+        } else {
+            mixing_weight(self.online.mean_return(), self.priorities.mean(), c.temperature)
+        };
+        let (mut s, mut a) = self.online.sample_windows(((beta * n as f64).round() as usize).min(n), h, &mut self.rng);
+        let (sd, ad) = (self.dataset.obs_dim, self.dataset.act_dim);
+        let n_on = a.len() / (h * ad);
+        let n_off = n - n_on;
+        for start in self.priorities.sample_starts(n_off, c.temperature, c.has(Ablation::UniformOffline), &mut self.rng) {
+            s.extend_from_slice(&self.dataset.observations[start * sd..(start + h) * sd]);
+            a.extend_from_slice(&self.dataset.actions[start * ad..(start + h) * ad]);
+        }
+        let batch = SkillBatch::from_windows(s, a, self.trainer.model().config(), self.trainer.device());
+        (beta, n_on, self.trainer.step(&batch))
+    }
+
+    /// Takes in the newest reward model, if one arrived.
+    fn poll_reward_model(&mut self) -> anyhow::Result<()> {
+        while let Some(b) = self.reward_sub.try_receive()? {
+            let m = load_bytes(self.reward_template.clone(), &b.bytes)
+                .map_err(|e| anyhow::anyhow!("reward model v{}: {e}", b.header.version))?;
+            self.reward = Some(m);
+        }
+        Ok(())
+    }
+}
+
+/// Takes the `pending` steps left of `iteration` and writes its row.
+fn finish_steps(r: &mut Refiner, pending: &mut usize, metrics: &mut MetricsCsv, iteration: u32, version: u64) -> std::io::Result<()> {
+    while *pending > 0 {
+        let step = r.step();
+        *pending -= 1;
+        if *pending == 0 {
+            record(metrics, r, iteration, step, version)?;
+        }
+    }
+    Ok(())
+}
+
+/// The `skills-online.csv` row of an iteration, from its last step.
+fn record(metrics: &mut MetricsCsv, r: &Refiner, iteration: u32, (beta, n_on, m): Step, version: u64) -> std::io::Result<()> {
+    let g_on = r.online.mean_return().unwrap_or(f64::NAN);
+    metrics.row(&[
+        iteration as f64,
+        r.trainer.steps() as f64,
+        beta,
+        g_on,
+        r.priorities.mean(),
+        n_on as f64,
+        m.loss,
+        m.recon,
+        m.kl_q,
+        m.kl_prior,
+        version as f64,
+    ])
+}
+
+/// Runs the refinement for run `role` from the pre-trained skills in `skills_dir` on `dataset`,
+/// writing `skills-online.csv`, `skills/checkpoints/` (each published version) and
+/// `online-skill-trainer.json` (the episode ids of its `B_on` copies) into `run_dir`.
+pub fn refine_skills(role: &RoleSetup, skills_dir: &Path, dataset: &Path, run_dir: &Path) -> anyhow::Result<()> {
+    let (config, names, run) = (&role.config, &role.names, role.names.run().as_str());
+    let (bytes, state) = checkpoint::load(&skills_dir.join("checkpoints")).map_err(anyhow::Error::msg)?;
+    let (sd, ad) = (role.spec.obs_dim, role.spec.act_dim);
+    let tasks = role.world.num_tasks(TaskSet::Train);
+    let mut trainer = SkillTrainer::new(&config.skills, sd, ad);
+    trainer.load_model(&bytes).with_context(|| format!("skills of {}", skills_dir.display()))?;
+    let ds = crate::run::load_dataset(config, dataset).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let c = &config.sisl;
+    let infer = burn::tensor::Device::flex();
+    let reward_template = c.reward_model.init(sd, ad, tasks, &infer);
+    let mut r = Refiner {
+        config: config.clone(),
+        priorities: OfflinePriorities::new(&ds, config.skills.model.horizon, 1.0),
+        online: OnlineCopies::new(
+            TrajectorySubscriber::new(&names.trajectories(), role.dims, MAX_ACTORS, names.run().hash())?,
+            role.dims,
+            tasks,
+            c.online_capacity,
+        ),
+        reward: None,
+        reward_sub: BlobSubscriber::new(&names.reward_model(), BlobKind::RewardModel, &c.reward_model.layout(sd, ad, tasks))?,
+        reward_template,
+        rng: seeded(config.run.seed, 0x5eed_0002),
+        dataset: ds,
+        trainer,
+    };
+    let mut control = BlobSubscriber::new(&names.control(), BlobKind::Control, "postcard/v1")?;
+    let mut broadcaster = SkillBroadcaster::new(run, r.trainer.model(), run_dir).map_err(anyhow::Error::msg)?;
+    let version = broadcaster.publish(state.step, r.trainer.model(), &bytes).map_err(anyhow::Error::msg)?;
+    let mut metrics = MetricsCsv::create(&run_dir.join("skills-online.csv"), COLUMNS)?;
+    eprintln!(
+        "skill-trainer: serving skills v{version} (step {}), refining {} steps per iteration",
+        state.step, c.skill_steps_per_iteration
+    );
+    let mut watch = LearnerWatch::new(run);
+    let mut pending = 0usize;
+    let mut iteration = 0u32;
+    let mut version = version;
+    while !shutdown::requested() {
+        broadcaster.refresh().map_err(anyhow::Error::msg)?;
+        r.online.drain()?;
+        r.poll_reward_model()?;
+        while let Some(b) = control.try_receive()? {
+            match Control::from_bytes(&b.bytes) {
+                Ok(Control::Stop) => {
+                    finish_steps(&mut r, &mut pending, &mut metrics, iteration, version)?;
+                    r.online.drain()?;
+                    r.online.write_digest(&run_dir.join("online-skill-trainer.json"))?;
+                    return Ok(());
+                }
+                Ok(Control::Work(order)) if order.episodes.iter().any(|e| e.task_set == 0) && order.iteration > iteration => {
+                    // A lagging skill-trainer catches up first: every iteration gets its steps and its row.
+                    finish_steps(&mut r, &mut pending, &mut metrics, iteration, version)?;
+                    iteration = order.iteration;
+                    pending += c.skill_steps_per_iteration;
+                    if let Some(model) = &r.reward
+                        && !c.has(Ablation::UniformOffline)
+                    {
+                        let _span = tracing::info_span!("relabel").entered();
+                        r.priorities.refresh(c.n_priority, &r.dataset, model, config.high_level.gamma, &infer);
+                    }
+                }
+                Ok(Control::Refresh { .. }) => {
+                    // Finish this iteration's steps first, so the refreshed skills do not depend on timing.
+                    finish_steps(&mut r, &mut pending, &mut metrics, iteration, version)?;
+                    let bytes = r.trainer.model_bytes();
+                    version = broadcaster.publish(r.trainer.steps(), r.trainer.model(), &bytes).map_err(anyhow::Error::msg)?;
+                    let st = CheckpointState { step: state.step + r.trainer.steps(), holdout_mse: f64::NAN };
+                    checkpoint::save(&run_dir.join("skills/checkpoints"), &bytes, &r.trainer.optimizer_bytes(), &st)?;
+                    eprintln!("skill-trainer: published refined skills v{version} after {} refinement steps", r.trainer.steps());
+                }
+                Ok(Control::Work(_)) => {}
+                Err(e) => eprintln!("warning: skill-trainer: dropped a control message: {e}"),
+            }
+        }
+        if pending > 0 {
+            let _span = tracing::info_span!("refine_step").entered();
+            let step = r.step();
+            pending -= 1;
+            if pending == 0 {
+                record(&mut metrics, &r, iteration, step, version)?;
+            }
+            continue;
+        }
+        watch.check(&control)?;
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    Ok(())
+}
