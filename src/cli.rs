@@ -18,6 +18,10 @@ pub enum Command {
     Run(RunArgs),
     /// Re-run meta-test from a run directory's learner checkpoint.
     MetaTest(MetaTestArgs),
+    /// Run a grid of algorithms × datasets × seeds one after another (resumable), then `report` it.
+    Experiment(ExperimentArgs),
+    /// Write table.md (Table-1 layout, the paper's numbers beside) and curves of an experiment directory.
+    Report(ReportArgs),
     /// Collect a reward-free offline dataset from the world's noisy expert into an .npz file.
     Dataset(DatasetArgs),
     /// Train the SPiRL skill model (q, π_l, p) on an offline dataset into a run directory.
@@ -53,6 +57,39 @@ pub struct RunArgs {
     /// Write one Chrome/Perfetto trace of every role's spans to FILE (open it in ui.perfetto.dev).
     #[arg(long, value_name = "FILE")]
     pub trace: Option<PathBuf>,
+}
+
+#[derive(Debug, Args)]
+pub struct ExperimentArgs {
+    /// Run config, e.g. configs/maze2d-small.toml.
+    pub config: PathBuf,
+    /// Algorithms, comma-separated (e.g. simpl,sisl).
+    #[arg(long, value_delimiter = ',', required = true)]
+    pub algos: Vec<String>,
+    /// Datasets, comma-separated: `expert` or a noise σ (e.g. expert,0.5,1.0,1.5).
+    #[arg(long, value_delimiter = ',', required = true)]
+    pub datasets: Vec<String>,
+    /// Seeds, comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "0,1,2")]
+    pub seeds: Vec<u64>,
+    /// Experiment directory: one run per DATASET/ALGO/seedS; finished runs are kept on a rerun.
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// Actor processes per run (default: run.actors).
+    #[arg(long, value_name = "N")]
+    pub actors: Option<usize>,
+    /// Override a config value in every run (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// Where datasets and pre-trained skills are cached by their parameters.
+    #[arg(long, value_name = "DIR", default_value = "runs/cache")]
+    pub cache: PathBuf,
+}
+
+#[derive(Debug, Args)]
+pub struct ReportArgs {
+    /// Experiment directory written by `sisl experiment`.
+    pub dir: PathBuf,
 }
 
 #[derive(Debug, Args)]

@@ -1,7 +1,9 @@
 //! Dispatch of the subcommands.
 
 mod dataset;
+mod experiment;
 mod meta_test;
+mod report;
 mod run;
 mod run_cache;
 mod run_plot;
@@ -17,6 +19,8 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Dataset(args) => dataset::run(args),
         Command::Run(args) => run::run(args),
         Command::MetaTest(args) => meta_test::run(args),
+        Command::Experiment(args) => experiment::run_experiment(args),
+        Command::Report(args) => report::write_report(&args.dir),
         Command::Skills(args) => skills::run(args),
         Command::SkillsWatch(args) => skills_watch::run(args),
         Command::SkillsPlot(args) => skills_plot::run(args),

@@ -2,6 +2,7 @@
 
 mod bad_input;
 mod dataset;
+mod experiment;
 mod run;
 mod skills;
 mod support;

@@ -1,0 +1,81 @@
+//! `sisl experiment`: the grid of runs behind a Table-1-style comparison (algorithms × datasets × seeds), run one after another in one directory, sharing cached datasets and skills, resumable; then the report.
+
+use std::path::{Path, PathBuf};
+
+use sisl_config::Algo;
+
+use super::{report, run};
+use crate::cli::{ExperimentArgs, RunArgs};
+use crate::failure::bad_input;
+
+/// One dataset of the grid: `expert` (σ = 0) or a Gaussian action-noise σ (Table 1's rows).
+fn dataset_overrides(label: &str) -> anyhow::Result<Vec<String>> {
+    if label == "expert" {
+        return Ok(vec!["dataset.noise=0.0".into()]);
+    }
+    let sigma: f64 = label.parse().map_err(|_| bad_input(format!("--datasets: `{label}` is not `expert` or a noise σ such as 1.5")))?;
+    Ok(vec![format!("dataset.noise={sigma}")])
+}
+
+/// Where one run of the grid lives.
+pub fn run_dir(out: &Path, dataset: &str, algo: &str, seed: u64) -> PathBuf {
+    out.join(dataset).join(algo).join(format!("seed{seed}"))
+}
+
+pub fn run_experiment(args: ExperimentArgs) -> anyhow::Result<()> {
+    for a in &args.algos {
+        Algo::parse(a).map_err(|e| bad_input(format!("--algos: {e}")))?;
+    }
+    let datasets: Vec<(String, Vec<String>)> =
+        args.datasets.iter().map(|d| Ok((d.clone(), dataset_overrides(d)?))).collect::<anyhow::Result<_>>()?;
+    if args.algos.is_empty() || datasets.is_empty() || args.seeds.is_empty() {
+        return Err(bad_input("--algos, --datasets and --seeds each need at least one value"));
+    }
+    std::fs::create_dir_all(&args.out)?;
+    let total = args.algos.len() * datasets.len() * args.seeds.len();
+    let mut k = 0;
+    // Dataset-major, so each dataset's data and skills are made once and reused by every algorithm and seed.
+    for (label, overrides) in &datasets {
+        for algo in &args.algos {
+            for &seed in &args.seeds {
+                k += 1;
+                let dir = run_dir(&args.out, label, algo, seed);
+                if dir.join("summary.json").exists() {
+                    eprintln!("experiment: [{k}/{total}] {algo} on {label}, seed {seed}: done before, kept");
+                    continue;
+                }
+                if dir.exists() {
+                    // A run that did not finish (interrupted grid): start it over.
+                    std::fs::remove_dir_all(&dir)?;
+                }
+                eprintln!("experiment: [{k}/{total}] {algo} on {label}, seed {seed} → {}", dir.display());
+                let mut set = overrides.clone();
+                set.extend(args.set.iter().cloned());
+                run::run(RunArgs {
+                    config: args.config.clone(),
+                    algo: Some(algo.clone()),
+                    actors: args.actors,
+                    seed: Some(seed),
+                    out: Some(dir),
+                    set,
+                    cache: args.cache.clone(),
+                    trace: None,
+                })?;
+            }
+        }
+    }
+    report::write_report(&args.out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn dataset_labels() {
+        assert_eq!(dataset_overrides("expert").unwrap(), vec!["dataset.noise=0.0"]);
+        assert_eq!(dataset_overrides("1.5").unwrap(), vec!["dataset.noise=1.5"]);
+        assert!(dataset_overrides("noisy").unwrap_err().to_string().contains("not `expert`"));
+        assert_eq!(run_dir(Path::new("x"), "1.5", "sisl", 2), PathBuf::from("x/1.5/sisl/seed2"));
+    }
+}

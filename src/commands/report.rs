@@ -1,0 +1,195 @@
+//! `sisl report DIR`: reads an experiment directory (`DATASET/ALGO/seedS/` runs) and writes `table.md` (final test return mean ± std over seeds, laid out like the paper's Table 1, the paper's Maze2D numbers beside), learning curves per dataset and SISL's β per dataset.
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::Path;
+
+use crate::failure::bad_input;
+use crate::plot::curves::metrics_png;
+
+/// The paper's Maze2D final test returns (SPEC §5): (dataset, SISL, SiMPL, SPiRL).
+const PAPER: &[(&str, f64, f64, f64)] =
+    &[("expert", 0.87, 0.80, 0.77), ("0.5", 0.89, 0.87, 0.89), ("1.0", 0.93, 0.87, 0.80), ("1.5", 0.99, 0.68, 0.81)];
+
+/// One finished run of the grid.
+struct RunResult {
+    final_return: f64,
+    /// Meta-test return per fine-tuning iteration.
+    test: Vec<f64>,
+    /// Meta-training return of π_h per iteration (and π_imp's, NaN outside SISL).
+    train: Vec<(f64, f64)>,
+    /// β per iteration (SISL), from `skills-online.csv`.
+    beta: Vec<(f64, f64)>,
+}
+
+fn read_run(dir: &Path) -> anyhow::Result<Option<RunResult>> {
+    let Ok(summary) = std::fs::read(dir.join("summary.json")) else { return Ok(None) };
+    let summary: serde_json::Value =
+        serde_json::from_slice(&summary).map_err(|e| bad_input(format!("{}: {e}", dir.join("summary.json").display())))?;
+    let final_return =
+        summary["final_test_return"].as_f64().ok_or_else(|| bad_input(format!("{}: no final_test_return", dir.display())))?;
+    let metrics = std::fs::read_to_string(dir.join("metrics.csv"))?;
+    let mut lines = metrics.lines();
+    let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name);
+    let (ret, imp) = (col("return"), col("return_imp"));
+    let (mut test, mut train) = (Vec::new(), Vec::new());
+    for line in lines {
+        let cells: Vec<&str> = line.split(',').collect();
+        let num = |c: Option<usize>| c.and_then(|c| cells.get(c)).and_then(|v| v.parse::<f64>().ok()).unwrap_or(f64::NAN);
+        match cells[0] {
+            "test" => test.push(num(ret)),
+            "train" => train.push((num(ret), num(imp))),
+            _ => {}
+        }
+    }
+    let beta = std::fs::read_to_string(dir.join("skills-online.csv"))
+        .map(|t| {
+            t.lines()
+                .skip(1)
+                .filter_map(|l| {
+                    let c: Vec<f64> = l.split(',').map(|v| v.parse().unwrap_or(f64::NAN)).collect();
+                    (c.len() > 2).then(|| (c[0], c[2]))
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    Ok(Some(RunResult { final_return, test, train, beta }))
+}
+
+fn mean_std(v: &[f64]) -> (f64, f64) {
+    let n = v.len() as f64;
+    let m = v.iter().sum::<f64>() / n;
+    let s = if v.len() > 1 { (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt() } else { 0.0 };
+    (m, s)
+}
+
+/// Mean over runs of series `f`, position by position (as long as the shortest run).
+fn mean_series(runs: &[RunResult], f: impl Fn(&RunResult) -> Vec<f64>) -> Vec<f64> {
+    let all: Vec<Vec<f64>> = runs.iter().map(f).collect();
+    let len = all.iter().map(Vec::len).min().unwrap_or(0);
+    (0..len).map(|i| all.iter().map(|s| s[i]).sum::<f64>() / all.len() as f64).collect()
+}
+
+fn sorted_dirs(dir: &Path) -> anyhow::Result<Vec<(String, std::path::PathBuf)>> {
+    let mut out: Vec<(String, std::path::PathBuf)> = std::fs::read_dir(dir)?
+        .flatten()
+        .filter(|e| e.path().is_dir())
+        .map(|e| (e.file_name().to_string_lossy().into_owned(), e.path()))
+        .filter(|(n, _)| !n.starts_with('.') && n != "plots")
+        .collect();
+    out.sort();
+    Ok(out)
+}
+
+/// Writes `table.md` and `plots/` for the experiment in `dir`.
+pub fn write_report(dir: &Path) -> anyhow::Result<()> {
+    if !dir.is_dir() {
+        return Err(bad_input(format!("{} is not an experiment directory", dir.display())));
+    }
+    // dataset → algo → finished runs
+    let mut grid: BTreeMap<String, BTreeMap<String, Vec<RunResult>>> = BTreeMap::new();
+    for (dataset, ddir) in sorted_dirs(dir)? {
+        for (algo, adir) in sorted_dirs(&ddir)? {
+            for (_, sdir) in sorted_dirs(&adir)?.into_iter().filter(|(n, _)| n.starts_with("seed")) {
+                if let Some(r) = read_run(&sdir)? {
+                    grid.entry(dataset.clone()).or_default().entry(algo.clone()).or_default().push(r);
+                }
+            }
+        }
+    }
+    if grid.is_empty() {
+        return Err(bad_input(format!("{} holds no finished run (DATASET/ALGO/seedS/summary.json)", dir.display())));
+    }
+    // Table 1's order: expert first, then by σ.
+    let mut datasets: Vec<&String> = grid.keys().collect();
+    datasets.sort_by(|a, b| {
+        let key = |d: &str| if d == "expert" { -1.0 } else { d.parse::<f64>().unwrap_or(f64::MAX) };
+        key(a).total_cmp(&key(b))
+    });
+    let algos: Vec<String> = grid.values().flat_map(|a| a.keys().cloned()).collect::<std::collections::BTreeSet<_>>().into_iter().collect();
+    let mut table = String::from("# Final test return (mean ± std over seeds, n runs)\n\n");
+    let _ = writeln!(table, "| dataset | {} | paper SISL / SiMPL / SPiRL |", algos.join(" | "));
+    let _ = writeln!(table, "|---|{}---|", "---|".repeat(algos.len()));
+    for dataset in datasets {
+        let by_algo = &grid[dataset];
+        let cells: Vec<String> = algos
+            .iter()
+            .map(|a| match by_algo.get(a) {
+                Some(runs) if !runs.is_empty() => {
+                    let (m, s) = mean_std(&runs.iter().map(|r| r.final_return).collect::<Vec<_>>());
+                    format!("{m:.2} ± {s:.2} ({})", runs.len())
+                }
+                _ => "—".into(),
+            })
+            .collect();
+        let paper = PAPER.iter().find(|p| p.0 == dataset).map_or("—".to_string(), |p| format!("{:.2} / {:.2} / {:.2}", p.1, p.2, p.3));
+        let label = if dataset == "expert" { "Maze2D (expert)".to_string() } else { format!("Maze2D (σ = {dataset})") };
+        let _ = writeln!(table, "| {label} | {} | {paper} |", cells.join(" | "));
+    }
+    table.push_str("\nThe paper's numbers come from its own MuJoCo worlds and budgets; ours from the config in each run directory.\n");
+    std::fs::write(dir.join("table.md"), &table)?;
+
+    let plots = dir.join("plots");
+    std::fs::create_dir_all(&plots)?;
+    for (dataset, by_algo) in &grid {
+        // Meta-test curves: one column per algorithm, rows = fine-tuning iterations.
+        let names: Vec<String> = by_algo.keys().cloned().collect();
+        let series: Vec<Vec<f64>> = by_algo.values().map(|runs| mean_series(runs, |r| r.test.clone())).collect();
+        write_curves(
+            &plots.join(format!("meta-test-{dataset}.png")),
+            &format!("meta-test return, {dataset} data (mean over seeds)"),
+            &names,
+            &series,
+        )?;
+        let mut names = Vec::new();
+        let mut series = Vec::new();
+        for (algo, runs) in by_algo {
+            names.push(format!("{algo} (π_h)"));
+            series.push(mean_series(runs, |r| r.train.iter().map(|p| p.0).collect()));
+            if algo == "sisl" {
+                names.push("sisl (π_imp)".into());
+                series.push(mean_series(runs, |r| r.train.iter().map(|p| p.1).collect()));
+            }
+        }
+        write_curves(&plots.join(format!("meta-train-{dataset}.png")), &format!("meta-training return, {dataset} data"), &names, &series)?;
+    }
+    let betas: Vec<(String, Vec<f64>)> = grid
+        .iter()
+        .filter_map(|(d, a)| a.get("sisl").map(|runs| (d.clone(), mean_series(runs, |r| r.beta.iter().map(|p| p.1).collect()))))
+        .filter(|(_, s)| !s.is_empty())
+        .collect();
+    if !betas.is_empty() {
+        let (names, series): (Vec<String>, Vec<Vec<f64>>) = betas.into_iter().map(|(d, s)| (format!("β, {d}"), s)).unzip();
+        write_curves(&plots.join("beta.png"), "SISL's buffer mixing weight β", &names, &series)?;
+    }
+    print!("{table}");
+    eprintln!("report: {} and {}", dir.join("table.md").display(), plots.display());
+    Ok(())
+}
+
+/// One panel: each series against its index (1-based iteration).
+fn write_curves(path: &Path, title: &str, names: &[String], series: &[Vec<f64>]) -> anyhow::Result<()> {
+    let len = series.iter().map(Vec::len).max().unwrap_or(0);
+    if len == 0 {
+        return Ok(());
+    }
+    let rows: Vec<Vec<f64>> = (0..len)
+        .map(|i| std::iter::once((i + 1) as f64).chain(series.iter().map(|s| s.get(i).copied().unwrap_or(f64::NAN))).collect())
+        .collect();
+    let header: Vec<String> = std::iter::once("iteration".to_string()).chain(names.iter().cloned()).collect();
+    let cols: Vec<&str> = names.iter().map(String::as_str).collect();
+    metrics_png(path, title, &header, &rows, &[("return", &cols)])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn mean_and_sample_std() {
+        let (m, s) = mean_std(&[1.0, 2.0, 3.0]);
+        assert!((m - 2.0).abs() < 1e-12 && (s - 1.0).abs() < 1e-12);
+        assert_eq!(mean_std(&[0.5]), (0.5, 0.0));
+    }
+}
