@@ -5,6 +5,7 @@ pub mod checkpoint;
 pub mod imp_sac;
 pub mod improvement;
 pub mod io;
+pub mod iteration;
 pub mod learner;
 pub mod meta_test;
 pub mod report;
