@@ -6,7 +6,7 @@ use burn::tensor::{Device, Tensor};
 use serde::{Deserialize, Serialize};
 
 use crate::gaussian::DiagGaussian;
-use crate::mlp::Mlp;
+use crate::mlp::{Mlp, layers_label};
 
 /// Sizes of π_h and Q_h; the defaults are the paper's Maze2D values (Table 8).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -27,8 +27,7 @@ impl Default for HighLevelNetConfig {
 impl HighLevelNetConfig {
     /// The π_h layout string for `state_dim` and `z_dim` (a service attribute).
     pub fn policy_layout(&self, state_dim: usize, z_dim: usize) -> String {
-        let h: Vec<String> = self.hidden.iter().map(usize::to_string).collect();
-        format!("policy/s{state_dim}/e{}/z{z_dim}/h{}", self.e_dim, h.join("-"))
+        format!("policy/s{state_dim}/e{}/z{z_dim}/h{}", self.e_dim, layers_label(&self.hidden))
     }
 
     pub fn init_policy(&self, state_dim: usize, z_dim: usize, device: &Device) -> HighPolicy {

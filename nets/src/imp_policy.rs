@@ -4,7 +4,7 @@ use burn::module::Module;
 use burn::tensor::{Device, Distribution, Tensor};
 use serde::{Deserialize, Serialize};
 
-use crate::mlp::Mlp;
+use crate::mlp::{Mlp, layers_label};
 
 /// Sizes of π_imp and Q_imp; the defaults are the paper's ([256]×4).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -32,8 +32,7 @@ impl ImpNetConfig {
 
     /// The π_imp layout string (a service attribute).
     pub fn policy_layout(&self, state_dim: usize, tasks: usize, action_dim: usize) -> String {
-        let h: Vec<String> = self.hidden.iter().map(usize::to_string).collect();
-        format!("imp/s{state_dim}/t{tasks}/a{action_dim}/h{}", h.join("-"))
+        format!("imp/s{state_dim}/t{tasks}/a{action_dim}/h{}", layers_label(&self.hidden))
     }
 }
 

@@ -4,6 +4,11 @@ use burn::module::Module;
 use burn::nn::{LeakyRelu, LeakyReluConfig, Linear, LinearConfig};
 use burn::tensor::{Device, Tensor};
 
+/// Hidden sizes as `256-256-256`: the part of a layout string (a service attribute) that names an MLP.
+pub fn layers_label(hidden: &[usize]) -> String {
+    hidden.iter().map(usize::to_string).collect::<Vec<_>>().join("-")
+}
+
 /// `input → hidden[0] → … → output`, LeakyReLU(0.2) after every hidden layer, linear output.
 #[derive(Module, Debug)]
 pub struct Mlp {

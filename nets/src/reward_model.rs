@@ -4,7 +4,7 @@ use burn::module::Module;
 use burn::tensor::{Device, Tensor};
 use serde::{Deserialize, Serialize};
 
-use crate::mlp::Mlp;
+use crate::mlp::{Mlp, layers_label};
 
 /// Sizes of R̂; the default is the paper's [128]×3.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -26,8 +26,7 @@ impl RewardModelConfig {
 
     /// The R̂ layout string (a service attribute).
     pub fn layout(&self, state_dim: usize, action_dim: usize, tasks: usize) -> String {
-        let h: Vec<String> = self.hidden.iter().map(usize::to_string).collect();
-        format!("reward/s{state_dim}/a{action_dim}/t{tasks}/h{}", h.join("-"))
+        format!("reward/s{state_dim}/a{action_dim}/t{tasks}/h{}", layers_label(&self.hidden))
     }
 }
 

@@ -61,7 +61,7 @@ impl SkillModelConfig {
     /// The sizes as one string, e.g. `skills/s4/a2/z10/h10/e128/d128x6/p128x7`: weights travel only
     /// between processes that agree on it (an iceoryx2 service attribute).
     pub fn layout(&self) -> String {
-        let layers = |v: &[usize]| v.iter().map(usize::to_string).collect::<Vec<_>>().join("-");
+        let layers = crate::mlp::layers_label;
         format!(
             "skills/s{}/a{}/z{}/h{}/e{}/d{}/p{}",
             self.state_dim,
