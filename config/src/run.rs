@@ -7,6 +7,8 @@ use sisl_nets::DeviceKind;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Algo {
+    /// Skills plus a high-level SAC per test task from scratch: no meta-training (the paper's SPiRL column).
+    Spirl,
     /// Skills frozen after pre-training, meta-trained π_h with a Set Transformer task encoder.
     Simpl,
     /// SiMPL plus the skill-improvement policy π_imp, the online buffers and periodic skill refresh.
@@ -16,16 +18,23 @@ pub enum Algo {
 impl Algo {
     pub fn name(self) -> &'static str {
         match self {
+            Algo::Spirl => "spirl",
             Algo::Simpl => "simpl",
             Algo::Sisl => "sisl",
         }
     }
 
+    /// Whether the algorithm meta-trains before the test tasks (SPiRL does not).
+    pub fn meta_trains(self) -> bool {
+        self != Algo::Spirl
+    }
+
     pub fn parse(s: &str) -> Result<Self, String> {
         match s {
+            "spirl" => Ok(Algo::Spirl),
             "simpl" => Ok(Algo::Simpl),
             "sisl" => Ok(Algo::Sisl),
-            other => Err(format!("unknown algorithm '{other}' (known: simpl, sisl)")),
+            other => Err(format!("unknown algorithm '{other}' (known: spirl, simpl, sisl)")),
         }
     }
 }

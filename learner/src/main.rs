@@ -88,9 +88,12 @@ fn run(args: &Args) -> anyhow::Result<()> {
 
 fn drive(learner: &mut Learner, meta_test_only: bool, test_tasks: usize) -> anyhow::Result<()> {
     if meta_test_only {
-        learner.restore()?;
+        if learner.config.run.algo.meta_trains() {
+            learner.restore()?;
+        }
     } else {
-        while learner.iteration < learner.config.run.iterations {
+        // SPiRL has no meta-training: its π_h are trained from scratch on the test tasks.
+        while learner.config.run.algo.meta_trains() && learner.iteration < learner.config.run.iterations {
             learner.train_iteration()?;
         }
         learner.write_online_digest()?;

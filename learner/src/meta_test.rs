@@ -1,4 +1,4 @@
-//! Meta-test (Algorithm 2) on the unseen tasks: context episodes with e ~ N(0, I), e fixed to the posterior mean, then per-task fine-tuning of π_h and Q_h only, one episode per task and iteration.
+//! Meta-test (Algorithm 2) on the unseen tasks: context episodes with e ~ N(0, I), e fixed to the posterior mean, then per-task fine-tuning of π_h and Q_h only, one episode per task and iteration; SPiRL trains a fresh π_h per task instead.
 
 use std::time::Instant;
 
@@ -8,7 +8,7 @@ use sisl_nets::KlCoefficient;
 use sisl_protocol::WorkOrder;
 
 use crate::buffer::HlBuffer;
-use crate::learner::Learner;
+use crate::learner::{Learner, fresh_sac};
 use crate::report::UpdateMetrics;
 use crate::sac::{SacBatch, SacSettings};
 
@@ -17,46 +17,21 @@ pub fn meta_test(l: &mut Learner, test_tasks: usize) -> anyhow::Result<f64> {
     let mt = l.config.meta_test.clone();
     let n_tasks = if mt.tasks == 0 { test_tasks } else { mt.tasks.min(test_tasks) };
     let layout = l.layout;
-
-    // Context: episodes with e ~ N(0, I) under the meta-trained π_h (slot 0).
-    let mut contexts: Vec<Vec<f32>> = vec![Vec::new(); n_tasks];
-    let mut episodes = Vec::new();
-    for task in 0..n_tasks {
-        for _ in 0..mt.context_episodes {
-            let latent = l.prior_latent();
-            episodes.push(l.order(1, task, latent, true, 0));
-        }
-    }
-    let version = l.io.publish_policy(l.updates, 0, &sisl_nets::weights::to_bytes(&l.sac.policy))?;
-    let order = WorkOrder { iteration: 0, policy_version: version, skill_version: l.skill_version, improvement_version: 0, episodes };
-    let (collected, arrived) = l.collect_in_order(order)?;
-    let mut results = Vec::new();
-    for a in arrived {
-        contexts[a.result.task as usize].extend(a.rows);
-        results.push(a.result);
-    }
-    l.log("context", 0, &results, &UpdateMetrics::default(), 0, collected.env_steps, collected.seconds, 1.0, collected.policy_lag)?;
-
-    // e_i = the posterior mean of each task's context (the newest `context_size` transitions).
-    let encoder = l.encoder.valid();
-    let infer = l.device.clone().without_autodiff();
     let w = layout.width();
-    let max_ctx = l.config.high_level.context_size;
-    let latents: Vec<Vec<f32>> = contexts
-        .iter()
-        .map(|rows| {
-            let keep = (rows.len() / w).min(max_ctx);
-            let rows = rows[rows.len() - keep * w..].to_vec();
-            let q = encoder.forward(Tensor::<3>::from_data(TensorData::new(rows, [1, keep, w]), &infer));
-            q.mean.into_data().try_into_vec::<f32>().unwrap_or_default()
-        })
-        .collect();
 
-    // Fine-tuning: a copy of π_h, Q_h per task, λ starting from the meta-trained value.
-    let hl = &l.config.high_level;
+    let hl = l.config.high_level.clone();
     let settings = SacSettings { gamma: hl.gamma, tau: hl.tau, lr: hl.lr, kl_clip: mt.kl_clip };
-    let mut learners: Vec<_> =
-        (0..n_tasks).map(|_| l.sac.fork(KlCoefficient::new(l.sac.alpha.value(), mt.target_kl, hl.coefficient_lr), settings)).collect();
+    let (latents, mut learners) = if l.config.run.algo.meta_trains() {
+        // A copy of the meta-trained π_h, Q_h per task, λ starting from the meta-trained value.
+        let latents = posterior_means(l, n_tasks)?;
+        let alpha = || KlCoefficient::new(l.sac.alpha.value(), mt.target_kl, hl.coefficient_lr);
+        (latents, (0..n_tasks).map(|_| l.sac.fork(alpha(), settings)).collect::<Vec<_>>())
+    } else {
+        // SPiRL: a freshly initialised π_h, Q_h, λ per task; e is fixed at 0, so π_h(z | s) in effect.
+        let zeros = vec![vec![0.0; hl.net.e_dim]; n_tasks];
+        let alpha = || KlCoefficient::new(hl.policy_kl_init, mt.target_kl, hl.coefficient_lr);
+        (zeros, (0..n_tasks).map(|_| fresh_sac(&l.config, l.dims, &l.device).fork(alpha(), settings)).collect())
+    };
     let mut buffers: Vec<HlBuffer> = (0..n_tasks).map(|_| HlBuffer::new(layout, mt.buffer_size)).collect();
     let e_dim = hl.net.e_dim;
     let mut final_return = 0.0;
@@ -105,4 +80,41 @@ pub fn meta_test(l: &mut Learner, test_tasks: usize) -> anyhow::Result<f64> {
         l.log("test", it, &results, &m, n_updates, collected.env_steps, collected.seconds, update_s, collected.policy_lag)?;
     }
     Ok(final_return)
+}
+
+/// Context episodes with e ~ N(0, I) under the meta-trained π_h (slot 0), logged as `phase =
+/// context`; e_i = the posterior mean of each task's newest `context_size` transitions.
+fn posterior_means(l: &mut Learner, n_tasks: usize) -> anyhow::Result<Vec<Vec<f32>>> {
+    let context_episodes = l.config.meta_test.context_episodes;
+    let mut contexts: Vec<Vec<f32>> = vec![Vec::new(); n_tasks];
+    let mut episodes = Vec::new();
+    for task in 0..n_tasks {
+        for _ in 0..context_episodes {
+            let latent = l.prior_latent();
+            episodes.push(l.order(1, task, latent, true, 0));
+        }
+    }
+    let version = l.io.publish_policy(l.updates, 0, &sisl_nets::weights::to_bytes(&l.sac.policy))?;
+    let order = WorkOrder { iteration: 0, policy_version: version, skill_version: l.skill_version, improvement_version: 0, episodes };
+    let (collected, arrived) = l.collect_in_order(order)?;
+    let mut results = Vec::new();
+    for a in arrived {
+        contexts[a.result.task as usize].extend(a.rows);
+        results.push(a.result);
+    }
+    l.log("context", 0, &results, &UpdateMetrics::default(), 0, collected.env_steps, collected.seconds, 1.0, collected.policy_lag)?;
+
+    let encoder = l.encoder.valid();
+    let infer = l.device.clone().without_autodiff();
+    let w = l.layout.width();
+    let max_ctx = l.config.high_level.context_size;
+    Ok(contexts
+        .iter()
+        .map(|rows| {
+            let keep = (rows.len() / w).min(max_ctx);
+            let rows = rows[rows.len() - keep * w..].to_vec();
+            let q = encoder.forward(Tensor::<3>::from_data(TensorData::new(rows, [1, keep, w]), &infer));
+            q.mean.into_data().try_into_vec::<f32>().unwrap_or_default()
+        })
+        .collect())
 }

@@ -25,15 +25,16 @@ impl Default for RndConfig {
 impl RndConfig {
     pub fn init(&self, state_dim: usize, device: &Device) -> Rnd {
         Rnd {
-            target: Mlp::new(state_dim, &self.hidden, self.output, device),
+            // Fixed, so untracked: a tracked target's forward graphs never reach a backward pass
+            // and were never freed (~6 MB per π_imp update at paper sizes).
+            target: Mlp::new(state_dim, &self.hidden, self.output, device).no_grad(),
             predictor: Mlp::new(state_dim, &self.hidden, self.output, device),
             input_dropout: self.input_dropout,
         }
     }
 }
 
-/// The target is never trained (the caller optimises only `predictor`'s gradients; the target's
-/// output is detached).
+/// The target is never trained: its parameters track no gradients and its output is detached.
 #[derive(Module, Debug)]
 pub struct Rnd {
     target: Mlp,
@@ -108,14 +109,28 @@ mod tests {
         // Seen: a small cluster around (1, 1). Unseen: far away at (-4, 3).
         let seen = Tensor::<2>::random([128, 2], Distribution::Normal(0.0, 0.1), &device).add_scalar(1.0);
         let unseen = Tensor::<2>::from_data(TensorData::new(vec![-4.0f32, 3.0], [1, 2]), &device);
+        let target_before = values(rnd.target.forward(unseen.clone()));
         for _ in 0..300 {
             let loss = rnd.loss(seen.clone());
             let grads = GradientsParams::from_grads(loss.backward(), &rnd);
             rnd = opt.step(1e-3, rnd, grads);
         }
         let e_seen = values(rnd.error(seen, false).mean().unsqueeze())[0];
-        let e_unseen = values(rnd.error(unseen, false))[0];
+        let e_unseen = values(rnd.error(unseen.clone(), false))[0];
         assert!(e_seen * 10.0 < e_unseen, "seen {e_seen} unseen {e_unseen}");
+        // The target stayed fixed and out of the autodiff graph (a tracked target leaked memory).
+        assert_eq!(values(rnd.target.forward(unseen.clone())), target_before);
+        struct Tracked(usize);
+        impl burn::module::ModuleVisitor for Tracked {
+            fn visit_float<const D: usize>(&mut self, p: &burn::module::Param<Tensor<D>>) {
+                self.0 += p.val().is_require_grad() as usize;
+            }
+        }
+        let (mut target, mut predictor) = (Tracked(0), Tracked(0));
+        rnd.target.visit(&mut target);
+        rnd.predictor.visit(&mut predictor);
+        assert_eq!(target.0, 0, "target parameters track gradients");
+        assert!(predictor.0 > 0, "the predictor must stay trainable");
     }
 
     #[test]

@@ -11,6 +11,9 @@ use crate::plot::curves::metrics_png;
 const PAPER: &[(&str, f64, f64, f64)] =
     &[("expert", 0.87, 0.80, 0.77), ("0.5", 0.89, 0.87, 0.89), ("1.0", 0.93, 0.87, 0.80), ("1.5", 0.99, 0.68, 0.81)];
 
+/// Table 1's column order (unknown names go last).
+const TABLE_ORDER: &[&str] = &["sac", "sac-rnd", "pearl", "pearl-rnd", "spirl", "simpl", "sisl"];
+
 /// One finished run of the grid.
 struct RunResult {
     final_return: f64,
@@ -107,7 +110,9 @@ pub fn write_report(dir: &Path) -> anyhow::Result<()> {
         let key = |d: &str| if d == "expert" { -1.0 } else { d.parse::<f64>().unwrap_or(f64::MAX) };
         key(a).total_cmp(&key(b))
     });
-    let algos: Vec<String> = grid.values().flat_map(|a| a.keys().cloned()).collect::<std::collections::BTreeSet<_>>().into_iter().collect();
+    let mut algos: Vec<String> =
+        grid.values().flat_map(|a| a.keys().cloned()).collect::<std::collections::BTreeSet<_>>().into_iter().collect();
+    algos.sort_by_key(|a| TABLE_ORDER.iter().position(|t| t == a).unwrap_or(TABLE_ORDER.len()));
     let mut table = String::from("# Final test return (mean ± std over seeds, n runs)\n\n");
     let _ = writeln!(table, "| dataset | {} | paper SISL / SiMPL / SPiRL |", algos.join(" | "));
     let _ = writeln!(table, "|---|{}---|", "---|".repeat(algos.len()));
@@ -144,7 +149,7 @@ pub fn write_report(dir: &Path) -> anyhow::Result<()> {
         )?;
         let mut names = Vec::new();
         let mut series = Vec::new();
-        for (algo, runs) in by_algo {
+        for (algo, runs) in by_algo.iter().filter(|(_, runs)| runs.iter().any(|r| !r.train.is_empty())) {
             names.push(format!("{algo} (π_h)"));
             series.push(mean_series(runs, |r| r.train.iter().map(|p| p.0).collect()));
             if algo == "sisl" {

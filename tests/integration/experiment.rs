@@ -12,7 +12,7 @@ fn a_grid_runs_every_cell_reports_a_table_and_resumes() {
         "experiment",
         cfg.to_str().unwrap(),
         "--algos",
-        "simpl,sisl",
+        "sisl,simpl,spirl",
         "--datasets",
         "1.5",
         "--seeds",
@@ -24,13 +24,14 @@ fn a_grid_runs_every_cell_reports_a_table_and_resumes() {
     ];
     let o = run(&args);
     assert!(o.status.success(), "{}", stderr(&o));
-    for algo in ["simpl", "sisl"] {
+    for algo in ["spirl", "simpl", "sisl"] {
         assert!(out.join("1.5").join(algo).join("seed0/summary.json").exists(), "{algo} run missing");
     }
     let table = std::fs::read_to_string(out.join("table.md")).unwrap();
     let row = table.lines().find(|l| l.starts_with("| Maze2D (σ = 1.5)")).expect("a σ = 1.5 row");
-    // Two algorithms with one run each, then the paper's SISL / SiMPL / SPiRL numbers.
-    assert_eq!(row.matches("(1)").count(), 2, "{row}");
+    // Three algorithms with one run each in Table 1's column order, then the paper's SISL / SiMPL / SPiRL numbers.
+    assert!(table.contains("| dataset | spirl | simpl | sisl |"), "{table}");
+    assert_eq!(row.matches("(1)").count(), 3, "{row}");
     assert!(row.ends_with("| 0.99 / 0.68 / 0.81 |"), "{row}");
     for png in ["meta-test-1.5.png", "meta-train-1.5.png", "beta.png"] {
         assert!(out.join("plots").join(png).exists(), "{png} missing");
@@ -38,7 +39,7 @@ fn a_grid_runs_every_cell_reports_a_table_and_resumes() {
     // A rerun keeps finished runs instead of redoing them.
     let o = run(&args);
     assert!(o.status.success(), "{}", stderr(&o));
-    assert_eq!(stderr(&o).matches("done before, kept").count(), 2, "{}", stderr(&o));
+    assert_eq!(stderr(&o).matches("done before, kept").count(), 3, "{}", stderr(&o));
     // `sisl report` alone rewrites the same table.
     let o = run(&["report", out.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));

@@ -1,6 +1,7 @@
 //! Integration tests: the real `sisl` binary run on the shipped configs, one test binary for all of them.
 
 mod bad_input;
+mod baselines;
 mod dataset;
 mod experiment;
 mod run;

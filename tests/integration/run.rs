@@ -4,43 +4,7 @@ use std::path::Path;
 use std::process::Stdio;
 use std::time::{Duration, Instant};
 
-use crate::support::{config, run, sisl, stderr};
-
-fn run_id(run_dir: &Path) -> String {
-    let info: serde_json::Value = serde_json::from_slice(&std::fs::read(run_dir.join("run.json")).unwrap()).unwrap();
-    info["run_id"].as_str().unwrap().to_string()
-}
-
-/// Processes whose command line mentions `needle` (the run id is on every role's).
-fn processes_with(needle: &str) -> Vec<String> {
-    let mut found = Vec::new();
-    for entry in std::fs::read_dir("/proc").unwrap().flatten() {
-        if let Ok(cmd) = std::fs::read(entry.path().join("cmdline")) {
-            let cmd = String::from_utf8_lossy(&cmd).replace('\0', " ");
-            if cmd.contains(needle) {
-                found.push(cmd);
-            }
-        }
-    }
-    found
-}
-
-fn assert_nothing_left(run_dir: &Path) {
-    let id = run_id(run_dir);
-    assert!(processes_with(&id).is_empty(), "processes of run {id} remain: {:?}", processes_with(&id));
-    let services = sisl_protocol::services_with_prefix(&format!("sisl/{id}/")).unwrap();
-    assert!(services.is_empty(), "iceoryx2 services of run {id} remain: {services:?}");
-}
-
-fn metrics_rows(run_dir: &Path, file: &str, phase: &str) -> Vec<Vec<f64>> {
-    let text = std::fs::read_to_string(run_dir.join(file)).unwrap();
-    text.lines()
-        .skip(1)
-        .filter_map(|l| l.split_once(','))
-        .filter(|(p, _)| *p == phase)
-        .map(|(_, rest)| rest.split(',').map(|c| c.parse::<f64>().unwrap()).collect())
-        .collect()
-}
+use crate::support::{assert_nothing_left, config, metrics_rows, run, sisl, stderr};
 
 #[test]
 fn simpl_runs_meta_train_and_meta_test_across_processes_and_leaves_nothing_behind() {

@@ -1,4 +1,4 @@
-//! Helpers shared by the integration tests: paths to the binary and configs, and running it.
+//! Helpers shared by the integration tests: paths to the binary and configs, running it, and reading a run directory.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -28,4 +28,43 @@ pub fn entries(dir: &Path) -> Vec<String> {
     let mut names: Vec<String> = std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
     names.sort();
     names
+}
+
+/// The run id recorded in `run_dir`/run.json.
+pub fn run_id(run_dir: &Path) -> String {
+    let info: serde_json::Value = serde_json::from_slice(&std::fs::read(run_dir.join("run.json")).unwrap()).unwrap();
+    info["run_id"].as_str().unwrap().to_string()
+}
+
+/// Processes whose command line mentions `needle` (the run id is on every role's).
+pub fn processes_with(needle: &str) -> Vec<String> {
+    let mut found = Vec::new();
+    for entry in std::fs::read_dir("/proc").unwrap().flatten() {
+        if let Ok(cmd) = std::fs::read(entry.path().join("cmdline")) {
+            let cmd = String::from_utf8_lossy(&cmd).replace('\0', " ");
+            if cmd.contains(needle) {
+                found.push(cmd);
+            }
+        }
+    }
+    found
+}
+
+/// Every process and iceoryx2 service of the run in `run_dir` is gone.
+pub fn assert_nothing_left(run_dir: &Path) {
+    let id = run_id(run_dir);
+    assert!(processes_with(&id).is_empty(), "processes of run {id} remain: {:?}", processes_with(&id));
+    let services = sisl_protocol::services_with_prefix(&format!("sisl/{id}/")).unwrap();
+    assert!(services.is_empty(), "iceoryx2 services of run {id} remain: {services:?}");
+}
+
+/// The rows of `phase` in a metrics file, without the phase column.
+pub fn metrics_rows(run_dir: &Path, file: &str, phase: &str) -> Vec<Vec<f64>> {
+    let text = std::fs::read_to_string(run_dir.join(file)).unwrap();
+    text.lines()
+        .skip(1)
+        .filter_map(|l| l.split_once(','))
+        .filter(|(p, _)| *p == phase)
+        .map(|(_, rest)| rest.split(',').map(|c| c.parse::<f64>().unwrap()).collect())
+        .collect()
 }
