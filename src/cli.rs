@@ -18,6 +18,8 @@ pub enum Command {
     Run(RunArgs),
     /// Re-run meta-test from a run directory's learner checkpoint.
     MetaTest(MetaTestArgs),
+    /// Start one role of a run prepared with `sisl run --prepare-only` (the entry of each docker compose service).
+    Role(RoleArgs),
     /// Run a grid of algorithms × datasets × seeds one after another (resumable), then `report` it.
     Experiment(ExperimentArgs),
     /// Write table.md (Table-1 layout, the paper's numbers beside) and curves of an experiment directory.
@@ -55,6 +57,29 @@ pub struct RunArgs {
     #[arg(long, value_name = "DIR", default_value = "runs/cache")]
     pub cache: PathBuf,
     /// Write one Chrome/Perfetto trace of every role's spans to FILE (open it in ui.perfetto.dev).
+    #[arg(long, value_name = "FILE")]
+    pub trace: Option<PathBuf>,
+    /// Only prepare the run directory (data, skills, config, run id), write its path into FILE and
+    /// exit; its roles are then started separately with `sisl role` (docker compose does this).
+    #[arg(long, value_name = "FILE", conflicts_with = "trace")]
+    pub prepare_only: Option<PathBuf>,
+}
+
+/// The roles `sisl role` starts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum RoleName {
+    SkillTrainer,
+    Learner,
+    Actor,
+}
+
+#[derive(Debug, Args)]
+pub struct RoleArgs {
+    /// Which role.
+    pub role: RoleName,
+    /// The run directory, or a file holding its path (as `sisl run --prepare-only FILE` writes).
+    pub run: PathBuf,
+    /// Write this role's Chrome/Perfetto trace to FILE (learner and actors).
     #[arg(long, value_name = "FILE")]
     pub trace: Option<PathBuf>,
 }

@@ -65,7 +65,7 @@ fn spawn(role: &Role, index: usize, tx: mpsc::UnboundedSender<Event>) -> anyhow:
     Ok(child)
 }
 
-fn progress_message(json: &str) -> Option<String> {
+pub fn progress_message(json: &str) -> Option<String> {
     let v: serde_json::Value = serde_json::from_str(json).ok()?;
     let f = |k: &str| v.get(k).and_then(serde_json::Value::as_f64).unwrap_or(f64::NAN);
     Some(format!(

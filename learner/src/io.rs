@@ -102,6 +102,26 @@ impl LearnerIo {
         Ok(())
     }
 
+    /// Waits for at least one actor, then until no other has connected for `settle`: the actor count
+    /// of a run whose actors are started elsewhere (containers, `--scale actor=N`).
+    pub fn discover_actors(&mut self, timeout: Duration, settle: Duration) -> anyhow::Result<usize> {
+        self.wait_for_actors(1, timeout)?;
+        let (mut count, mut since) = (self.trajectories.publishers(), Instant::now());
+        while since.elapsed() < settle {
+            if shutdown::requested() {
+                return Err(Interrupted.into());
+            }
+            let now = self.trajectories.publishers();
+            if now != count {
+                (count, since) = (now, Instant::now());
+            }
+            let _ = self.trajectories.try_receive()?;
+            self.refresh()?;
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        Ok(count)
+    }
+
     /// Publishes π_h weights in `slot`; returns the new version.
     pub fn publish_policy(&mut self, step: u64, slot: u32, bytes: &[u8]) -> anyhow::Result<u64> {
         self.policy_version = self.policy.publish_slot(step, slot, bytes)?;

@@ -24,7 +24,7 @@ struct Args {
     /// Run directory (metrics, checkpoints).
     #[arg(long)]
     out: PathBuf,
-    /// Actors to wait for.
+    /// Actors to wait for; 0: as many as connect before none has joined for 3 s (actors started elsewhere).
     #[arg(long)]
     actors: usize,
     /// Skip meta-training: load RUN_DIR's learner checkpoint and run meta-test only.
@@ -71,7 +71,12 @@ fn run(args: &Args) -> anyhow::Result<()> {
     let mut returns = std::fs::File::create(args.out.join(returns_name))?;
     std::io::Write::write_all(&mut returns, b"phase,iteration,task,return,success,policy\n")?;
     let mut learner = Learner::new(config, dims, train_tasks, skills, skill_version, io, args.actors, args.out.clone(), metrics, returns);
-    learner.io.wait_for_actors(args.actors, Duration::from_secs(600))?;
+    if args.actors == 0 {
+        learner.actors = learner.io.discover_actors(Duration::from_secs(600), Duration::from_secs(3))?;
+        eprintln!("learner: {} actors connected", learner.actors);
+    } else {
+        learner.io.wait_for_actors(args.actors, Duration::from_secs(600))?;
+    }
     let result = drive(&mut learner, args.meta_test_only, world.num_tasks(TaskSet::Test));
     if let Err(e) = &result
         && e.is::<Interrupted>()

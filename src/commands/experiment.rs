@@ -34,10 +34,11 @@ pub fn run_experiment(args: ExperimentArgs) -> anyhow::Result<()> {
     std::fs::create_dir_all(&args.out)?;
     let total = args.algos.len() * datasets.len() * args.seeds.len();
     let mut k = 0;
-    // Dataset-major, so each dataset's data and skills are made once and reused by every algorithm and seed.
+    // Dataset-major, so each dataset's data and skills are made once and reused by every algorithm and
+    // seed; then seed-major, so an interrupted grid holds every algorithm for its first seeds.
     for (label, overrides) in &datasets {
-        for algo in &args.algos {
-            for &seed in &args.seeds {
+        for &seed in &args.seeds {
+            for algo in &args.algos {
                 k += 1;
                 let dir = run_dir(&args.out, label, algo, seed);
                 if dir.join("summary.json").exists() {
@@ -60,6 +61,7 @@ pub fn run_experiment(args: ExperimentArgs) -> anyhow::Result<()> {
                     set,
                     cache: args.cache.clone(),
                     trace: None,
+                    prepare_only: None,
                 })?;
             }
         }

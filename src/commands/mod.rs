@@ -4,6 +4,7 @@ mod dataset;
 mod experiment;
 mod meta_test;
 mod report;
+mod role;
 mod run;
 mod run_cache;
 mod run_plot;
@@ -19,6 +20,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Dataset(args) => dataset::run(args),
         Command::Run(args) => run::run(args),
         Command::MetaTest(args) => meta_test::run(args),
+        Command::Role(args) => role::run(args),
         Command::Experiment(args) => experiment::run_experiment(args),
         Command::Report(args) => report::write_report(&args.dir),
         Command::Skills(args) => skills::run(args),

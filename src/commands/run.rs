@@ -37,6 +37,16 @@ fn trace_part(run_dir: &Path, name: &str) -> PathBuf {
     run_dir.join(format!(".trace-{name}.json"))
 }
 
+/// Actor `id` of a run.
+pub fn actor_role(run_dir: &Path, info: &RunInfo, id: usize) -> anyhow::Result<Role> {
+    let config = run_dir.join("config.toml").display().to_string();
+    Ok(Role {
+        name: format!("actor-{id}"),
+        program: role_binary("sisl-actor")?,
+        args: vec![config, "--run".into(), info.run_id.clone(), "--id".into(), id.to_string()],
+    })
+}
+
 /// The roles of a run: skill-trainer, learner (the clock, index 1), actors; with `trace`, the
 /// learner and actors write trace parts.
 pub fn roles(run_dir: &Path, info: &RunInfo, learner_extra: &[&str], trace: bool) -> anyhow::Result<Vec<Role>> {
@@ -64,11 +74,7 @@ pub fn roles(run_dir: &Path, info: &RunInfo, learner_extra: &[&str], trace: bool
         },
     ];
     for i in 0..info.actors {
-        roles.push(Role {
-            name: format!("actor-{i}"),
-            program: role_binary("sisl-actor")?,
-            args: vec![config.clone(), "--run".into(), info.run_id.clone(), "--id".into(), i.to_string()],
-        });
+        roles.push(actor_role(run_dir, info, i)?);
     }
     if trace {
         for role in roles.iter_mut().skip(1) {
@@ -104,9 +110,21 @@ pub fn launch(run_dir: &Path, info: &RunInfo, learner_extra: &[&str], log_name: 
     outcome
 }
 
+/// Writes `run_dir`'s path into `pointer` (write then rename: a reader sees the old or the new path).
+fn write_pointer(pointer: &Path, run_dir: &Path) -> anyhow::Result<()> {
+    if let Some(dir) = pointer.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    let tmp = pointer.with_extension("tmp");
+    std::fs::write(&tmp, format!("{}\n", run_dir.display())).with_context(|| format!("writing {}", tmp.display()))?;
+    std::fs::rename(&tmp, pointer).with_context(|| format!("writing {}", pointer.display()))?;
+    Ok(())
+}
+
 pub fn run(args: RunArgs) -> anyhow::Result<()> {
     let mut overrides = args.set.clone();
-    if let Some(a) = &args.algo {
+    // An empty --algo= (docker compose's unset SISL_ALGO) means the config's own.
+    if let Some(a) = args.algo.as_ref().filter(|a| !a.is_empty()) {
         Algo::parse(a).map_err(|e| bad_input(format!("--algo: {e}")))?;
         overrides.push(format!("run.algo={a}"));
     }
@@ -142,6 +160,16 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         skills: absolute(&skills),
     };
     std::fs::write(run_dir.join("run.json"), serde_json::to_vec_pretty(&info)?)?;
+    if let Some(pointer) = &args.prepare_only {
+        write_pointer(pointer, &absolute(&run_dir))?;
+        eprintln!(
+            "sisl: run {} prepared in {}; start its roles with `sisl role ROLE {}`",
+            info.run_id,
+            run_dir.display(),
+            pointer.display()
+        );
+        return Ok(());
+    }
     eprintln!("sisl: run {} in {} with {} actors", info.run_id, run_dir.display(), info.actors);
     let outcome = launch(&run_dir, &info, &[], "run.log", args.trace.as_deref())?;
     run_plot::learning_curves(&run_dir).context("plotting the learning curves")?;

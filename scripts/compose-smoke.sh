@@ -1,0 +1,34 @@
+#!/usr/bin/env bash
+# The docker compose smoke run (CI): `docker compose up --scale actor=3` on the smoke config from the
+# release binaries already built, then checks the run directory and every container's exit code.
+# Usage: scripts/compose-smoke.sh   (after cargo build --release; needs Docker Engine and compose)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+if docker compose version >/dev/null 2>&1; then compose=(docker compose); else compose=(docker-compose); fi
+project="sisl-smoke-$$"
+dc() { "${compose[@]}" -p "$project" "$@"; }
+log=$(mktemp)
+cleanup() { dc down --remove-orphans >/dev/null 2>&1 || true; rm -f "$log"; }
+trap cleanup EXIT
+fail() { echo "compose-smoke: $*" >&2; tail -n 30 "$log" >&2; exit 1; }
+
+for b in sisl sisl-skill-trainer sisl-learner sisl-actor; do
+  [ -x "target/release/$b" ] || { echo "compose-smoke: target/release/$b missing: run cargo build --release first" >&2; exit 1; }
+done
+start=$(date +%s)
+SISL_CONFIG=configs/maze2d-smoke.toml SISL_ALGO=${SISL_ALGO:-simpl} timeout 600 "${compose[@]}" -p "$project" up --build --scale actor=3 --no-color >"$log" 2>&1 \
+  || fail "docker compose up failed"
+for id in $(dc ps -q); do
+  name=$(docker inspect -f '{{.Name}}' "$id")
+  code=$(docker inspect -f '{{.State.ExitCode}}' "$id")
+  [ "$code" = 0 ] || fail "container $name exited with $code"
+done
+[ "$(dc ps -q actor | wc -l)" = 3 ] || fail "expected 3 actor containers"
+grep -q "learner: 3 actors connected" "$log" || fail "the learner did not see 3 actors"
+run_dir=runs/$(basename "$(cat runs/compose/current)")   # the file holds the container's path
+for f in summary.json metrics.csv returns.csv checkpoints/learner/state.json plots/meta-train.png plots/meta-test.png; do
+  [ -e "$run_dir/$f" ] || fail "$run_dir/$f missing"
+done
+train=$(grep -c '^train,' "$run_dir/metrics.csv"); test=$(grep -c '^test,' "$run_dir/metrics.csv")
+[ "$train" = 4 ] && [ "$test" = 3 ] || fail "$run_dir/metrics.csv: $train train and $test test rows (want 4 and 3)"
+echo "compose-smoke: ok: 3 actors, $train + $test iterations in $run_dir, $(( $(date +%s) - start )) s"
