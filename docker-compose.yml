@@ -40,6 +40,8 @@ services:
   actor:
     <<: *sisl
     command: ["role", "actor", "runs/compose/current"]
+    # A killed actor comes back and takes the free id; meanwhile the learner gave its episodes away.
+    restart: on-failure
     depends_on:
       prepare:
         condition: service_completed_successfully

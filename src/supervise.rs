@@ -16,7 +16,13 @@ pub struct Role {
     pub name: String,
     pub program: PathBuf,
     pub args: Vec<String>,
+    /// Started again (up to [`RESTARTS`] times) when it dies before the run ends: the learner
+    /// hands a dead actor's episodes to the others and takes the restarted one back.
+    pub restart: bool,
 }
+
+/// How often one role is restarted before its failure ends the run.
+pub const RESTARTS: u32 = 3;
 
 /// Finds a role binary next to this executable (`target/release/` or an install dir).
 pub fn role_binary(name: &str) -> anyhow::Result<PathBuf> {
@@ -103,8 +109,10 @@ async fn run(roles: Vec<Role>, clock: usize, log: Option<&Path>) -> anyhow::Resu
         });
         children.push(wait);
     }
+    let respawn = tx.clone();
     drop(tx);
-    let signals = Signals { pids };
+    let mut signals = Signals { pids };
+    let mut restarts = vec![0u32; roles.len()];
     let bar =
         ProgressBar::new_spinner().with_style(ProgressStyle::with_template("{spinner} {elapsed_precise} {msg}").expect("valid template"));
     bar.enable_steady_tick(Duration::from_millis(250));
@@ -137,6 +145,21 @@ async fn run(roles: Vec<Role>, clock: usize, log: Option<&Path>) -> anyhow::Resu
                     bar.suspend(|| eprintln!("{line}"));
                 }
                 Some(Event::Exited { role, code }) => {
+                    if roles[role].restart && code != Some(0) && restarts[role] < RESTARTS && stopping_since.is_none() && !interrupted {
+                        restarts[role] += 1;
+                        let line = format!("sisl: {} died ({}); restarting it ({}/{RESTARTS})", roles[role].name, describe(code), restarts[role]);
+                        if let Some(f) = logfile.as_mut() { use std::io::Write; let _ = writeln!(f, "{line}"); }
+                        bar.suspend(|| eprintln!("{line}"));
+                        let mut child = spawn(&roles[role], role, respawn.clone())?;
+                        signals.pids[role] = child.id().unwrap_or(0);
+                        let tx = respawn.clone();
+                        children.push(tokio::spawn(async move {
+                            let status = child.wait().await;
+                            let _ = tx.send(Event::Exited { role, code: status.ok().and_then(|s| s.code()) });
+                            child
+                        }));
+                        continue;
+                    }
                     exited[role] = Some(code);
                     if role == clock {
                         // 130: the learner stopped on our signal (Ctrl-C, or another role failed).

@@ -1,5 +1,6 @@
 //! `sisl-actor`: one actor process of a run — follows the newest skills and policies, runs the episodes the learner orders for it, exits when told to stop or when the learner is gone.
 
+use std::collections::HashSet;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
@@ -48,6 +49,7 @@ fn main() -> ExitCode {
 
 fn run(args: &Args) -> anyhow::Result<()> {
     let RoleSetup { config, world, spec, names, dims } = RoleSetup::load(&args.config, &args.run)?;
+    sisl_protocol::name_this_process(&names.actor_node(args.id));
     let _ = rayon::ThreadPoolBuilder::new().num_threads(1).build_global();
     let device = burn::tensor::Device::flex();
     let train_tasks = world.num_tasks(sisl_envs::TaskSet::Train);
@@ -56,6 +58,7 @@ fn run(args: &Args) -> anyhow::Result<()> {
     let mut publisher = TrajectoryPublisher::new(&names.trajectories(), dims, MAX_ACTORS, args.max_envs)?;
     let run_hash = names.run().hash();
     let mut pending: Option<WorkOrder> = None;
+    let mut done: (u32, HashSet<u64>) = (u32::MAX, HashSet::new());
     let mut learner_seen = false;
     let mut idle_since = Instant::now();
     while !shutdown::requested() {
@@ -70,7 +73,12 @@ fn run(args: &Args) -> anyhow::Result<()> {
             }
         }
         if let Some(order) = pending.take() {
-            let mine: Vec<_> = order.episodes.iter().filter(|e| e.actor == args.id).cloned().collect();
+            if order.iteration != done.0 {
+                done = (order.iteration, HashSet::new());
+            }
+            // A re-sent order (the learner reassigning a dead actor's episodes) repeats the
+            // episodes this actor already ran: those are not run twice.
+            let mine: Vec<_> = order.episodes.iter().filter(|e| e.actor == args.id && !done.1.contains(&e.episode)).cloned().collect();
             if mine.is_empty() {
                 continue;
             }
@@ -91,6 +99,7 @@ fn run(args: &Args) -> anyhow::Result<()> {
                     device: &device,
                 };
                 run_order(chunk, &nets, &mut publisher, &ctx)?;
+                done.1.extend(chunk.iter().map(|e| e.episode));
             }
             idle_since = Instant::now();
             continue;

@@ -9,13 +9,21 @@ use sisl_nets::SkillModel;
 use sisl_nets::weights::load_bytes;
 use sisl_protocol::{
     BlobKind, BlobPublisher, BlobSubscriber, Control, MAX_ACTORS, PolicyKind, ReceivedTrajectory, ServiceNames, TrajectoryDims,
-    TrajectorySubscriber, WorkOrder, shutdown,
+    TrajectorySubscriber, WorkOrder, live_node_names, shutdown,
 };
 
 /// Stopped by SIGINT/SIGTERM while waiting.
 #[derive(Debug, thiserror::Error)]
 #[error("interrupted")]
 pub struct Interrupted;
+
+/// How often a collection looks for actors whose processes died.
+const LIVENESS_CHECK: Duration = Duration::from_millis(250);
+
+/// The actor an episode of `order` is addressed to.
+fn actor_of(order: &WorkOrder, episode: u64) -> Option<u32> {
+    order.episodes.iter().find(|e| e.episode == episode).map(|e| e.actor)
+}
 
 /// Ports of the learner.
 pub struct LearnerIo {
@@ -29,6 +37,9 @@ pub struct LearnerIo {
     pub policy_version: u64,
     /// Episodes that arrived twice or unasked, dropped.
     pub duplicates: u64,
+    /// Episodes re-addressed because their actor's process died.
+    pub reassigned: u64,
+    names: ServiceNames,
 }
 
 /// What one collection saw besides the episodes.
@@ -64,6 +75,8 @@ impl LearnerIo {
             skills: BlobSubscriber::new(&names.skills(), BlobKind::Skills, &skill_layout)?,
             policy_version: 0,
             duplicates: 0,
+            reassigned: 0,
+            names: names.clone(),
         })
     }
 
@@ -146,7 +159,14 @@ impl LearnerIo {
         Ok(())
     }
 
-    /// Sends `order` and calls `on_episode` once for each of its episodes as they arrive.
+    /// Ids of this run's actors whose processes are alive (their iceoryx2 nodes are named by id).
+    pub fn live_actors(&self) -> BTreeSet<u32> {
+        live_node_names().iter().filter_map(|n| self.names.actor_of_node(n)).collect()
+    }
+
+    /// Sends `order` and calls `on_episode` once for each of its episodes as they arrive. When an
+    /// actor's process dies, the episodes still owed by it go to the living actors (the order is
+    /// re-sent; actors skip what they already ran, and an episode that arrives twice counts once).
     pub fn run_order(
         &mut self,
         order: WorkOrder,
@@ -154,9 +174,9 @@ impl LearnerIo {
         mut on_episode: impl FnMut(&ReceivedTrajectory),
     ) -> anyhow::Result<Collected> {
         let _span = tracing::info_span!("collect", episodes = order.episodes.len()).entered();
-        let started = Instant::now();
+        let (begun, mut started, mut checked) = (Instant::now(), Instant::now(), Instant::now());
+        let mut order = order;
         let mut waiting: BTreeSet<u64> = order.episodes.iter().map(|e| e.episode).collect();
-        let actor_of = |id: u64| order.episodes.iter().find(|e| e.episode == id).map(|e| e.actor);
         self.control.publish(order.iteration as u64, &Control::Work(order.clone()).to_bytes())?;
         let mut got = Collected::default();
         let mut lag_sum = 0.0;
@@ -179,8 +199,14 @@ impl LearnerIo {
                     if shutdown::requested() {
                         return Err(Interrupted.into());
                     }
+                    if checked.elapsed() > LIVENESS_CHECK {
+                        checked = Instant::now();
+                        if self.reassign_lost(&mut order, &waiting)? {
+                            started = Instant::now();
+                        }
+                    }
                     if started.elapsed() > timeout {
-                        let actors: BTreeSet<u32> = waiting.iter().filter_map(|&id| actor_of(id)).collect();
+                        let actors: BTreeSet<u32> = waiting.iter().filter_map(|&id| actor_of(&order, id)).collect();
                         bail!(
                             "{} of {total} episodes of iteration {} did not arrive within {timeout:?} (actors {actors:?})",
                             waiting.len(),
@@ -192,9 +218,28 @@ impl LearnerIo {
                 }
             }
         }
-        got.seconds = started.elapsed().as_secs_f64();
+        got.seconds = begun.elapsed().as_secs_f64();
         got.policy_lag = lag_sum / total.max(1) as f64;
         Ok(got)
+    }
+
+    /// Re-addresses the waiting episodes of actors whose processes are gone to the living ones
+    /// (round robin in episode order) and re-sends the order; true when it did.
+    fn reassign_lost(&mut self, order: &mut WorkOrder, waiting: &BTreeSet<u64>) -> anyhow::Result<bool> {
+        let live: Vec<u32> = self.live_actors().into_iter().collect();
+        let lost: BTreeSet<u32> = waiting.iter().filter_map(|&id| actor_of(order, id)).filter(|a| !live.contains(a)).collect();
+        if lost.is_empty() || live.is_empty() {
+            return Ok(false);
+        }
+        let mut moved = 0;
+        for e in order.episodes.iter_mut().filter(|e| waiting.contains(&e.episode) && lost.contains(&e.actor)) {
+            e.actor = live[moved % live.len()];
+            moved += 1;
+        }
+        self.reassigned += moved as u64;
+        eprintln!("warning: learner: actor {lost:?} is gone; {moved} episodes of iteration {} go to actors {live:?}", order.iteration);
+        self.control.publish(order.iteration as u64, &Control::Work(order.clone()).to_bytes())?;
+        Ok(true)
     }
 
     /// Hands the newest policy and control message to ports that joined late.

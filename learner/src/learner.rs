@@ -62,6 +62,8 @@ pub struct Learner {
     pub rng: SislRng,
     pub io: LearnerIo,
     pub actors: usize,
+    /// Ids of the actors alive at the end of the last collection; orders go to them.
+    pub live: Vec<u32>,
     pub iteration: usize,
     pub episodes: u64,
     pub updates: u64,
@@ -113,6 +115,7 @@ impl Learner {
             rng: seeded(config.run.seed, 0x1ea2),
             io,
             actors,
+            live: (0..actors as u32).collect(),
             iteration: 0,
             episodes: 0,
             updates: 0,
@@ -141,7 +144,7 @@ impl Learner {
         let seed = self.rng.random::<u64>();
         EpisodeOrder {
             episode: self.episodes,
-            actor: (task % self.actors) as u32,
+            actor: self.live.get(task % self.live.len().max(1)).copied().unwrap_or((task % self.actors.max(1)) as u32),
             task_set,
             task: task as u32,
             seed,
@@ -200,6 +203,11 @@ impl Learner {
             let result = EpisodeResult { task: h.task, ret: h.ret, success: h.terminated == 1, policy: h.policy };
             arrived.insert(h.episode, Arrived { episode: h.episode, result, policy: h.policy, rows, low });
         })?;
+        // The next orders go to the actors alive now (a dead one dropped, a restarted one back).
+        let live: Vec<u32> = self.io.live_actors().into_iter().collect();
+        if !live.is_empty() {
+            self.live = live;
+        }
         Ok((collected, arrived.into_values().collect()))
     }
 

@@ -77,6 +77,10 @@ fn run(args: &Args) -> anyhow::Result<()> {
     } else {
         learner.io.wait_for_actors(args.actors, Duration::from_secs(600))?;
     }
+    let live: Vec<u32> = learner.io.live_actors().into_iter().collect();
+    if !live.is_empty() {
+        learner.live = live;
+    }
     let result = drive(&mut learner, args.meta_test_only, world.num_tasks(TaskSet::Test));
     if let Err(e) = &result
         && e.is::<Interrupted>()
@@ -111,6 +115,8 @@ fn drive(learner: &mut Learner, meta_test_only: bool, test_tasks: usize) -> anyh
         "episodes": learner.episodes,
         "wall_s": learner.started.elapsed().as_secs_f64(),
         "rejected_trajectories": learner.io.rejected(),
+        "reassigned_episodes": learner.io.reassigned,
+        "duplicate_episodes": learner.io.duplicates,
     });
     let name = if meta_test_only { "summary-meta-test.json" } else { "summary.json" };
     std::fs::write(learner.run_dir.join(name), serde_json::to_vec_pretty(&summary)?)?;

@@ -71,11 +71,30 @@ impl ServiceNames {
     pub fn prefix(&self) -> String {
         format!("sisl/{}/", self.run.as_str())
     }
+
+    /// The iceoryx2 node name of actor `id`'s process (so the learner can tell whose node died).
+    pub fn actor_node(&self, id: u32) -> String {
+        format!("{}actor-{id}", self.prefix())
+    }
+
+    /// The actor id of a node named by [`ServiceNames::actor_node`] for this run.
+    pub fn actor_of_node(&self, node: &str) -> Option<u32> {
+        node.strip_prefix(&self.prefix())?.strip_prefix("actor-")?.parse().ok()
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn actor_node_names_round_trip_and_stay_within_the_run() {
+        let a = ServiceNames::new(RunId::new("r1-abc").unwrap());
+        let b = ServiceNames::new(RunId::new("r1-abd").unwrap());
+        assert_eq!(a.actor_of_node(&a.actor_node(7)), Some(7));
+        assert_eq!(b.actor_of_node(&a.actor_node(7)), None, "another run's actor");
+        assert_eq!(a.actor_of_node(&format!("{}learner", a.prefix())), None);
+    }
 
     #[test]
     fn run_ids_are_checked_and_namespace_the_services() {

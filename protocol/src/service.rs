@@ -1,7 +1,9 @@
 //! Opening a run's iceoryx2 services: one node per port owner, the protocol version and a layout as service attributes, one clear error naming the service.
 
 use std::fmt::Debug;
+use std::sync::OnceLock;
 
+use iceoryx2::node::NodeView;
 use iceoryx2::prelude::*;
 use iceoryx2::service::attribute::{AttributeKey, AttributeValue};
 use iceoryx2::service::builder::Builder;
@@ -28,6 +30,29 @@ impl Attributes {
     }
 }
 
+static NODE_NAME: OnceLock<String> = OnceLock::new();
+
+/// Names every iceoryx2 node this process creates from now on (at most 128 characters; the first
+/// call wins), so that other processes can tell whose node is alive or dead.
+pub fn name_this_process(name: &str) {
+    let _ = NODE_NAME.set(name.to_string());
+}
+
+/// The names of the nodes whose processes are alive (unnamed nodes are left out).
+pub fn live_node_names() -> Vec<String> {
+    set_log_level_from_env_or(LogLevel::Error);
+    let mut names = Vec::new();
+    let _ = Node::<ipc::Service>::list(Config::global_config(), |state| {
+        if let NodeState::Alive(view) = state
+            && let Some(details) = view.details()
+        {
+            names.push(details.name().as_str().to_string());
+        }
+        CallbackProgression::Continue
+    });
+    names
+}
+
 /// A node with the port factory of one of its slice services.
 pub(crate) type Opened<E, H> = (Node<ipc::Service>, PortFactory<ipc::Service, [E], H>);
 
@@ -46,7 +71,11 @@ where
     // iceoryx2 warns on every start that it found no config file; only errors concern the user
     // (IOX2_LOG_LEVEL overrides).
     set_log_level_from_env_or(LogLevel::Error);
-    let node = NodeBuilder::new().create::<ipc::Service>().map_err(|e| err(format!("{e:?}")))?;
+    let mut builder = NodeBuilder::new();
+    if let Some(n) = NODE_NAME.get() {
+        builder = builder.name(&NodeName::new(n).map_err(|e| err(format!("node name {n}: {e:?}")))?);
+    }
+    let node = builder.create::<ipc::Service>().map_err(|e| err(format!("{e:?}")))?;
     let name: ServiceName = service.try_into().map_err(|e| err(format!("bad service name ({e:?})")))?;
     let mut verifier = AttributeVerifier::new();
     for (k, v) in &attrs.pairs {

@@ -44,6 +44,7 @@ pub fn actor_role(run_dir: &Path, info: &RunInfo, id: usize) -> anyhow::Result<R
         name: format!("actor-{id}"),
         program: role_binary("sisl-actor")?,
         args: vec![config, "--run".into(), info.run_id.clone(), "--id".into(), id.to_string()],
+        restart: true,
     })
 }
 
@@ -62,7 +63,7 @@ pub fn roles(run_dir: &Path, info: &RunInfo, learner_extra: &[&str], trace: bool
         serve_args.extend(["--refine".into(), info.dataset.display().to_string()]);
     }
     let mut roles = vec![
-        Role { name: "skill-trainer".into(), program: role_binary("sisl-skill-trainer")?, args: serve_args },
+        Role { name: "skill-trainer".into(), program: role_binary("sisl-skill-trainer")?, args: serve_args, restart: false },
         Role {
             name: "learner".into(),
             program: role_binary("sisl-learner")?,
@@ -71,6 +72,7 @@ pub fn roles(run_dir: &Path, info: &RunInfo, learner_extra: &[&str], trace: bool
                 .map(|s| s.to_string())
                 .chain(learner_extra.iter().map(|s| s.to_string()))
                 .collect(),
+            restart: false,
         },
     ];
     for i in 0..info.actors {

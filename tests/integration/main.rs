@@ -8,3 +8,4 @@ mod roles;
 mod run;
 mod skills;
 mod support;
+mod survival;
