@@ -39,6 +39,8 @@ pub struct LearnerIo {
     pub duplicates: u64,
     /// Episodes re-addressed because their actor's process died.
     pub reassigned: u64,
+    /// Trajectories under an awaited episode id whose task, task set or policy differ from the order's, dropped.
+    pub mismatched: u64,
     names: ServiceNames,
 }
 
@@ -76,6 +78,7 @@ impl LearnerIo {
             policy_version: 0,
             duplicates: 0,
             reassigned: 0,
+            mismatched: 0,
             names: names.clone(),
         })
     }
@@ -184,10 +187,19 @@ impl LearnerIo {
         while !waiting.is_empty() {
             match self.trajectories.try_receive()? {
                 Some(t) => {
-                    if !waiting.remove(&t.header().episode) {
+                    let h = t.header();
+                    if !waiting.contains(&h.episode) {
                         self.duplicates += 1;
                         continue;
                     }
+                    // A well-formed trajectory that is not the episode ordered under that id (a rogue
+                    // or confused publisher) is dropped; the real one is still awaited.
+                    let ordered = order.episodes.iter().find(|e| e.episode == h.episode);
+                    if ordered.is_none_or(|e| (e.task, e.task_set, e.policy) != (h.task, h.task_set, h.policy)) {
+                        self.mismatched += 1;
+                        continue;
+                    }
+                    waiting.remove(&h.episode);
                     let _span = tracing::info_span!("receive", steps = t.len()).entered();
                     got.env_steps += t.len();
                     if t.header().policy == PolicyKind::High as u32 {
@@ -252,9 +264,10 @@ impl LearnerIo {
         Ok(())
     }
 
-    /// Trajectories dropped by validation so far.
+    /// Trajectories dropped so far: failed validation (protocol, run, dimensions, numbers), or not
+    /// the episode ordered under their id.
     pub fn rejected(&self) -> u64 {
-        self.trajectories.rejected
+        self.trajectories.rejected + self.mismatched
     }
 
     /// Tells every actor (and the skill-trainer) to exit.
