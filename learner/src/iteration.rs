@@ -118,7 +118,8 @@ impl Learner {
         if let Some(imp) = self.improvement.as_mut() {
             m.improvement = Some(imp.update(new_imp_rows, &mut self.rng));
             let bytes = sisl_nets::weights::to_bytes(&imp.reward);
-            self.io.publish_reward_model(self.updates, &bytes)?;
+            // Step = this iteration's number: the skill-trainer relabels iteration k + 1 with R̂ of k.
+            self.io.publish_reward_model(self.iteration as u64 + 1, &bytes)?;
         }
         let update_s = update_started.elapsed().as_secs_f64();
         self.iteration += 1;

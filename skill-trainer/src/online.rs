@@ -1,16 +1,31 @@
-//! The skill-trainer's copies of `B_on^i`, fed from the same trajectory stream the learner reads (each training episode of the run offered once), and H_s-step windows drawn from them.
+//! The skill-trainer's copies of `B_on^i`, fed from the same trajectory stream the learner reads (each ordered training episode offered once, anything else dropped), and H_s-step windows drawn from them.
 
-use std::collections::BTreeSet;
+use std::collections::{BTreeSet, HashMap, VecDeque};
 use std::path::Path;
 
 use rand::RngExt;
 use sisl_envs::dataset::{OnlineBuffer, OnlineTrajectory};
-use sisl_protocol::{TrajectoryDims, TrajectorySubscriber};
+use sisl_protocol::{TrajectoryDims, TrajectorySubscriber, WorkOrder};
+
+/// Trajectories kept while their work order has not been read yet (the two services race); the
+/// oldest go first beyond this.
+const MAX_PARKED: usize = 4096;
+
+/// An arrived trajectory: episode id, (task, policy) it claims, and its rows.
+type Parked = (u64, (u32, u32), OnlineTrajectory);
 
 /// `B_on^i` for every training task, and the trajectory subscription that fills them.
 pub struct OnlineCopies {
     pub buffers: Vec<OnlineBuffer>,
     seen: BTreeSet<u64>,
+    /// Training episodes of the work orders read so far and not yet arrived: id → (task, policy).
+    ordered: HashMap<u64, (u32, u32)>,
+    /// Arrived before their order was read.
+    parked: VecDeque<Parked>,
+    /// Ordered episodes that arrived, waiting for [`OnlineCopies::commit`]: (task, trajectory).
+    staged: Vec<(usize, OnlineTrajectory)>,
+    /// Trajectories dropped: not what was ordered under their id, or never ordered.
+    pub dropped: u64,
     subscriber: TrajectorySubscriber,
     dims: TrajectoryDims,
 }
@@ -20,33 +35,77 @@ impl OnlineCopies {
         OnlineCopies {
             buffers: (0..tasks).map(|_| OnlineBuffer::new(capacity, dims.state, dims.action)).collect(),
             seen: BTreeSet::new(),
+            ordered: HashMap::new(),
+            parked: VecDeque::new(),
+            staged: Vec::new(),
+            dropped: 0,
             subscriber,
             dims,
         }
     }
 
-    /// Offers every waiting training-set episode not seen before; returns how many arrived.
-    /// Test-set episodes (meta-test) and repeats are skipped; a task index out of range is an
-    /// error of the sender, counted and skipped.
+    /// Notes the training episodes of a work order (only ordered episodes enter `B_on`, as in the
+    /// learner) and stages those that arrived before it was read.
+    pub fn note_order(&mut self, order: &WorkOrder) -> anyhow::Result<()> {
+        for e in order.episodes.iter().filter(|e| e.task_set == 0 && !self.seen.contains(&e.episode)) {
+            self.ordered.insert(e.episode, (e.task, e.policy));
+        }
+        for (id, claim, traj) in std::mem::take(&mut self.parked) {
+            self.accept(id, claim, traj)?;
+        }
+        Ok(())
+    }
+
+    /// Stages every waiting training-set episode not seen before; returns how many arrived.
+    /// Test-set episodes (meta-test) and repeats are skipped; one that claims another task or
+    /// policy than its order is dropped and counted.
     pub fn drain(&mut self) -> anyhow::Result<usize> {
         let mut n = 0;
         while let Some(t) = self.subscriber.try_receive()? {
             let h = *t.header();
-            if h.task_set != 0 || !self.seen.insert(h.episode) {
+            if h.task_set != 0 || self.seen.contains(&h.episode) {
                 continue;
             }
-            let Some(buffer) = self.buffers.get_mut(h.task as usize) else {
-                eprintln!("warning: skill-trainer: dropped episode {} of unknown task {}", h.episode, h.task);
-                continue;
-            };
             let traj =
                 OnlineTrajectory::from_rows(h.episode, h.ret as f64, self.dims.state, self.dims.action, (0..t.len()).map(|k| t.row(k)));
-            if !traj.is_empty() {
-                buffer.offer(traj)?;
-            }
-            n += 1;
+            n += self.accept(h.episode, (h.task, h.policy), traj)? as usize;
         }
         Ok(n)
+    }
+
+    /// Offers `traj` if it is the episode ordered under `id`, parks it if its order is unknown yet.
+    fn accept(&mut self, id: u64, claim: (u32, u32), traj: OnlineTrajectory) -> anyhow::Result<bool> {
+        match self.ordered.get(&id) {
+            None => {
+                if self.parked.len() == MAX_PARKED {
+                    self.parked.pop_front();
+                    self.dropped += 1;
+                }
+                self.parked.push_back((id, claim, traj));
+                Ok(false)
+            }
+            Some(&expected) if expected != claim || claim.0 as usize >= self.buffers.len() => {
+                self.dropped += 1;
+                Ok(false)
+            }
+            Some(_) => {
+                self.ordered.remove(&id);
+                self.seen.insert(id);
+                if !traj.is_empty() {
+                    self.staged.push((claim.0 as usize, traj));
+                }
+                Ok(true)
+            }
+        }
+    }
+
+    /// Offers every staged episode to its `B_on^i`. Called at iteration boundaries only, so the
+    /// refinement steps of an iteration see the same buffers however fast episodes arrive.
+    pub fn commit(&mut self) -> anyhow::Result<()> {
+        for (task, traj) in std::mem::take(&mut self.staged) {
+            self.buffers[task].offer(traj)?;
+        }
+        Ok(())
     }
 
     /// Ḡ_on: the mean over tasks with data of each buffer's mean return (None when all are empty).

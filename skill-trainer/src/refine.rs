@@ -1,5 +1,6 @@
 //! The skill-trainer in a SISL run: refines (π_l, q, p) on P_B_off-weighted offline windows mixed with windows of the online buffers by β (Eq. 6), a fixed number of steps per learner iteration, and publishes the refined skills as a new version whenever the learner asks for a refresh.
 
+use std::collections::BTreeMap;
 use std::path::Path;
 use std::time::Duration;
 
@@ -35,7 +36,8 @@ struct Refiner {
     dataset: OfflineDataset,
     priorities: OfflinePriorities,
     online: OnlineCopies,
-    reward: Option<RewardModel>,
+    /// R̂ by the learner iteration that trained it (the blob's step), the newest few.
+    rewards: BTreeMap<u64, RewardModel>,
     reward_sub: BlobSubscriber,
     reward_template: RewardModel,
     rng: SislRng,
@@ -67,14 +69,32 @@ impl Refiner {
         (beta, n_on, self.trainer.step(&batch))
     }
 
-    /// Takes in the newest reward model, if one arrived.
+    /// Takes in the reward models that arrived.
     fn poll_reward_model(&mut self) -> anyhow::Result<()> {
         while let Some(b) = self.reward_sub.try_receive()? {
             let m = load_bytes(self.reward_template.clone(), &b.bytes)
                 .map_err(|e| anyhow::anyhow!("reward model v{}: {e}", b.header.version))?;
-            self.reward = Some(m);
+            self.rewards.insert(b.header.step, m);
+            while self.rewards.len() > 8 {
+                self.rewards.pop_first();
+            }
         }
         Ok(())
+    }
+
+    /// R̂ as trained in learner iteration `iteration`: the learner publishes it before the next
+    /// work order, so it is here or about to be (waited for up to 60 s, then the newest is used) —
+    /// which R̂ relabels does not depend on how far behind the skill-trainer runs.
+    fn reward_of(&mut self, iteration: u64) -> anyhow::Result<Option<&RewardModel>> {
+        let started = std::time::Instant::now();
+        while !self.rewards.contains_key(&iteration) && started.elapsed() < Duration::from_secs(60) && !shutdown::requested() {
+            self.poll_reward_model()?;
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        if !self.rewards.contains_key(&iteration) {
+            eprintln!("warning: skill-trainer: no reward model of iteration {iteration}; relabelling with the newest");
+        }
+        Ok(self.rewards.get(&iteration).or_else(|| self.rewards.values().next_back()))
     }
 }
 
@@ -131,7 +151,7 @@ pub fn refine_skills(role: &RoleSetup, skills_dir: &Path, dataset: &Path, run_di
             tasks,
             c.online_capacity,
         ),
-        reward: None,
+        rewards: BTreeMap::new(),
         reward_sub: BlobSubscriber::new(&names.reward_model(), BlobKind::RewardModel, &c.reward_model.layout(sd, ad, tasks))?,
         reward_template,
         rng: seeded(config.run.seed, 0x5eed_0002),
@@ -159,19 +179,26 @@ pub fn refine_skills(role: &RoleSetup, skills_dir: &Path, dataset: &Path, run_di
                 Ok(Control::Stop) => {
                     finish_steps(&mut r, &mut pending, &mut metrics, iteration, version)?;
                     r.online.drain()?;
+                    r.online.commit()?;
                     r.online.write_digest(&run_dir.join("online-skill-trainer.json"))?;
                     return Ok(());
                 }
                 Ok(Control::Work(order)) if order.episodes.iter().any(|e| e.task_set == 0) && order.iteration > iteration => {
                     // A lagging skill-trainer catches up first: every iteration gets its steps and its row.
                     finish_steps(&mut r, &mut pending, &mut metrics, iteration, version)?;
+                    // Every episode of the earlier iterations was published before this order: take
+                    // them all into B_on now, and R̂ as trained after the last iteration, so the
+                    // steps of this iteration do not depend on arrival timing.
+                    r.online.drain()?;
+                    r.online.commit()?;
+                    r.online.note_order(&order)?;
                     iteration = order.iteration;
                     pending += c.skill_steps_per_iteration;
-                    if let Some(model) = &r.reward
-                        && !c.has(Ablation::UniformOffline)
-                    {
+                    if iteration > 1 && !c.has(Ablation::UniformOffline) {
                         let _span = tracing::info_span!("relabel").entered();
-                        r.priorities.refresh(c.n_priority, &r.dataset, model, config.high_level.gamma, &infer);
+                        if let Some(model) = r.reward_of(iteration as u64 - 1)?.cloned() {
+                            r.priorities.refresh(c.n_priority, &r.dataset, &model, config.high_level.gamma, &infer);
+                        }
                     }
                 }
                 Ok(Control::Refresh { .. }) => {
@@ -183,7 +210,8 @@ pub fn refine_skills(role: &RoleSetup, skills_dir: &Path, dataset: &Path, run_di
                     checkpoint::save(&run_dir.join("skills/checkpoints"), &bytes, &r.trainer.optimizer_bytes(), &st)?;
                     eprintln!("skill-trainer: published refined skills v{version} after {} refinement steps", r.trainer.steps());
                 }
-                Ok(Control::Work(_)) => {}
+                // A re-sent order (an actor died) or meta-test's: only its episodes are noted.
+                Ok(Control::Work(order)) => r.online.note_order(&order)?,
                 Err(e) => eprintln!("warning: skill-trainer: dropped a control message: {e}"),
             }
         }

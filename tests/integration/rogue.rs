@@ -1,4 +1,4 @@
-//! The wire is untrusted: a rogue publisher on a running run's trajectory service (another run's episodes, NaNs, impossible lengths and flags, a forged episode under an id the learner is waiting for, unknown ids) is counted and dropped, and the run ends with the same returns as an undisturbed one.
+//! The wire is untrusted: a rogue publisher on a running SISL run's trajectory service (another run's episodes, NaNs, impossible lengths and flags, a forged episode under an id the learner is waiting for, unknown ids) is counted and dropped by the learner and the skill-trainer, and a SISL run ends with the same returns and online buffers as an undisturbed one.
 
 use std::path::Path;
 use std::process::Stdio;
@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 use sisl_config::role::RoleSetup;
 use sisl_protocol::{MAX_ACTORS, TrajectoryHeader, TrajectoryPublisher};
 
-use crate::support::{config, run, run_id, sisl, stderr};
+use crate::support::{config, run_id, sisl, stderr};
 
 /// Publishes bad trajectories on the run's trajectory service until `stop`; returns how many.
 fn rogue(run_dir: &Path, stop: Arc<AtomicBool>) -> u64 {
@@ -43,38 +43,46 @@ fn rogue(run_dir: &Path, stop: Arc<AtomicBool>) -> u64 {
     sent
 }
 
+/// Runs the smoke preset with `algo` for 10 iterations into `dir`, under attack when `attack`.
+fn smoke_run(algo: &str, dir: &Path, cache: &Path, attack: bool) {
+    let cfg = config("maze2d-smoke.toml");
+    let args = ["run", cfg.to_str().unwrap(), "--algo", algo, "--set", "run.iterations=10", "--out", dir.to_str().unwrap()];
+    let child = sisl().args(args).args(["--cache", cache.to_str().unwrap()]).stdout(Stdio::null()).stderr(Stdio::piped()).spawn().unwrap();
+    let stop = Arc::new(AtomicBool::new(false));
+    let sender = attack.then(|| {
+        let started = Instant::now();
+        while !dir.join("metrics.csv").exists() {
+            assert!(started.elapsed() < Duration::from_secs(120), "the run did not start");
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        let (dir, stop) = (dir.to_path_buf(), stop.clone());
+        std::thread::spawn(move || rogue(&dir, stop))
+    });
+    let out = child.wait_with_output().unwrap();
+    stop.store(true, Ordering::SeqCst);
+    assert!(out.status.success(), "{}", stderr(&out));
+    if let Some(sender) = sender {
+        let sent = sender.join().unwrap();
+        assert!(sent > 100, "only {sent} rogue trajectories");
+        let summary: serde_json::Value = serde_json::from_slice(&std::fs::read(dir.join("summary.json")).unwrap()).unwrap();
+        assert!(summary["rejected_trajectories"].as_u64().unwrap() > 0, "{summary}");
+    }
+}
+
 #[test]
 fn garbage_on_the_trajectory_service_does_not_disturb_a_run() {
     let tmp = tempfile::tempdir().unwrap();
     let cache = tmp.path().join("cache");
-    let cfg = config("maze2d-smoke.toml");
-    let args = |dir: &Path| {
-        ["run", cfg.to_str().unwrap(), "--set", "run.iterations=10", "--out", dir.to_str().unwrap(), "--cache", cache.to_str().unwrap()]
-            .map(String::from)
-    };
-    let reference = tmp.path().join("reference");
-    let o = run(&args(&reference).iter().map(String::as_str).collect::<Vec<_>>());
-    assert!(o.status.success(), "{}", stderr(&o));
-
-    let attacked = tmp.path().join("attacked");
-    let child = sisl().args(args(&attacked)).stdout(Stdio::null()).stderr(Stdio::piped()).spawn().unwrap();
-    let started = Instant::now();
-    while !attacked.join("metrics.csv").exists() {
-        assert!(started.elapsed() < Duration::from_secs(120), "the run did not start");
-        std::thread::sleep(Duration::from_millis(10));
-    }
-    let stop = Arc::new(AtomicBool::new(false));
-    let sender = {
-        let (dir, stop) = (attacked.clone(), stop.clone());
-        std::thread::spawn(move || rogue(&dir, stop))
-    };
-    let out = child.wait_with_output().unwrap();
-    stop.store(true, Ordering::SeqCst);
-    let sent = sender.join().unwrap();
-    assert!(out.status.success(), "{}", stderr(&out));
-    assert!(sent > 100, "only {sent} rogue trajectories");
-    let summary: serde_json::Value = serde_json::from_slice(&std::fs::read(attacked.join("summary.json")).unwrap()).unwrap();
-    assert!(summary["rejected_trajectories"].as_u64().unwrap() > 0, "{summary}");
+    // SISL runs are reproducible (the skill-trainer's online buffers and R̂ change only at
+    // iteration boundaries): the attacked run has the undisturbed one's returns.
+    let (reference, attacked) = (tmp.path().join("reference"), tmp.path().join("attacked"));
+    smoke_run("sisl", &reference, &cache, false);
+    smoke_run("sisl", &attacked, &cache, true);
     let returns = |d: &Path| std::fs::read_to_string(d.join("returns.csv")).unwrap();
     assert_eq!(returns(&attacked), returns(&reference), "the rogue publisher changed the run");
+    // The learner and the skill-trainer took the same episodes into B_on, those of the undisturbed run.
+    let ids = |d: &Path, f: &str| -> Vec<Vec<u64>> { serde_json::from_slice(&std::fs::read(d.join(f)).unwrap()).unwrap() };
+    assert!(ids(&attacked, "online-learner.json").iter().map(Vec::len).sum::<usize>() > 0);
+    assert_eq!(ids(&attacked, "online-learner.json"), ids(&attacked, "online-skill-trainer.json"), "the two copies of B_on differ");
+    assert_eq!(ids(&attacked, "online-skill-trainer.json"), ids(&reference, "online-skill-trainer.json"));
 }
