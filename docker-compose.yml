@@ -9,6 +9,9 @@ x-sisl: &sisl
   # iceoryx2 needs the same /dev/shm (ipc: host) and the same service directory in every container.
   ipc: host
   working_dir: /work
+  environment:
+    # SISL_TRACE=1: the learner and each actor write a Chrome trace into RUN_DIR/traces/.
+    SISL_TRACE: ${SISL_TRACE:-}
   volumes:
     - ./configs:/work/configs:ro
     - ./runs:/work/runs

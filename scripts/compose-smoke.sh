@@ -16,7 +16,7 @@ for b in sisl sisl-skill-trainer sisl-learner sisl-actor; do
   [ -x "target/release/$b" ] || { echo "compose-smoke: target/release/$b missing: run cargo build --release first" >&2; exit 1; }
 done
 start=$(date +%s)
-SISL_CONFIG=configs/maze2d-smoke.toml SISL_ALGO=${SISL_ALGO:-simpl} timeout 600 "${compose[@]}" -p "$project" up --build --scale actor=3 --no-color >"$log" 2>&1 \
+SISL_CONFIG=configs/maze2d-smoke.toml SISL_ALGO=${SISL_ALGO:-simpl} SISL_TRACE=1 timeout 600 "${compose[@]}" -p "$project" up --build --scale actor=3 --no-color >"$log" 2>&1 \
   || fail "docker compose up failed"
 for id in $(dc ps -q); do
   name=$(docker inspect -f '{{.Name}}' "$id")
@@ -29,6 +29,10 @@ run_dir=runs/$(basename "$(cat runs/compose/current)")   # the file holds the co
 for f in summary.json metrics.csv returns.csv checkpoints/learner/state.json plots/meta-train.png plots/meta-test.png; do
   [ -e "$run_dir/$f" ] || fail "$run_dir/$f missing"
 done
+for f in learner actor-0 actor-1 actor-2; do
+  python3 -c "import json,sys; e=json.load(open(sys.argv[1])); sys.exit(0 if any(x.get('name') == 'collect' or x.get('name') == 'env_step' for x in e) else 1)" \
+    "$run_dir/traces/$f.json" || fail "$run_dir/traces/$f.json is not a trace with spans"
+done
 train=$(grep -c '^train,' "$run_dir/metrics.csv"); test=$(grep -c '^test,' "$run_dir/metrics.csv")
 [ "$train" = 4 ] && [ "$test" = 3 ] || fail "$run_dir/metrics.csv: $train train and $test test rows (want 4 and 3)"
-echo "compose-smoke: ok: 3 actors, $train + $test iterations in $run_dir, $(( $(date +%s) - start )) s"
+echo "compose-smoke: ok: 3 actors, $train + $test iterations and 4 traces in $run_dir, $(( $(date +%s) - start )) s"

@@ -79,7 +79,8 @@ pub struct RoleArgs {
     pub role: RoleName,
     /// The run directory, or a file holding its path (as `sisl run --prepare-only FILE` writes).
     pub run: PathBuf,
-    /// Write this role's Chrome/Perfetto trace to FILE (learner and actors).
+    /// Write this role's Chrome/Perfetto trace to FILE (learner and actors; SISL_TRACE=1 in the
+    /// environment writes RUN_DIR/traces/ROLE.json).
     #[arg(long, value_name = "FILE")]
     pub trace: Option<PathBuf>,
 }

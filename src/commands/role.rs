@@ -69,7 +69,16 @@ pub fn run(args: RoleArgs) -> anyhow::Result<()> {
             eprintln!("sisl: removed the shared-memory leftovers of {cleaned} dead iceoryx2 nodes");
         }
     }
-    if let Some(trace) = &args.trace {
+    // SISL_TRACE=1 (docker compose passes it through): each learner and actor writes its Chrome
+    // trace into RUN_DIR/traces/.
+    let from_env = std::env::var_os("SISL_TRACE")
+        .filter(|v| !v.is_empty() && v != "0")
+        .map(|_| run_dir.join("traces").join(format!("{}.json", role.name)));
+    let trace = if args.role == RoleName::SkillTrainer { None } else { args.trace.clone().or(from_env) };
+    if let Some(trace) = &trace {
+        if let Some(dir) = trace.parent() {
+            std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        }
         role.args.extend(["--trace".to_string(), trace.display().to_string()]);
     }
     eprintln!("sisl: {} of run {} in {}", role.name, info.run_id, run_dir.display());
