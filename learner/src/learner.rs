@@ -129,6 +129,15 @@ impl Learner {
         }
     }
 
+    /// Later orders go to the actors alive now (a dead one dropped, a restarted one back); kept as
+    /// they are when no named actor node is seen.
+    pub fn refresh_live_actors(&mut self) {
+        let live: Vec<u32> = self.io.live_actors().into_iter().collect();
+        if !live.is_empty() {
+            self.live = live;
+        }
+    }
+
     pub fn timeout(&self) -> Duration {
         Duration::from_secs_f64(self.config.run.episode_timeout_s)
     }
@@ -144,7 +153,7 @@ impl Learner {
         let seed = self.rng.random::<u64>();
         EpisodeOrder {
             episode: self.episodes,
-            actor: self.live.get(task % self.live.len().max(1)).copied().unwrap_or((task % self.actors.max(1)) as u32),
+            actor: self.live[task % self.live.len()],
             task_set,
             task: task as u32,
             seed,
@@ -203,11 +212,7 @@ impl Learner {
             let result = EpisodeResult { task: h.task, ret: h.ret, success: h.terminated == 1, policy: h.policy };
             arrived.insert(h.episode, Arrived { episode: h.episode, result, policy: h.policy, rows, low });
         })?;
-        // The next orders go to the actors alive now (a dead one dropped, a restarted one back).
-        let live: Vec<u32> = self.io.live_actors().into_iter().collect();
-        if !live.is_empty() {
-            self.live = live;
-        }
+        self.refresh_live_actors();
         Ok((collected, arrived.into_values().collect()))
     }
 

@@ -77,10 +77,8 @@ fn run(args: &Args) -> anyhow::Result<()> {
     } else {
         learner.io.wait_for_actors(args.actors, Duration::from_secs(600))?;
     }
-    let live: Vec<u32> = learner.io.live_actors().into_iter().collect();
-    if !live.is_empty() {
-        learner.live = live;
-    }
+    learner.live = (0..learner.actors as u32).collect();
+    learner.refresh_live_actors();
     let result = drive(&mut learner, args.meta_test_only, world.num_tasks(TaskSet::Test));
     if let Err(e) = &result
         && e.is::<Interrupted>()
