@@ -26,7 +26,7 @@ services:
     build:
       context: .
       dockerfile: docker/Dockerfile
-    # SISL_ALGO (spirl, simpl, sisl) overrides the config's run.algo when set.
+    # SISL_ALGO (sac, sac-rnd, spirl, simpl, sisl) overrides the config's run.algo when set.
     command: ["run", "${SISL_CONFIG:-configs/maze2d-smoke.toml}", "--algo=${SISL_ALGO:-}", "--prepare-only", "runs/compose/current"]
   skill-trainer:
     <<: *sisl

@@ -89,15 +89,7 @@ fn run(args: &Args) -> anyhow::Result<()> {
             }
             let _span = tracing::info_span!("order", iteration = order.iteration, episodes = mine.len()).entered();
             for chunk in mine.chunks(args.max_envs) {
-                let ctx = RolloutContext {
-                    world: &world,
-                    dims,
-                    actor: args.id,
-                    run_hash,
-                    iteration: order.iteration,
-                    train_tasks,
-                    device: &device,
-                };
+                let ctx = RolloutContext { world: &world, dims, actor: args.id, run_hash, iteration: order.iteration, device: &device };
                 run_order(chunk, &nets, &mut publisher, &ctx)?;
                 done.1.extend(chunk.iter().map(|e| e.episode));
             }

@@ -1,9 +1,9 @@
-//! The newest skill model, high-level policies (by slot) and π_imp an actor has received, with their versions.
+//! The newest skill model, high-level policies (by slot) and flat policies (π_imp, or SAC's per test task, by slot) an actor has received, with their versions.
 
 use std::collections::BTreeMap;
 
 use burn::tensor::Device;
-use sisl_config::{Algo, Config};
+use sisl_config::Config;
 use sisl_nets::weights::load_bytes;
 use sisl_nets::{HighPolicy, ImpPolicy, SkillModel};
 use sisl_protocol::{BlobKind, BlobSubscriber, EpisodeOrder, PolicyKind, ProtocolError, ServiceNames, WorkOrder};
@@ -17,16 +17,18 @@ pub struct NetsCache {
     pub policies: BTreeMap<u32, HighPolicy>,
     /// Newest policy version received in any slot.
     pub policy_version: u64,
-    /// π_imp (SISL runs only) and its version.
-    pub improvement: Option<ImpPolicy>,
+    /// Flat policies by slot (SISL's π_imp in slot 0; SAC's per test task) and the newest version.
+    pub improvement: BTreeMap<u32, ImpPolicy>,
     pub improvement_version: u64,
+    /// Width of the flat policies' task one-hot (0: the run has none).
+    pub improvement_tasks: usize,
     improvement_sub: Option<(BlobSubscriber, ImpPolicy)>,
     skill_template: SkillModel,
     policy_template: HighPolicy,
 }
 
 impl NetsCache {
-    /// `train_tasks` sizes π_imp's task one-hot; π_imp is followed only in SISL runs.
+    /// `train_tasks` sizes π_imp's task one-hot; flat policies are followed only in SISL and SAC runs.
     pub fn new(
         config: &Config,
         names: &ServiceNames,
@@ -37,17 +39,19 @@ impl NetsCache {
     ) -> Result<Self, ProtocolError> {
         let skill_cfg = config.skills.model.clone().for_dims(state_dim, action_dim);
         let net = &config.high_level.net;
-        let improvement_sub = if config.run.algo == Algo::Sisl {
+        let improvement_tasks = config.run.algo.flat_policy_tasks(train_tasks).unwrap_or(0);
+        let improvement_sub = if improvement_tasks > 0 {
             let imp = &config.sisl.imp.net;
-            let layout = imp.policy_layout(state_dim, train_tasks, action_dim);
+            let layout = imp.policy_layout(state_dim, improvement_tasks, action_dim);
             let sub = BlobSubscriber::new(&names.improvement(), BlobKind::Improvement, &layout)?;
-            Some((sub, imp.init_policy(state_dim, train_tasks, action_dim, device)))
+            Some((sub, imp.init_policy(state_dim, improvement_tasks, action_dim, device)))
         } else {
             None
         };
         Ok(NetsCache {
-            improvement: None,
+            improvement: BTreeMap::new(),
             improvement_version: 0,
+            improvement_tasks,
             improvement_sub,
             skills_sub: BlobSubscriber::new(&names.skills(), BlobKind::Skills, &skill_cfg.layout())?,
             policy_sub: BlobSubscriber::new(&names.policy(), BlobKind::Policy, &net.policy_layout(state_dim, skill_cfg.z_dim))?,
@@ -78,7 +82,7 @@ impl NetsCache {
         if let Some((sub, template)) = &mut self.improvement_sub {
             while let Some(b) = sub.try_receive()? {
                 let pi = load_bytes(template.clone(), &b.bytes).map_err(|e| anyhow::anyhow!("π_imp weights v{}: {e}", b.header.version))?;
-                self.improvement = Some(pi);
+                self.improvement.insert(b.header.slot, pi);
                 self.improvement_version = b.header.version;
             }
         }
@@ -88,13 +92,12 @@ impl NetsCache {
     /// Whether the weights `order` asks for, for the episodes `mine`, have all arrived.
     pub fn ready(&self, order: &WorkOrder, mine: &[EpisodeOrder]) -> bool {
         let improvement = PolicyKind::Improvement as u32;
-        let high_ok = mine.iter().filter(|e| e.policy != improvement).all(|e| self.policies.contains_key(&e.slot));
-        let uses_imp = mine.iter().any(|e| e.policy == improvement);
-        let imp_ok = !uses_imp || (self.improvement.is_some() && self.improvement_version >= order.improvement_version);
-        self.skills.is_some()
-            && self.skill_version >= order.skill_version
-            && self.policy_version >= order.policy_version
-            && high_ok
-            && imp_ok
+        let (flat, high): (Vec<&EpisodeOrder>, Vec<&EpisodeOrder>) = mine.iter().partition(|e| e.policy == improvement);
+        // The versions hold for every episode, so that all of an iteration acts under the same skills.
+        let versions_ok = self.skill_version >= order.skill_version && self.policy_version >= order.policy_version;
+        let high_ok = high.is_empty() || (self.skills.is_some() && high.iter().all(|e| self.policies.contains_key(&e.slot)));
+        let flat_ok = flat.is_empty()
+            || (self.improvement_version >= order.improvement_version && flat.iter().all(|e| self.improvement.contains_key(&e.slot)));
+        versions_ok && high_ok && flat_ok
     }
 }

@@ -1,4 +1,4 @@
-//! Runs one work order's episodes in lockstep: per H_s steps one batched π_h pass per policy slot picks the skills, per step one batched π_l pass decodes the actions of the π_h episodes and one batched π_imp pass acts in the π_imp episodes.
+//! Runs one work order's episodes in lockstep: per H_s steps one batched π_h pass per policy slot picks the skills, per step one batched π_l pass decodes the actions of the π_h episodes and one batched flat-policy pass per slot acts in the π_imp (or SAC) episodes.
 
 use std::collections::BTreeMap;
 use std::time::Instant;
@@ -46,8 +46,6 @@ pub struct RolloutContext<'a> {
     pub actor: u32,
     pub run_hash: u64,
     pub iteration: u32,
-    /// Training tasks: the width of π_imp's task one-hot.
-    pub train_tasks: usize,
     pub device: &'a Device,
 }
 
@@ -55,8 +53,9 @@ fn is_improvement(o: &EpisodeOrder) -> bool {
     o.policy == PolicyKind::Improvement as u32
 }
 
-/// Actions of the π_imp episodes `members` of `live`, one batched pass: tanh(mean + std·ε), ε from
-/// each episode's own RNG (or ε = 0 when not stochastic). Written into `actions` by row.
+/// Actions of the flat-policy episodes `members` of `live`, one batched pass per slot:
+/// tanh(mean + std·ε), ε from each episode's own RNG (or ε = 0 when not stochastic). Written into
+/// `actions` by row. A one-task policy (SAC's, one per test task) sees the one-hot `[1]`.
 fn improvement_actions(
     live: &mut [Live],
     members: &[usize],
@@ -65,24 +64,32 @@ fn improvement_actions(
     actions: &mut [f32],
 ) -> anyhow::Result<()> {
     let _span = tracing::info_span!("pi_imp", episodes = members.len()).entered();
-    let pi = nets.improvement.as_ref().context("no π_imp weights")?;
-    let (s, a) = (ctx.dims.state, ctx.dims.action);
-    let mut states = Vec::with_capacity(members.len() * s);
-    let mut tasks = Vec::with_capacity(members.len());
+    let (s, a, width) = (ctx.dims.state, ctx.dims.action, nets.improvement_tasks);
+    let mut by_slot: BTreeMap<u32, Vec<usize>> = BTreeMap::new();
     for &i in members {
-        states.extend_from_slice(live[i].env.observation());
-        tasks.push(live[i].order.task as usize);
+        by_slot.entry(live[i].order.slot).or_default().push(i);
     }
-    let n = members.len();
-    let x = with_task_one_hot(&states, s, &tasks, ctx.train_tasks);
-    let dist = pi.forward(tensor(x, n, s + ctx.train_tasks, ctx.device));
-    let mean = to_vec(dist.mean);
-    let std = to_vec(dist.log_std.exp());
-    for (row, &i) in members.iter().enumerate() {
-        let l = &mut live[i];
-        for k in 0..a {
-            let eps: f32 = if l.order.stochastic { l.rng.sample(StandardNormal) } else { 0.0 };
-            actions[i * a + k] = (mean[row * a + k] + std[row * a + k] * eps).tanh();
+    for (slot, members) in by_slot {
+        let pi = nets.improvement.get(&slot).with_context(|| format!("no flat policy weights for slot {slot}"))?;
+        let mut states = Vec::with_capacity(members.len() * s);
+        let mut tasks = Vec::with_capacity(members.len());
+        for &i in &members {
+            states.extend_from_slice(live[i].env.observation());
+            let task = if width == 1 { 0 } else { live[i].order.task as usize };
+            anyhow::ensure!(task < width, "episode {}: task {task} outside π_imp's {width} tasks", live[i].order.episode);
+            tasks.push(task);
+        }
+        let n = members.len();
+        let x = with_task_one_hot(&states, s, &tasks, width);
+        let dist = pi.forward(tensor(x, n, s + width, ctx.device));
+        let mean = to_vec(dist.mean);
+        let std = to_vec(dist.log_std.exp());
+        for (row, &i) in members.iter().enumerate() {
+            let l = &mut live[i];
+            for k in 0..a {
+                let eps: f32 = if l.order.stochastic { l.rng.sample(StandardNormal) } else { 0.0 };
+                actions[i * a + k] = (mean[row * a + k] + std[row * a + k] * eps).tanh();
+            }
         }
     }
     Ok(())

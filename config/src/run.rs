@@ -7,6 +7,11 @@ use sisl_nets::DeviceKind;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Algo {
+    /// Flat SAC trained on each test task from scratch: no skills, no offline data, no meta-training.
+    Sac,
+    /// SAC plus the RND bonus, with π_imp's extrinsic and intrinsic reward weights.
+    #[serde(rename = "sac-rnd")]
+    SacRnd,
     /// Skills plus a high-level SAC per test task from scratch: no meta-training (the paper's SPiRL column).
     Spirl,
     /// Skills frozen after pre-training, meta-trained π_h with a Set Transformer task encoder.
@@ -18,6 +23,8 @@ pub enum Algo {
 impl Algo {
     pub fn name(self) -> &'static str {
         match self {
+            Algo::Sac => "sac",
+            Algo::SacRnd => "sac-rnd",
             Algo::Spirl => "spirl",
             Algo::Simpl => "simpl",
             Algo::Sisl => "sisl",
@@ -26,15 +33,32 @@ impl Algo {
 
     /// Whether the algorithm meta-trains before the test tasks (SPiRL does not).
     pub fn meta_trains(self) -> bool {
-        self != Algo::Spirl
+        matches!(self, Algo::Simpl | Algo::Sisl)
+    }
+
+    /// Whether the algorithm acts through the skills (SAC and SAC+RND act with flat actions).
+    pub fn uses_skills(self) -> bool {
+        !matches!(self, Algo::Sac | Algo::SacRnd)
+    }
+
+    /// Width of the task one-hot of the flat policies the actors follow (π_imp over the training
+    /// tasks in SISL, one policy per test task in SAC), None when no flat policy acts.
+    pub fn flat_policy_tasks(self, train_tasks: usize) -> Option<usize> {
+        match self {
+            Algo::Sisl => Some(train_tasks),
+            Algo::Sac | Algo::SacRnd => Some(1),
+            Algo::Spirl | Algo::Simpl => None,
+        }
     }
 
     pub fn parse(s: &str) -> Result<Self, String> {
         match s {
+            "sac" => Ok(Algo::Sac),
+            "sac-rnd" => Ok(Algo::SacRnd),
             "spirl" => Ok(Algo::Spirl),
             "simpl" => Ok(Algo::Simpl),
             "sisl" => Ok(Algo::Sisl),
-            other => Err(format!("unknown algorithm '{other}' (known: spirl, simpl, sisl)")),
+            other => Err(format!("unknown algorithm '{other}' (known: sac, sac-rnd, spirl, simpl, sisl)")),
         }
     }
 }
@@ -93,5 +117,29 @@ impl RunConfig {
             return Err("invalid setting run.episode_timeout_s: must be > 0".into());
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_algorithm_parses_from_its_name_and_from_toml() {
+        for a in [Algo::Sac, Algo::SacRnd, Algo::Spirl, Algo::Simpl, Algo::Sisl] {
+            assert_eq!(Algo::parse(a.name()), Ok(a));
+            let c: RunConfig = toml::from_str(&format!("algo = \"{}\"", a.name())).unwrap();
+            assert_eq!(c.algo, a);
+        }
+        assert!(Algo::parse("pearl").unwrap_err().contains("known: sac, sac-rnd, spirl, simpl, sisl"));
+    }
+
+    #[test]
+    fn only_the_flat_baselines_go_without_skills() {
+        assert!(!Algo::Sac.uses_skills() && !Algo::SacRnd.uses_skills());
+        assert!(Algo::Spirl.uses_skills() && !Algo::Spirl.meta_trains());
+        assert_eq!(Algo::Sisl.flat_policy_tasks(40), Some(40));
+        assert_eq!(Algo::Sac.flat_policy_tasks(40), Some(1));
+        assert_eq!(Algo::Simpl.flat_policy_tasks(40), None);
     }
 }

@@ -42,33 +42,34 @@ fn pick(rng: &mut SislRng, ready: &[usize], k: usize) -> Vec<usize> {
     (0..k).map(|_| ready[rng.random_range(0..ready.len())]).collect()
 }
 
+/// A freshly initialised flat SAC with π_imp's sizes and settings over `tasks` tasks (SISL's π_imp,
+/// or SAC's per-test-task policy with `tasks` = 1), with weights `intrinsic` (δ_int) and `bc` (λ_kld_imp).
+pub(crate) fn flat_sac(config: &Config, dims: TrajectoryDims, tasks: usize, intrinsic: f64, bc: f64, device: &Device) -> ImpSac {
+    let i = &config.sisl.imp;
+    let (sd, ad) = (dims.state, dims.action);
+    let input = sd + tasks + ad;
+    let settings = ImpSettings { gamma: i.gamma, tau: i.tau, lr: i.lr, extrinsic: i.extrinsic, intrinsic, bc };
+    let alpha = KlCoefficient::entropy(i.entropy_init, i.target_entropy_per_dim * ad as f64, config.high_level.coefficient_lr);
+    ImpSac::new(
+        i.net.init_policy(sd, tasks, ad, device),
+        TwinQ::new(input, &i.net.hidden, device),
+        TwinQ::new(input, &i.net.hidden, device),
+        i.rnd.init(sd, device),
+        alpha,
+        settings,
+    )
+}
+
 impl Improvement {
     pub fn new(config: &Config, dims: TrajectoryDims, tasks: usize, device: &Device) -> Self {
         let c = &config.sisl;
-        let i = &c.imp;
         let (sd, ad) = (dims.state, dims.action);
-        let input = sd + tasks + ad;
-        let settings = ImpSettings {
-            gamma: i.gamma,
-            tau: i.tau,
-            lr: i.lr,
-            extrinsic: i.extrinsic,
-            intrinsic: c.intrinsic(),
-            bc: if c.has(Ablation::NoOnline) { 0.0 } else { i.bc },
-        };
-        let alpha = KlCoefficient::entropy(i.entropy_init, i.target_entropy_per_dim * ad as f64, config.high_level.coefficient_lr);
-        let sac = ImpSac::new(
-            i.net.init_policy(sd, tasks, ad, device),
-            TwinQ::new(input, &i.net.hidden, device),
-            TwinQ::new(input, &i.net.hidden, device),
-            i.rnd.init(sd, device),
-            alpha,
-            settings,
-        );
+        let bc = if c.has(Ablation::NoOnline) { 0.0 } else { c.imp.bc };
+        let sac = flat_sac(config, dims, tasks, c.intrinsic(), bc, device);
         let layout = HlLayout { state: sd, z: ad };
         Improvement {
             sac,
-            imp: (0..tasks).map(|_| HlBuffer::new(layout, i.buffer_size)).collect(),
+            imp: (0..tasks).map(|_| HlBuffer::new(layout, c.imp.buffer_size)).collect(),
             online: (0..tasks).map(|_| OnlineBuffer::new(c.online_capacity, sd, ad)).collect(),
             reward: c.reward_model.init(sd, ad, tasks, device),
             reward_optim: AdamConfig::new().init(),
@@ -194,7 +195,8 @@ impl Improvement {
     }
 }
 
-fn add(acc: &mut ImpMetrics, m: &ImpMetrics, w: f64) {
+/// Adds `w` · `m` into `acc` (α: the newest).
+pub(crate) fn add(acc: &mut ImpMetrics, m: &ImpMetrics, w: f64) {
     acc.critic_loss += w * m.critic_loss;
     acc.policy_loss += w * m.policy_loss;
     acc.q_mean += w * m.q_mean;

@@ -28,7 +28,7 @@ fn actor_of(order: &WorkOrder, episode: u64) -> Option<u32> {
 /// Ports of the learner.
 pub struct LearnerIo {
     pub policy: BlobPublisher,
-    /// π_imp's and R̂'s weights (SISL runs).
+    /// Flat policies' weights (SISL's π_imp, SAC's per test task) and R̂'s (SISL).
     improvement: Option<BlobPublisher>,
     reward_model: Option<BlobPublisher>,
     control: BlobPublisher,
@@ -57,16 +57,19 @@ impl LearnerIo {
     /// `train_tasks` sizes π_imp's task one-hot (SISL runs).
     pub fn open(config: &Config, names: &ServiceNames, dims: TrajectoryDims, train_tasks: usize) -> anyhow::Result<Self> {
         let skill_layout = config.skills.model.clone().for_dims(dims.state, dims.action).layout();
-        let (improvement, reward_model) = if config.run.algo == Algo::Sisl {
-            let s = &config.sisl;
-            let layout = s.imp.net.policy_layout(dims.state, train_tasks, dims.action);
+        let s = &config.sisl;
+        let improvement = match config.run.algo.flat_policy_tasks(train_tasks) {
+            Some(tasks) => {
+                let layout = s.imp.net.policy_layout(dims.state, tasks, dims.action);
+                Some(BlobPublisher::new(&names.improvement(), BlobKind::Improvement, &layout)?)
+            }
+            None => None,
+        };
+        let reward_model = if config.run.algo == Algo::Sisl {
             let reward_layout = s.reward_model.layout(dims.state, dims.action, train_tasks);
-            (
-                Some(BlobPublisher::new(&names.improvement(), BlobKind::Improvement, &layout)?),
-                Some(BlobPublisher::new(&names.reward_model(), BlobKind::RewardModel, &reward_layout)?),
-            )
+            Some(BlobPublisher::new(&names.reward_model(), BlobKind::RewardModel, &reward_layout)?)
         } else {
-            (None, None)
+            None
         };
         Ok(LearnerIo {
             improvement,
@@ -144,10 +147,10 @@ impl LearnerIo {
         Ok(self.policy_version)
     }
 
-    /// Publishes π_imp's weights; returns the new version.
-    pub fn publish_improvement(&mut self, step: u64, bytes: &[u8]) -> anyhow::Result<u64> {
-        let p = self.improvement.as_mut().ok_or_else(|| anyhow::anyhow!("this run has no π_imp service"))?;
-        Ok(p.publish(step, bytes)?)
+    /// Publishes flat-policy weights in `slot` (π_imp: 0); returns the new version.
+    pub fn publish_improvement(&mut self, step: u64, slot: u32, bytes: &[u8]) -> anyhow::Result<u64> {
+        let p = self.improvement.as_mut().ok_or_else(|| anyhow::anyhow!("this run has no flat-policy service"))?;
+        Ok(p.publish_slot(step, slot, bytes)?)
     }
 
     /// Publishes R̂'s weights for the skill-trainer.

@@ -23,7 +23,7 @@ impl Learner {
         let Some(imp) = &self.improvement else { return Ok(0) };
         let _span = tracing::info_span!("publish_improvement").entered();
         let bytes = sisl_nets::weights::to_bytes(&imp.sac.policy);
-        self.io.publish_improvement(self.updates, &bytes)
+        self.io.publish_improvement(self.updates, 0, &bytes)
     }
 
     fn publish_policy(&mut self) -> anyhow::Result<u64> {

@@ -193,7 +193,8 @@ impl Learner {
     /// not depend on how many actors there are or how fast each is.
     pub fn collect_in_order(&mut self, order: WorkOrder) -> anyhow::Result<(Collected, Vec<Arrived>)> {
         let (layout, horizon, action) = (self.layout, self.dims.horizon, self.dims.action);
-        let low_level = self.improvement.is_some();
+        // SISL (π_imp, B_on) and SAC (flat policies) learn from the low-level rows.
+        let low_level = self.improvement.is_some() || !self.config.run.algo.uses_skills();
         let mut arrived = std::collections::BTreeMap::new();
         let collected = self.io.run_order(order, self.timeout(), |t| {
             let h = t.header();
@@ -233,6 +234,8 @@ impl Learner {
         use std::io::Write;
         let imp = PolicyKind::Improvement as u32;
         let (imp_results, high): (Vec<EpisodeResult>, Vec<EpisodeResult>) = results.iter().partition(|r| r.policy == imp);
+        // The return of π_h's episodes; in SAC runs, where only flat policies act, theirs.
+        let high = if high.is_empty() { imp_results.clone() } else { high };
         let n = high.len().max(1) as f64;
         let ret = high.iter().map(|r| r.ret as f64).sum::<f64>() / n;
         let success = high.iter().filter(|r| r.success).count() as f64 / n;

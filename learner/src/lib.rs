@@ -1,7 +1,8 @@
-//! The learner role: per-task high-level buffers, KL-regularised SAC with the Set Transformer task encoder (SiMPL), SISL's π_imp with RND, meta-test fine-tuning, checkpoints; the clock of the run.
+//! The learner role: per-task high-level buffers, KL-regularised SAC with the Set Transformer task encoder (SiMPL), SISL's π_imp with RND, meta-test fine-tuning (and the flat SAC baselines), checkpoints; the clock of the run.
 
 pub mod buffer;
 pub mod checkpoint;
+pub mod flat_test;
 pub mod imp_sac;
 pub mod improvement;
 pub mod io;

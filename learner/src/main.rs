@@ -64,7 +64,9 @@ fn run(args: &Args) -> anyhow::Result<()> {
     let train_tasks = world.num_tasks(TaskSet::Train);
     let mut io = LearnerIo::open(&config, &names, dims, train_tasks)?;
     let template = config.skills.model.clone().for_dims(dims.state, dims.action).init(&config.run.device.training());
-    let (skills, skill_version) = io.wait_for_skills(template, Duration::from_secs(600))?;
+    // SAC runs have no skill-trainer: the (unused) skill model stays at its initial weights, version 0.
+    let (skills, skill_version) =
+        if config.run.algo.uses_skills() { io.wait_for_skills(template, Duration::from_secs(600))? } else { (template, 0) };
     let (metrics_name, returns_name) =
         if args.meta_test_only { ("metrics-meta-test.csv", "returns-meta-test.csv") } else { ("metrics.csv", "returns.csv") };
     let metrics = MetricsCsv::create(&args.out.join(metrics_name), COLUMNS)?;

@@ -16,6 +16,9 @@ use crate::sac::{SacBatch, SacSettings};
 pub fn meta_test(l: &mut Learner, test_tasks: usize) -> anyhow::Result<f64> {
     let mt = l.config.meta_test.clone();
     let n_tasks = if mt.tasks == 0 { test_tasks } else { mt.tasks.min(test_tasks) };
+    if !l.config.run.algo.uses_skills() {
+        return crate::flat_test::meta_test_flat(l, n_tasks);
+    }
     let layout = l.layout;
     let w = layout.width();
 

@@ -25,13 +25,14 @@ pub enum BlobKind {
 }
 
 impl BlobKind {
-    /// Samples a subscriber may hold unread: policies come as one per meta-test task at once.
+    /// Samples a subscriber may hold unread: policies (π_h, and SAC's flat ones) come as one per
+    /// meta-test task at once.
     fn buffer(self) -> usize {
         match self {
             BlobKind::Skills => 4,
-            BlobKind::Policy => 64,
+            BlobKind::Policy | BlobKind::Improvement => 64,
             BlobKind::Control => 16,
-            BlobKind::Improvement | BlobKind::RewardModel => 4,
+            BlobKind::RewardModel => 4,
         }
     }
 }

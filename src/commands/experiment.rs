@@ -17,9 +17,14 @@ fn dataset_overrides(label: &str) -> anyhow::Result<Vec<String>> {
     Ok(vec![format!("dataset.noise={sigma}")])
 }
 
-/// Where one run of the grid lives.
+/// The dataset label of runs that use no offline data (SAC, SAC+RND): one run per seed serves
+/// every dataset row of the table, as in the paper's Table 1.
+pub const NO_DATA: &str = "no-data";
+
+/// Where one run of the grid lives; methods without offline data share one directory for all datasets.
 pub fn run_dir(out: &Path, dataset: &str, algo: &str, seed: u64) -> PathBuf {
-    out.join(dataset).join(algo).join(format!("seed{seed}"))
+    let uses_data = Algo::parse(algo).map_or(true, Algo::uses_skills);
+    out.join(if uses_data { dataset } else { NO_DATA }).join(algo).join(format!("seed{seed}"))
 }
 
 pub fn run_experiment(args: ExperimentArgs) -> anyhow::Result<()> {
@@ -42,7 +47,7 @@ pub fn run_experiment(args: ExperimentArgs) -> anyhow::Result<()> {
                 k += 1;
                 let dir = run_dir(&args.out, label, algo, seed);
                 if dir.join("summary.json").exists() {
-                    eprintln!("experiment: [{k}/{total}] {algo} on {label}, seed {seed}: done before, kept");
+                    eprintln!("experiment: [{k}/{total}] {algo} on {label}, seed {seed}: done before, kept ({})", dir.display());
                     continue;
                 }
                 if dir.exists() {
@@ -79,5 +84,6 @@ mod tests {
         assert_eq!(dataset_overrides("1.5").unwrap(), vec!["dataset.noise=1.5"]);
         assert!(dataset_overrides("noisy").unwrap_err().to_string().contains("not `expert`"));
         assert_eq!(run_dir(Path::new("x"), "1.5", "sisl", 2), PathBuf::from("x/1.5/sisl/seed2"));
+        assert_eq!(run_dir(Path::new("x"), "1.5", "sac-rnd", 2), PathBuf::from("x/no-data/sac-rnd/seed2"));
     }
 }

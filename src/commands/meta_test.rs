@@ -12,8 +12,9 @@ pub fn run(args: MetaTestArgs) -> anyhow::Result<()> {
     let text = std::fs::read(&info_path)
         .map_err(|e| bad_input(format!("cannot read {}: {e} (is it a `sisl run` directory?)", info_path.display())))?;
     let mut info: RunInfo = serde_json::from_slice(&text).map_err(|e| bad_input(format!("{}: {e}", info_path.display())))?;
-    // SPiRL has nothing meta-trained to load: its meta-test trains every π_h from scratch.
-    if info.algo != sisl_config::Algo::Spirl.name() && !args.run_dir.join("checkpoints/learner/state.json").exists() {
+    // SPiRL and SAC have nothing meta-trained to load: their meta-test trains every policy from scratch.
+    let algo = sisl_config::Algo::parse(&info.algo).map_err(|e| bad_input(format!("{}: {e}", info_path.display())))?;
+    if algo.meta_trains() && !args.run_dir.join("checkpoints/learner/state.json").exists() {
         return Err(bad_input(format!("{} has no learner checkpoint", args.run_dir.display())));
     }
     if let Some(n) = args.actors {

@@ -4,17 +4,35 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::Path;
 
+use super::experiment::NO_DATA;
 use crate::failure::bad_input;
 use crate::plot::curves::metrics_png;
 
-/// The paper's Maze2D final test returns (SPEC §5): (dataset, SISL, SiMPL, SPiRL).
+/// The paper's Maze2D final test returns (Table 1): (dataset, SPiRL, SiMPL, SISL).
 const PAPER: &[(&str, f64, f64, f64)] =
-    &[("expert", 0.87, 0.80, 0.77), ("0.5", 0.89, 0.87, 0.89), ("1.0", 0.93, 0.87, 0.80), ("1.5", 0.99, 0.68, 0.81)];
+    &[("expert", 0.77, 0.80, 0.87), ("0.5", 0.89, 0.87, 0.89), ("1.0", 0.80, 0.87, 0.93), ("1.5", 0.81, 0.68, 0.99)];
+/// Table 1's Maze2D numbers of the methods without offline data, one for every dataset.
+const PAPER_NO_DATA: &[(&str, f64)] = &[("sac", 0.20), ("sac-rnd", 0.35), ("pearl", 0.10), ("pearl-rnd", 0.11)];
+
+/// The paper's final test return of `algo` on `dataset`, if it has one.
+fn paper(algo: &str, dataset: &str) -> Option<f64> {
+    if let Some((_, v)) = PAPER_NO_DATA.iter().find(|(a, _)| *a == algo) {
+        return Some(*v);
+    }
+    let (_, spirl, simpl, sisl) = PAPER.iter().find(|p| p.0 == dataset)?;
+    match algo {
+        "spirl" => Some(*spirl),
+        "simpl" => Some(*simpl),
+        "sisl" => Some(*sisl),
+        _ => None,
+    }
+}
 
 /// Table 1's column order (unknown names go last).
 const TABLE_ORDER: &[&str] = &["sac", "sac-rnd", "pearl", "pearl-rnd", "spirl", "simpl", "sisl"];
 
 /// One finished run of the grid.
+#[derive(Clone)]
 struct RunResult {
     final_return: f64,
     /// Meta-test return per fine-tuning iteration.
@@ -104,6 +122,14 @@ pub fn write_report(dir: &Path) -> anyhow::Result<()> {
     if grid.is_empty() {
         return Err(bad_input(format!("{} holds no finished run (DATASET/ALGO/seedS/summary.json)", dir.display())));
     }
+    // Runs without offline data (SAC) belong to every dataset's row, as in the paper's Table 1; alone, they get their own.
+    if grid.len() > 1
+        && let Some(no_data) = grid.remove(NO_DATA)
+    {
+        for by_algo in grid.values_mut() {
+            by_algo.extend(no_data.iter().map(|(a, runs)| (a.clone(), runs.clone())));
+        }
+    }
     // Table 1's order: expert first, then by σ.
     let mut datasets: Vec<&String> = grid.keys().collect();
     datasets.sort_by(|a, b| {
@@ -114,7 +140,7 @@ pub fn write_report(dir: &Path) -> anyhow::Result<()> {
         grid.values().flat_map(|a| a.keys().cloned()).collect::<std::collections::BTreeSet<_>>().into_iter().collect();
     algos.sort_by_key(|a| TABLE_ORDER.iter().position(|t| t == a).unwrap_or(TABLE_ORDER.len()));
     let mut table = String::from("# Final test return (mean ± std over seeds, n runs)\n\n");
-    let _ = writeln!(table, "| dataset | {} | paper SISL / SiMPL / SPiRL |", algos.join(" | "));
+    let _ = writeln!(table, "| dataset | {} | paper: {} |", algos.join(" | "), algos.join(" / "));
     let _ = writeln!(table, "|---|{}---|", "---|".repeat(algos.len()));
     for dataset in datasets {
         let by_algo = &grid[dataset];
@@ -128,8 +154,13 @@ pub fn write_report(dir: &Path) -> anyhow::Result<()> {
                 _ => "—".into(),
             })
             .collect();
-        let paper = PAPER.iter().find(|p| p.0 == dataset).map_or("—".to_string(), |p| format!("{:.2} / {:.2} / {:.2}", p.1, p.2, p.3));
-        let label = if dataset == "expert" { "Maze2D (expert)".to_string() } else { format!("Maze2D (σ = {dataset})") };
+        let paper_cells: Vec<String> = algos.iter().map(|a| paper(a, dataset).map_or("—".into(), |v| format!("{v:.2}"))).collect();
+        let paper = paper_cells.join(" / ");
+        let label = match dataset.as_str() {
+            "expert" => "Maze2D (expert)".to_string(),
+            NO_DATA => "Maze2D (no offline data)".to_string(),
+            sigma => format!("Maze2D (σ = {sigma})"),
+        };
         let _ = writeln!(table, "| {label} | {} | {paper} |", cells.join(" | "));
     }
     table.push_str("\nThe paper's numbers come from its own MuJoCo worlds and budgets; ours from the config in each run directory.\n");
@@ -196,5 +227,32 @@ mod tests {
         let (m, s) = mean_std(&[1.0, 2.0, 3.0]);
         assert!((m - 2.0).abs() < 1e-12 && (s - 1.0).abs() < 1e-12);
         assert_eq!(mean_std(&[0.5]), (0.5, 0.0));
+    }
+
+    fn fake_run(dir: &Path, final_return: f64) {
+        std::fs::create_dir_all(dir).unwrap();
+        std::fs::write(dir.join("summary.json"), format!("{{\"final_test_return\": {final_return}}}")).unwrap();
+        std::fs::write(dir.join("metrics.csv"), format!("phase,iteration,return\ntest,1,{final_return}\n")).unwrap();
+    }
+
+    #[test]
+    fn runs_without_offline_data_fill_every_dataset_row() {
+        let tmp = tempfile::tempdir().unwrap();
+        fake_run(&tmp.path().join("1.5/simpl/seed0"), 0.5);
+        fake_run(&tmp.path().join("1.0/simpl/seed0"), 0.7);
+        fake_run(&tmp.path().join("no-data/sac/seed0"), 0.1);
+        fake_run(&tmp.path().join("no-data/sac/seed1"), 0.3);
+        write_report(tmp.path()).unwrap();
+        let table = std::fs::read_to_string(tmp.path().join("table.md")).unwrap();
+        assert!(table.contains("| dataset | sac | simpl | paper: sac / simpl |"), "{table}");
+        assert!(table.contains("| Maze2D (σ = 1.0) | 0.20 ± 0.14 (2) | 0.70 ± 0.00 (1) | 0.20 / 0.87 |"), "{table}");
+        assert!(table.contains("| Maze2D (σ = 1.5) | 0.20 ± 0.14 (2) | 0.50 ± 0.00 (1) | 0.20 / 0.68 |"), "{table}");
+        assert!(!table.contains("no offline data"), "{table}");
+        // Alone, they get their own row.
+        let alone = tempfile::tempdir().unwrap();
+        fake_run(&alone.path().join("no-data/sac-rnd/seed0"), 0.4);
+        write_report(alone.path()).unwrap();
+        let table = std::fs::read_to_string(alone.path().join("table.md")).unwrap();
+        assert!(table.contains("| Maze2D (no offline data) | 0.40 ± 0.00 (1) | 0.35 |"), "{table}");
     }
 }

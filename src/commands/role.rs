@@ -54,9 +54,17 @@ pub fn run(args: RoleArgs) -> anyhow::Result<()> {
     // The actors are started elsewhere (containers): the learner counts those that connect.
     info.actors = 0;
     let _slot;
+    let named =
+        |name: &str| -> anyhow::Result<Option<Role>> { Ok(roles(&run_dir, &info, &[], false)?.into_iter().find(|r| r.name == name)) };
     let mut role: Role = match args.role {
-        RoleName::SkillTrainer => roles(&run_dir, &info, &[], false)?.swap_remove(0),
-        RoleName::Learner => roles(&run_dir, &info, &[], false)?.swap_remove(1),
+        RoleName::SkillTrainer => match named("skill-trainer")? {
+            Some(role) => role,
+            None => {
+                eprintln!("sisl: run {} ({}) uses no skills: no skill-trainer needed", info.run_id, info.algo);
+                return Ok(());
+            }
+        },
+        RoleName::Learner => named("learner")?.expect("every run has a learner"),
         RoleName::Actor => {
             let (id, lock) = claim_actor_id(&run_dir)?;
             _slot = lock;

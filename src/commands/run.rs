@@ -48,8 +48,8 @@ pub fn actor_role(run_dir: &Path, info: &RunInfo, id: usize) -> anyhow::Result<R
     })
 }
 
-/// The roles of a run: skill-trainer, learner (the clock, index 1), actors; with `trace`, the
-/// learner and actors write trace parts.
+/// The roles of a run: skill-trainer (not in SAC runs, which have no skills), learner (the clock),
+/// actors; with `trace`, the learner and actors write trace parts.
 pub fn roles(run_dir: &Path, info: &RunInfo, learner_extra: &[&str], trace: bool) -> anyhow::Result<Vec<Role>> {
     let config = run_dir.join("config.toml").display().to_string();
     let out = run_dir.display().to_string();
@@ -62,24 +62,25 @@ pub fn roles(run_dir: &Path, info: &RunInfo, learner_extra: &[&str], trace: bool
     if info.algo == Algo::Sisl.name() && !meta_test_only {
         serve_args.extend(["--refine".into(), info.dataset.display().to_string()]);
     }
-    let mut roles = vec![
-        Role { name: "skill-trainer".into(), program: role_binary("sisl-skill-trainer")?, args: serve_args, restart: false },
-        Role {
-            name: "learner".into(),
-            program: role_binary("sisl-learner")?,
-            args: [config.as_str(), "--run", &info.run_id, "--out", &out, "--actors", &info.actors.to_string()]
-                .iter()
-                .map(|s| s.to_string())
-                .chain(learner_extra.iter().map(|s| s.to_string()))
-                .collect(),
-            restart: false,
-        },
-    ];
+    let skill_trainer =
+        Role { name: "skill-trainer".into(), program: role_binary("sisl-skill-trainer")?, args: serve_args, restart: false };
+    let uses_skills = Algo::parse(&info.algo).map_err(bad_input)?.uses_skills();
+    let mut roles: Vec<Role> = uses_skills.then_some(skill_trainer).into_iter().collect();
+    roles.push(Role {
+        name: "learner".into(),
+        program: role_binary("sisl-learner")?,
+        args: [config.as_str(), "--run", &info.run_id, "--out", &out, "--actors", &info.actors.to_string()]
+            .iter()
+            .map(|s| s.to_string())
+            .chain(learner_extra.iter().map(|s| s.to_string()))
+            .collect(),
+        restart: false,
+    });
     for i in 0..info.actors {
         roles.push(actor_role(run_dir, info, i)?);
     }
     if trace {
-        for role in roles.iter_mut().skip(1) {
+        for role in roles.iter_mut().filter(|r| r.name != "skill-trainer") {
             role.args.extend(["--trace".to_string(), trace_part(run_dir, &role.name).display().to_string()]);
         }
     }
@@ -93,8 +94,9 @@ pub fn launch(run_dir: &Path, info: &RunInfo, learner_extra: &[&str], log_name: 
         eprintln!("sisl: removed the shared-memory leftovers of {cleaned} dead iceoryx2 nodes");
     }
     let roles = roles(run_dir, info, learner_extra, trace.is_some())?;
-    let names: Vec<String> = roles.iter().skip(1).map(|r| r.name.clone()).collect();
-    let outcome = supervise(roles, 1, Some(&run_dir.join(log_name)));
+    let names: Vec<String> = roles.iter().filter(|r| r.name != "skill-trainer").map(|r| r.name.clone()).collect();
+    let clock = roles.iter().position(|r| r.name == "learner").expect("every run has a learner");
+    let outcome = supervise(roles, clock, Some(&run_dir.join(log_name)));
     if let Some(out) = trace {
         let parts: Vec<(String, PathBuf)> = names.iter().map(|n| (n.clone(), trace_part(run_dir, n))).collect();
         let events = sisl_config::trace::merge(&parts, out).with_context(|| format!("writing the trace {}", out.display()))?;
@@ -150,16 +152,22 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     if run_dir.join("config.toml").exists() {
         return Err(bad_input(format!("{} already holds a run: choose another --out", run_dir.display())));
     }
-    let dataset = run_cache::dataset(&config, &world, &args.cache)?;
-    let skills = run_cache::skills(&config, &dataset, &args.cache)?;
+    // SAC and SAC+RND learn from their own episodes only: no offline data, no skills.
+    let (dataset, skills) = if config.run.algo.uses_skills() {
+        let dataset = run_cache::dataset(&config, &world, &args.cache)?;
+        let skills = run_cache::skills(&config, &dataset, &args.cache)?;
+        (absolute(&dataset), absolute(&skills))
+    } else {
+        (PathBuf::new(), PathBuf::new())
+    };
     std::fs::create_dir_all(&run_dir).with_context(|| format!("creating {}", run_dir.display()))?;
     std::fs::write(run_dir.join("config.toml"), &config.text).with_context(|| format!("writing {}", run_dir.display()))?;
     let info = RunInfo {
         run_id: fresh_run_id().as_str().to_string(),
         algo: config.run.algo.name().into(),
         actors: config.run.actors,
-        dataset: absolute(&dataset),
-        skills: absolute(&skills),
+        dataset,
+        skills,
     };
     std::fs::write(run_dir.join("run.json"), serde_json::to_vec_pretty(&info)?)?;
     if let Some(pointer) = &args.prepare_only {

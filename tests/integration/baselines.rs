@@ -1,4 +1,4 @@
-//! The paper's baselines on the same role binaries (smoke preset): SPiRL trains a fresh π_h per test task with no meta-training.
+//! The paper's baselines on the same role binaries (smoke preset): SPiRL trains a fresh π_h per test task with no meta-training; SAC and SAC+RND train a flat policy per test task with no skills and no offline data.
 
 use crate::support::{assert_nothing_left, config, metrics_rows, run, stderr};
 
@@ -30,4 +30,77 @@ fn spirl_skips_meta_training_and_trains_a_high_level_policy_per_test_task() {
     let out = run(&["meta-test", run_dir.to_str().unwrap()]);
     assert!(out.status.success(), "{}", stderr(&out));
     assert_eq!(metrics_rows(&run_dir, "metrics-meta-test.csv", "test").len(), 3);
+}
+
+/// Runs `algo` on the smoke preset with an empty cache; returns the run directory's test rows.
+fn flat_baseline(algo: &str, tmp: &std::path::Path) -> Vec<Vec<f64>> {
+    let run_dir = tmp.join("run");
+    let cache = tmp.join("cache");
+    let cfg = config("maze2d-smoke.toml");
+    let args = ["run", cfg.to_str().unwrap(), "--algo", algo, "--out", run_dir.to_str().unwrap(), "--cache", cache.to_str().unwrap()];
+    let out = run(&args);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(!cache.join("datasets").exists() && !cache.join("skills").exists(), "{algo} needs no offline data and no skills");
+    let log = std::fs::read_to_string(run_dir.join("run.log")).unwrap_or_default();
+    assert!(!log.contains("[skill-trainer]"), "no skill-trainer runs for {algo}: {log}");
+    assert!(metrics_rows(&run_dir, "metrics.csv", "train").is_empty(), "{algo} does not meta-train");
+    let returns = std::fs::read_to_string(run_dir.join("returns.csv")).unwrap();
+    let test: Vec<&str> = returns.lines().skip(1).collect();
+    assert_eq!(test.len(), 9, "3 iterations × 3 test tasks and nothing else: {returns}");
+    assert!(test.iter().all(|l| l.starts_with("test,") && l.ends_with(",imp")), "flat-policy episodes only: {returns}");
+    assert_nothing_left(&run_dir);
+    let rows = metrics_rows(&run_dir, "metrics.csv", "test");
+    assert_eq!(rows.len(), 3, "3 fine-tuning iterations");
+    for r in &rows {
+        assert_eq!(r[1], 3.0, "one episode per test task: {r:?}");
+        assert!(r[2].is_finite() && r[4].is_finite() && r[6].is_finite(), "return, critic loss and Q: {r:?}");
+        // Episodes of at most 200 steps, 0.5 updates per 10 steps: 1 to 10 updates per task and iteration.
+        assert!((3.0..=30.0).contains(&r[11]), "updates: {r:?}");
+        assert_eq!(r[11], r[19], "imp_updates equals updates: {r:?}");
+    }
+    rows
+}
+
+#[test]
+fn sac_trains_a_flat_policy_per_test_task_without_skills_or_data() {
+    let tmp = tempfile::tempdir().unwrap();
+    let rows = flat_baseline("sac", tmp.path());
+    // No RND: its loss and the intrinsic reward stay zero.
+    assert!(rows.iter().all(|r| r[24] == 0.0 && r[25] == 0.0), "{rows:?}");
+}
+
+#[test]
+fn sac_rnd_adds_the_exploration_bonus() {
+    let tmp = tempfile::tempdir().unwrap();
+    let rows = flat_baseline("sac-rnd", tmp.path());
+    assert!(rows.iter().all(|r| r[24] > 0.0 && r[25] > 0.0), "RND trains and pays a bonus: {rows:?}");
+    // `sisl meta-test` reruns it from scratch.
+    let run_dir = tmp.path().join("run");
+    let out = run(&["meta-test", run_dir.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert_eq!(metrics_rows(&run_dir, "metrics-meta-test.csv", "test").len(), 3);
+}
+
+#[test]
+fn a_prepared_sac_run_needs_no_skill_trainer_container() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (run_dir, pointer, cache) = (tmp.path().join("run"), tmp.path().join("current"), tmp.path().join("cache"));
+    let cfg = config("maze2d-smoke.toml");
+    let out = run(&[
+        "run",
+        cfg.to_str().unwrap(),
+        "--algo=sac",
+        "--out",
+        run_dir.to_str().unwrap(),
+        "--cache",
+        cache.to_str().unwrap(),
+        "--prepare-only",
+        pointer.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    // docker compose starts every service: the skill-trainer's exits 0 at once.
+    let out = run(&["role", "skill-trainer", pointer.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(stderr(&out).contains("uses no skills: no skill-trainer needed"), "{}", stderr(&out));
+    assert!(!cache.exists(), "no dataset or skills were made");
 }

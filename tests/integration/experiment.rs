@@ -12,7 +12,7 @@ fn a_grid_runs_every_cell_reports_a_table_and_resumes() {
         "experiment",
         cfg.to_str().unwrap(),
         "--algos",
-        "sisl,simpl,spirl",
+        "sisl,simpl,spirl,sac",
         "--datasets",
         "1.5",
         "--seeds",
@@ -27,19 +27,21 @@ fn a_grid_runs_every_cell_reports_a_table_and_resumes() {
     for algo in ["spirl", "simpl", "sisl"] {
         assert!(out.join("1.5").join(algo).join("seed0/summary.json").exists(), "{algo} run missing");
     }
+    // SAC uses no offline data: its runs serve every dataset.
+    assert!(out.join("no-data/sac/seed0/summary.json").exists(), "sac run missing");
     let table = std::fs::read_to_string(out.join("table.md")).unwrap();
     let row = table.lines().find(|l| l.starts_with("| Maze2D (σ = 1.5)")).expect("a σ = 1.5 row");
-    // Three algorithms with one run each in Table 1's column order, then the paper's SISL / SiMPL / SPiRL numbers.
-    assert!(table.contains("| dataset | spirl | simpl | sisl |"), "{table}");
-    assert_eq!(row.matches("(1)").count(), 3, "{row}");
-    assert!(row.ends_with("| 0.99 / 0.68 / 0.81 |"), "{row}");
+    // Four algorithms with one run each in Table 1's column order, then the paper's numbers in that order.
+    assert!(table.contains("| dataset | sac | spirl | simpl | sisl | paper: sac / spirl / simpl / sisl |"), "{table}");
+    assert_eq!(row.matches("(1)").count(), 4, "{row}");
+    assert!(row.ends_with("| 0.20 / 0.81 / 0.68 / 0.99 |"), "{row}");
     for png in ["meta-test-1.5.png", "meta-train-1.5.png", "beta.png"] {
         assert!(out.join("plots").join(png).exists(), "{png} missing");
     }
     // A rerun keeps finished runs instead of redoing them.
     let o = run(&args);
     assert!(o.status.success(), "{}", stderr(&o));
-    assert_eq!(stderr(&o).matches("done before, kept").count(), 3, "{}", stderr(&o));
+    assert_eq!(stderr(&o).matches("done before, kept").count(), 4, "{}", stderr(&o));
     // `sisl report` alone rewrites the same table.
     let o = run(&["report", out.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
