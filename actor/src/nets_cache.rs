@@ -20,7 +20,7 @@ pub struct NetsCache {
     /// Flat policies by slot (SISL's π_imp in slot 0; SAC's per test task) and the newest version.
     pub improvement: BTreeMap<u32, ImpPolicy>,
     pub improvement_version: u64,
-    /// Width of the flat policies' task one-hot (0: the run has none).
+    /// Width of what conditions the flat policies: a task one-hot, or PEARL's latent (0: the run has none).
     pub improvement_tasks: usize,
     improvement_sub: Option<(BlobSubscriber, ImpPolicy)>,
     skill_template: SkillModel,
@@ -39,7 +39,7 @@ impl NetsCache {
     ) -> Result<Self, ProtocolError> {
         let skill_cfg = config.skills.model.clone().for_dims(state_dim, action_dim);
         let net = &config.high_level.net;
-        let improvement_tasks = config.run.algo.flat_policy_tasks(train_tasks).unwrap_or(0);
+        let improvement_tasks = config.run.algo.flat_policy_tasks(train_tasks, config.high_level.net.e_dim).unwrap_or(0);
         let improvement_sub = if improvement_tasks > 0 {
             let imp = &config.sisl.imp.net;
             let layout = imp.policy_layout(state_dim, improvement_tasks, action_dim);

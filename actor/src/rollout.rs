@@ -55,7 +55,8 @@ fn is_improvement(o: &EpisodeOrder) -> bool {
 
 /// Actions of the flat-policy episodes `members` of `live`, one batched pass per slot:
 /// tanh(mean + std·ε), ε from each episode's own RNG (or ε = 0 when not stochastic). Written into
-/// `actions` by row. A one-task policy (SAC's, one per test task) sees the one-hot `[1]`.
+/// `actions` by row. A one-task policy (SAC's, one per test task) sees the one-hot `[1]`, PEARL's
+/// the episode's latent instead of a one-hot.
 fn improvement_actions(
     live: &mut [Live],
     members: &[usize],
@@ -71,16 +72,22 @@ fn improvement_actions(
     }
     for (slot, members) in by_slot {
         let pi = nets.improvement.get(&slot).with_context(|| format!("no flat policy weights for slot {slot}"))?;
-        let mut states = Vec::with_capacity(members.len() * s);
-        let mut tasks = Vec::with_capacity(members.len());
+        let mut x = Vec::with_capacity(members.len() * (s + width));
         for &i in &members {
-            states.extend_from_slice(live[i].env.observation());
-            let task = if width == 1 { 0 } else { live[i].order.task as usize };
-            anyhow::ensure!(task < width, "episode {}: task {task} outside π_imp's {width} tasks", live[i].order.episode);
-            tasks.push(task);
+            let o = &live[i].order;
+            let obs = live[i].env.observation();
+            if o.latent.is_empty() {
+                let task = if width == 1 { 0 } else { o.task as usize };
+                anyhow::ensure!(task < width, "episode {}: task {task} outside π_imp's {width} tasks", o.episode);
+                x.extend(with_task_one_hot(obs, s, &[task], width));
+            } else {
+                // PEARL: the policy is conditioned on the episode's task latent.
+                anyhow::ensure!(o.latent.len() == width, "episode {}: a latent of {} for a policy on {width}", o.episode, o.latent.len());
+                x.extend_from_slice(obs);
+                x.extend_from_slice(&o.latent);
+            }
         }
         let n = members.len();
-        let x = with_task_one_hot(&states, s, &tasks, width);
         let dist = pi.forward(tensor(x, n, s + width, ctx.device));
         let mean = to_vec(dist.mean);
         let std = to_vec(dist.log_std.exp());

@@ -12,6 +12,12 @@ pub enum Algo {
     /// SAC plus the RND bonus, with π_imp's extrinsic and intrinsic reward weights.
     #[serde(rename = "sac-rnd")]
     SacRnd,
+    /// PEARL: context-based meta-RL with flat actions — a Set Transformer task encoder, a flat SAC
+    /// policy π(a | s, e) meta-trained over the training tasks, fine-tuned per test task.
+    Pearl,
+    /// PEARL plus the RND bonus (π_imp's extrinsic and intrinsic reward weights).
+    #[serde(rename = "pearl-rnd")]
+    PearlRnd,
     /// Skills plus a high-level SAC per test task from scratch: no meta-training (the paper's SPiRL column).
     Spirl,
     /// Skills frozen after pre-training, meta-trained π_h with a Set Transformer task encoder.
@@ -25,6 +31,8 @@ impl Algo {
         match self {
             Algo::Sac => "sac",
             Algo::SacRnd => "sac-rnd",
+            Algo::Pearl => "pearl",
+            Algo::PearlRnd => "pearl-rnd",
             Algo::Spirl => "spirl",
             Algo::Simpl => "simpl",
             Algo::Sisl => "sisl",
@@ -33,20 +41,27 @@ impl Algo {
 
     /// Whether the algorithm meta-trains before the test tasks (SPiRL does not).
     pub fn meta_trains(self) -> bool {
-        matches!(self, Algo::Simpl | Algo::Sisl)
+        matches!(self, Algo::Simpl | Algo::Sisl | Algo::Pearl | Algo::PearlRnd)
     }
 
-    /// Whether the algorithm acts through the skills (SAC and SAC+RND act with flat actions).
+    /// Whether the algorithm acts through the skills (SAC and PEARL, with and without RND, act with flat actions).
     pub fn uses_skills(self) -> bool {
-        !matches!(self, Algo::Sac | Algo::SacRnd)
+        !matches!(self, Algo::Sac | Algo::SacRnd | Algo::Pearl | Algo::PearlRnd)
     }
 
-    /// Width of the task one-hot of the flat policies the actors follow (π_imp over the training
-    /// tasks in SISL, one policy per test task in SAC), None when no flat policy acts.
-    pub fn flat_policy_tasks(self, train_tasks: usize) -> Option<usize> {
+    /// Whether the flat policies add the RND bonus (SAC+RND, PEARL+RND; SISL's π_imp has its own switch).
+    pub fn flat_rnd(self) -> bool {
+        matches!(self, Algo::SacRnd | Algo::PearlRnd)
+    }
+
+    /// Width of what conditions the flat policies the actors follow, None when no flat policy
+    /// acts: SISL's π_imp sees a one-hot over the training tasks, SAC's per-test-task policies the
+    /// one-hot `[1]`, PEARL's policy the task latent e (`e_dim` wide).
+    pub fn flat_policy_tasks(self, train_tasks: usize, e_dim: usize) -> Option<usize> {
         match self {
             Algo::Sisl => Some(train_tasks),
             Algo::Sac | Algo::SacRnd => Some(1),
+            Algo::Pearl | Algo::PearlRnd => Some(e_dim),
             Algo::Spirl | Algo::Simpl => None,
         }
     }
@@ -55,10 +70,12 @@ impl Algo {
         match s {
             "sac" => Ok(Algo::Sac),
             "sac-rnd" => Ok(Algo::SacRnd),
+            "pearl" => Ok(Algo::Pearl),
+            "pearl-rnd" => Ok(Algo::PearlRnd),
             "spirl" => Ok(Algo::Spirl),
             "simpl" => Ok(Algo::Simpl),
             "sisl" => Ok(Algo::Sisl),
-            other => Err(format!("unknown algorithm '{other}' (known: sac, sac-rnd, spirl, simpl, sisl)")),
+            other => Err(format!("unknown algorithm '{other}' (known: sac, sac-rnd, pearl, pearl-rnd, spirl, simpl, sisl)")),
         }
     }
 }
@@ -126,20 +143,21 @@ mod tests {
 
     #[test]
     fn every_algorithm_parses_from_its_name_and_from_toml() {
-        for a in [Algo::Sac, Algo::SacRnd, Algo::Spirl, Algo::Simpl, Algo::Sisl] {
+        for a in [Algo::Sac, Algo::SacRnd, Algo::Pearl, Algo::PearlRnd, Algo::Spirl, Algo::Simpl, Algo::Sisl] {
             assert_eq!(Algo::parse(a.name()), Ok(a));
             let c: RunConfig = toml::from_str(&format!("algo = \"{}\"", a.name())).unwrap();
             assert_eq!(c.algo, a);
         }
-        assert!(Algo::parse("pearl").unwrap_err().contains("known: sac, sac-rnd, spirl, simpl, sisl"));
+        assert!(Algo::parse("maml").unwrap_err().contains("known: sac, sac-rnd, pearl, pearl-rnd, spirl, simpl, sisl"));
     }
 
     #[test]
     fn only_the_flat_baselines_go_without_skills() {
-        assert!(!Algo::Sac.uses_skills() && !Algo::SacRnd.uses_skills());
-        assert!(Algo::Spirl.uses_skills() && !Algo::Spirl.meta_trains());
-        assert_eq!(Algo::Sisl.flat_policy_tasks(40), Some(40));
-        assert_eq!(Algo::Sac.flat_policy_tasks(40), Some(1));
-        assert_eq!(Algo::Simpl.flat_policy_tasks(40), None);
+        assert!(!Algo::Sac.uses_skills() && !Algo::SacRnd.uses_skills() && !Algo::Pearl.uses_skills());
+        assert!(Algo::Spirl.uses_skills() && !Algo::Spirl.meta_trains() && Algo::PearlRnd.meta_trains());
+        assert_eq!(Algo::Sisl.flat_policy_tasks(40, 6), Some(40));
+        assert_eq!(Algo::Sac.flat_policy_tasks(40, 6), Some(1));
+        assert_eq!(Algo::Pearl.flat_policy_tasks(40, 6), Some(6));
+        assert_eq!(Algo::Simpl.flat_policy_tasks(40, 6), None);
     }
 }

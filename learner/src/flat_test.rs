@@ -1,14 +1,15 @@
-//! SAC and SAC+RND on the test tasks (Table 1's baselines without skills or meta-training): a fresh flat SAC per test task, trained from scratch on its own low-level episodes, one episode per task and iteration.
+//! The test tasks under flat policies: SAC and SAC+RND train a fresh flat SAC per test task from scratch; PEARL and PEARL+RND fine-tune a copy of the meta-trained π(a | s, e) per task with e fixed at the task's posterior mean; one episode per task and iteration.
 
 use std::time::Instant;
 
-use sisl_config::Algo;
+use burn::tensor::{Tensor, TensorData};
 use sisl_protocol::{PolicyKind, WorkOrder};
 
 use crate::buffer::{HlBuffer, HlLayout};
 use crate::imp_sac::{ImpBatch, ImpMetrics, ImpSac, ImpShape};
 use crate::improvement::{ImprovementMetrics, add, flat_sac};
 use crate::learner::Learner;
+use crate::meta_test::posterior_means;
 use crate::report::UpdateMetrics;
 
 /// Gradient updates per task for `new_rows` low-level transitions: `updates_per_transition` per
@@ -18,14 +19,22 @@ pub fn updates_for(updates_per_transition: f64, new_rows: usize, horizon: usize)
     (updates_per_transition * new_rows as f64 / horizon.max(1) as f64).ceil() as usize
 }
 
-/// Runs the test tasks under SAC (or SAC+RND) and logs `phase = test` rows; returns the last
-/// iteration's mean return.
+/// Runs the test tasks under SAC or PEARL (with or without RND) and logs `phase = test` rows;
+/// returns the last iteration's mean return.
 pub fn meta_test_flat(l: &mut Learner, n_tasks: usize) -> anyhow::Result<f64> {
     let mt = l.config.meta_test.clone();
     let imp = l.config.sisl.imp.clone();
     // SAC+RND takes π_imp's δ_ext and δ_int; SAC the same δ_ext without the bonus.
-    let intrinsic = if l.config.run.algo == Algo::SacRnd { imp.intrinsic } else { 0.0 };
-    let mut agents: Vec<ImpSac> = (0..n_tasks).map(|_| flat_sac(&l.config, l.dims, 1, intrinsic, 0.0, &l.device)).collect();
+    let intrinsic = if l.config.run.algo.flat_rnd() { imp.intrinsic } else { 0.0 };
+    // PEARL: the meta-trained policy per test task, conditioned on the task's posterior mean;
+    // SAC: a fresh one-task policy.
+    let (latents, mut agents): (Vec<Vec<f32>>, Vec<ImpSac>) = if l.flat.is_some() {
+        let latents = posterior_means(l, n_tasks)?;
+        let meta = l.flat.as_ref().expect("a PEARL learner");
+        (latents, (0..n_tasks).map(|_| meta.fork()).collect())
+    } else {
+        (vec![Vec::new(); n_tasks], (0..n_tasks).map(|_| flat_sac(&l.config, l.dims, 1, intrinsic, 0.0, &l.device)).collect())
+    };
     let shape = ImpShape { state: l.dims.state, action: l.dims.action, tasks: 1 };
     let layout = HlLayout { state: shape.state, z: shape.action };
     let mut buffers: Vec<HlBuffer> = (0..n_tasks).map(|_| HlBuffer::new(layout, imp.buffer_size)).collect();
@@ -38,7 +47,7 @@ pub fn meta_test_flat(l: &mut Learner, n_tasks: usize) -> anyhow::Result<f64> {
         }
         let episodes = (0..n_tasks)
             .map(|task| {
-                let mut o = l.order(1, task, Vec::new(), true, 1 + task as u32);
+                let mut o = l.order(1, task, latents[task].clone(), true, 1 + task as u32);
                 o.policy = PolicyKind::Improvement as u32;
                 o
             })
@@ -74,7 +83,14 @@ pub fn meta_test_flat(l: &mut Learner, n_tasks: usize) -> anyhow::Result<f64> {
                 }
                 let mut rows = Vec::new();
                 buffers[task].sample_into(mt.batch_size, &mut l.rng, &mut rows);
-                let batch = ImpBatch::from_rows(&rows, &vec![0; rows.len() / layout.width()], shape, &l.device);
+                let n = rows.len() / layout.width();
+                let batch = if latents[task].is_empty() {
+                    ImpBatch::from_rows(&rows, &vec![0; n], shape, &l.device)
+                } else {
+                    let e: Vec<f32> = latents[task].iter().copied().cycle().take(n * latents[task].len()).collect();
+                    let e = Tensor::<2>::from_data(TensorData::new(e, [n, latents[task].len()]), &l.device);
+                    ImpBatch::with_latent(&rows, e, shape.state, shape.action, &l.device)
+                };
                 let _span = tracing::info_span!("sac_update").entered();
                 add(&mut sum, &agents[task].update(&batch, None), 1.0);
                 n_updates += 1;
@@ -93,17 +109,23 @@ pub fn meta_test_flat(l: &mut Learner, n_tasks: usize) -> anyhow::Result<f64> {
 /// and policy losses, Q and α (`kl` is NaN: there is no prior), the π_imp columns the same plus
 /// log π and RND's numbers.
 fn metrics(sum: ImpMetrics, n: usize) -> UpdateMetrics {
-    let mut mean = ImpMetrics::default();
-    add(&mut mean, &sum, 1.0 / n.max(1) as f64);
+    let improvement = flat_metrics(sum, n);
+    let mean = improvement.imp;
     let mut m = UpdateMetrics::default();
     m.sac.critic_loss = mean.critic_loss;
     m.sac.policy_loss = mean.policy_loss;
     m.sac.q_mean = mean.q_mean;
     m.sac.kl = f64::NAN;
     m.sac.alpha = mean.alpha;
-    m.improvement =
-        Some(ImprovementMetrics { imp: mean, imp_updates: n, reward_mse: f64::NAN, online_return: f64::NAN, online_size: f64::NAN });
+    m.improvement = Some(improvement);
     m
+}
+
+/// Means of `n` flat-SAC updates summed in `sum`, for the π_imp columns (no R̂, no `B_on`).
+pub(crate) fn flat_metrics(sum: ImpMetrics, n: usize) -> ImprovementMetrics {
+    let mut mean = ImpMetrics::default();
+    add(&mut mean, &sum, 1.0 / n.max(1) as f64);
+    ImprovementMetrics { imp: mean, imp_updates: n, reward_mse: f64::NAN, online_return: f64::NAN, online_size: f64::NAN }
 }
 
 #[cfg(test)]

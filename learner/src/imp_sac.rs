@@ -1,7 +1,7 @@
 //! SAC for the skill-improvement policy π_imp (SISL, SPEC §1 and Eq. B.3): twin Q_imp with Polyak targets, auto entropy, reward δ_ext·r + δ_int·r_RND, and the behaviour-cloning pull toward the best online trajectories.
 
 use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
-use burn::tensor::{Device, Tensor, TensorData};
+use burn::tensor::{Device, Gradients, Tensor, TensorData};
 use sisl_nets::imp_policy::with_task_one_hot;
 use sisl_nets::{ImpPolicy, KlCoefficient, Rnd, TwinQ, polyak};
 
@@ -40,21 +40,26 @@ pub struct ImpShape {
     pub tasks: usize,
 }
 
+/// The columns of rows `[s, a, r, done, s']`: s, a, r, done, s'.
+fn columns(rows: &[f32], state: usize, action: usize) -> [Vec<f32>; 5] {
+    let (mut s, mut a, mut r, mut d, mut s2) = (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    for row in rows.chunks_exact(2 * state + action + 2) {
+        s.extend_from_slice(&row[..state]);
+        a.extend_from_slice(&row[state..state + action]);
+        r.push(row[state + action]);
+        d.push(row[state + action + 1]);
+        s2.extend_from_slice(&row[state + action + 2..]);
+    }
+    [s, a, r, d, s2]
+}
+
 impl ImpBatch {
     /// From rows `[s, a, r, done, s']` and the training-task index of each row.
     pub fn from_rows(rows: &[f32], tasks: &[usize], shape: ImpShape, device: &Device) -> Self {
         let (sd, ad) = (shape.state, shape.action);
-        let w = 2 * sd + ad + 2;
-        let n = rows.len() / w;
+        let n = rows.len() / (2 * sd + ad + 2);
         assert_eq!(n, tasks.len(), "one task index per row");
-        let (mut s, mut a, mut r, mut d, mut s2) = (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
-        for row in rows.chunks_exact(w) {
-            s.extend_from_slice(&row[..sd]);
-            a.extend_from_slice(&row[sd..sd + ad]);
-            r.push(row[sd + ad]);
-            d.push(row[sd + ad + 1]);
-            s2.extend_from_slice(&row[sd + ad + 2..]);
-        }
+        let [s, a, r, d, s2] = columns(rows, sd, ad);
         let tensor = |v: Vec<f32>, cols: usize| Tensor::<2>::from_data(TensorData::new(v, [n, cols]), device);
         let x = with_task_one_hot(&s, sd, tasks, shape.tasks);
         let x2 = with_task_one_hot(&s2, sd, tasks, shape.tasks);
@@ -65,6 +70,23 @@ impl ImpBatch {
             done: tensor(d, 1),
             s2: tensor(s2, sd),
             x2: tensor(x2, sd + shape.tasks),
+        }
+    }
+
+    /// PEARL's batch: rows `[s, a, r, done, s']` conditioned on the latents `e` (`[n, e_dim]`,
+    /// with the encoder's graph in meta-training, constant at meta-test); `x2` sees `e` detached.
+    pub fn with_latent(rows: &[f32], e: Tensor<2>, state: usize, action: usize, device: &Device) -> Self {
+        let n = rows.len() / (2 * state + action + 2);
+        let [s, a, r, d, s2] = columns(rows, state, action);
+        let tensor = |v: Vec<f32>, cols: usize| Tensor::<2>::from_data(TensorData::new(v, [n, cols]), device);
+        let (s, s2) = (tensor(s, state), tensor(s2, state));
+        ImpBatch {
+            x: Tensor::cat(vec![s, e.clone()], 1),
+            x2: Tensor::cat(vec![s2.clone(), e.detach()], 1),
+            a: tensor(a, action),
+            r: tensor(r, 1),
+            done: tensor(d, 1),
+            s2,
         }
     }
 }
@@ -125,8 +147,31 @@ impl ImpSac {
         }
     }
 
+    /// A copy for fine-tuning on one task (PEARL at meta-test): the same networks, RND and α,
+    /// fresh optimizers.
+    pub fn fork(&self) -> Self {
+        ImpSac {
+            policy: self.policy.clone(),
+            critic: self.critic.clone(),
+            target: self.target.clone(),
+            rnd: self.rnd.clone(),
+            alpha: self.alpha,
+            settings: self.settings,
+            policy_optim: AdamConfig::new().init(),
+            critic_optim: AdamConfig::new().init(),
+            rnd_optim: AdamConfig::new().init(),
+        }
+    }
+
     /// One update of critic, target, policy, α and the RND predictor.
     pub fn update(&mut self, b: &ImpBatch, bc: Option<&BcBatch>) -> ImpMetrics {
+        self.update_with(b, bc, None).0
+    }
+
+    /// [`Self::update`] where `extra` (PEARL: the task encoder's KL term) joins the critic's loss;
+    /// returns the critic step's gradients too, for whatever else is in its graph (PEARL: the
+    /// encoder that made the latent half of `b.x`). The policy sees `b.x` detached.
+    pub fn update_with(&mut self, b: &ImpBatch, bc: Option<&BcBatch>, extra: Option<Tensor<1>>) -> (ImpMetrics, Gradients) {
         let st = self.settings;
         let mut m = ImpMetrics::default();
         // Critic.
@@ -144,14 +189,19 @@ impl ImpSac {
         m.q_mean = scalar(q1.clone().mean().detach());
         let loss = ((q1 - target.clone()).square().mean() + (q2 - target).square().mean()).mul_scalar(0.5);
         m.critic_loss = scalar(loss.clone().detach());
-        let mut grads = loss.backward();
-        let params = GradientsParams::from_module(&mut grads, &self.critic);
+        let loss = match extra {
+            Some(extra) => loss + extra,
+            None => loss,
+        };
+        let mut critic_grads = loss.backward();
+        let params = GradientsParams::from_module(&mut critic_grads, &self.critic);
         self.critic = self.critic_optim.step(st.lr, self.critic.clone(), params);
         self.target = polyak(self.target.clone(), &self.critic, st.tau);
         // Policy: α·log π − min Q, plus λ·(−log π) on B_on's pairs.
-        let pi = self.policy.forward(b.x.clone());
+        let x = b.x.clone().detach();
+        let pi = self.policy.forward(x.clone());
         let (a, logp) = pi.rsample();
-        let q = self.critic.min(Tensor::cat(vec![b.x.clone(), a], 1));
+        let q = self.critic.min(Tensor::cat(vec![x, a], 1));
         let mut loss = (logp.clone().mul_scalar(self.alpha.value()) - q).mean();
         if let Some(bc) = bc.filter(|_| st.bc != 0.0) {
             let nll = self.policy.forward(bc.x.clone()).log_prob(bc.a.clone()).neg().mean();
@@ -172,7 +222,7 @@ impl ImpSac {
             let params = GradientsParams::from_module(&mut grads, &self.rnd);
             self.rnd = self.rnd_optim.step(st.lr, self.rnd.clone(), params);
         }
-        m
+        (m, critic_grads)
     }
 }
 
@@ -252,5 +302,39 @@ mod tests {
         let a1 = mean_action(&s, 1, &device);
         assert!((a1 - 0.6).abs() < 0.15, "task 1 → {a1}");
         assert!(nll.last().unwrap() < &nll[0], "{} → {}", nll[0], nll.last().unwrap());
+    }
+
+    #[test]
+    fn a_latent_conditioned_policy_learns_the_bandit_and_passes_gradients_to_the_latent() {
+        // PEARL's case: the task is told by a latent (here ±1, one column), not a one-hot.
+        let device = Device::flex().autodiff();
+        device.seed(7);
+        let mut rng = seeded(7, 0);
+        let settings = ImpSettings { gamma: 0.99, tau: 0.05, lr: 3e-3, extrinsic: 1.0, intrinsic: 0.0, bc: 0.0 };
+        let net = ImpNetConfig { hidden: vec![32, 32] };
+        let mut s = ImpSac::new(
+            net.init_policy(1, 1, 1, &device),
+            TwinQ::new(3, &net.hidden, &device),
+            TwinQ::new(3, &net.hidden, &device),
+            RndConfig { hidden: vec![16], output: 4, input_dropout: 0.0 }.init(1, &device),
+            KlCoefficient::entropy(0.05, -1.0, 3e-4),
+            settings,
+        );
+        let mut reached = 0;
+        for _ in 0..300 {
+            let (rows, tasks) = bandit(128, &mut rng);
+            let e: Vec<f32> = tasks.iter().map(|&t| if t == 0 { 1.0 } else { -1.0 }).collect();
+            let e = Tensor::<2>::from_data(TensorData::new(e, [128, 1]), &device).require_grad();
+            let batch = ImpBatch::with_latent(&rows, e.clone(), 1, 1, &device);
+            let (_, grads) = s.update_with(&batch, None, None);
+            reached += e.grad(&grads).is_some_and(|g| g.abs().sum().into_scalar::<f32>() > 0.0) as usize;
+        }
+        assert_eq!(reached, 300, "the critic's gradient reaches the latent (and so the encoder) every update");
+        let act = |e: f32| {
+            let x = Tensor::<2>::from_data(TensorData::new(vec![0.0, e], [1, 2]), &device);
+            s.policy.forward(x).mode().into_scalar::<f32>()
+        };
+        let (a0, a1) = (act(1.0), act(-1.0));
+        assert!(a0 > 0.5 && a1 < -0.5, "e = +1 → {a0}, e = −1 → {a1}");
     }
 }

@@ -58,7 +58,7 @@ impl LearnerIo {
     pub fn open(config: &Config, names: &ServiceNames, dims: TrajectoryDims, train_tasks: usize) -> anyhow::Result<Self> {
         let skill_layout = config.skills.model.clone().for_dims(dims.state, dims.action).layout();
         let s = &config.sisl;
-        let improvement = match config.run.algo.flat_policy_tasks(train_tasks) {
+        let improvement = match config.run.algo.flat_policy_tasks(train_tasks, config.high_level.net.e_dim) {
             Some(tasks) => {
                 let layout = s.imp.net.policy_layout(dims.state, tasks, dims.action);
                 Some(BlobPublisher::new(&names.improvement(), BlobKind::Improvement, &layout)?)

@@ -1,4 +1,4 @@
-//! One meta-training iteration of the learner: the work order (SiMPL's prior-e and posterior-e episodes per π_h task, one π_imp episode per π_imp task under SISL's fairness rule), collection into the buffers, the updates, the log, and SISL's periodic skill refresh.
+//! One meta-training iteration of the learner: the work order (SiMPL's prior-e and posterior-e episodes per π_h task — PEARL's under its flat π(a | s, e) — one π_imp episode per π_imp task under SISL's fairness rule), collection into the buffers, the updates, the log, and SISL's periodic skill refresh.
 
 use std::time::Instant;
 
@@ -8,6 +8,9 @@ use sisl_config::Ablation;
 use sisl_protocol::{EpisodeOrder, PolicyKind, WorkOrder};
 
 use crate::buffer::HlBuffer;
+use crate::flat_test::flat_metrics;
+use crate::imp_sac::ImpMetrics;
+use crate::improvement::add;
 use crate::io::Interrupted;
 use crate::learner::{Learner, fresh_sac};
 use crate::report::UpdateMetrics;
@@ -63,8 +66,17 @@ impl Learner {
             let o = self.improvement_order(task);
             episodes.push(o);
         }
-        let version = self.publish_policy()?;
-        let improvement_version = self.publish_improvement()?;
+        let (version, improvement_version) = match &self.flat {
+            // PEARL: every episode runs the flat π(a | s, e), slot 0 of the flat-policy service.
+            Some(flat) => {
+                for o in &mut episodes {
+                    o.policy = PolicyKind::Improvement as u32;
+                }
+                let bytes = sisl_nets::weights::to_bytes(&flat.policy);
+                (self.io.policy_version, self.io.publish_improvement(self.updates, 0, &bytes)?)
+            }
+            None => (self.publish_policy()?, self.publish_improvement()?),
+        };
         let order = WorkOrder {
             iteration: self.iteration as u32 + 1,
             policy_version: version,
@@ -79,9 +91,14 @@ impl Learner {
         // (π_imp results are logged beside π_h's: `log` tells them apart by policy.)
         let mut new_rows = 0usize;
         let mut new_imp_rows = 0usize;
-        for a in arrived {
+        let pearl = self.flat.is_some();
+        for mut a in arrived {
             let task = a.result.task as usize;
-            let is_imp = a.policy == PolicyKind::Improvement as u32;
+            if pearl {
+                // PEARL learns from the low-level rows.
+                a.rows = a.low.take().map(|(low, _)| low).unwrap_or_default();
+            }
+            let is_imp = !pearl && a.policy == PolicyKind::Improvement as u32;
             if let (Some(imp), Some((low, traj))) = (self.improvement.as_mut(), a.low) {
                 if is_imp {
                     new_imp_rows += imp.store_improvement_rows(task, &low);
@@ -103,18 +120,29 @@ impl Learner {
         }
         let hl = &self.config.high_level;
         let tasks_per_update = hl.prior_tasks + hl.posterior_tasks;
-        let n_updates = if new_rows == 0 { 0 } else { (hl.reuse_rate * new_rows / (tasks_per_update * hl.batch_size)).max(1) };
+        // PEARL's rows are env steps: counted per H_s of them, it gets as many updates per
+        // episode as π_h does.
+        let new_transitions = if pearl { new_rows.div_ceil(self.dims.horizon) } else { new_rows };
+        let n_updates = if new_rows == 0 { 0 } else { (hl.reuse_rate * new_transitions / (tasks_per_update * hl.batch_size)).max(1) };
         let update_started = Instant::now();
         let mut m = UpdateMetrics::default();
+        let mut flat_sum = ImpMetrics::default();
         for _ in 0..n_updates {
             // Ctrl-C is answered within one update, not after the iteration's (tens of seconds).
             if sisl_protocol::shutdown::requested() {
                 return Err(Interrupted.into());
             }
             let _span = tracing::info_span!("update").entered();
-            m.add(self.update());
+            let (sac, encoder_kl, flat) = self.update();
+            m.add((sac, encoder_kl));
+            if let Some(f) = flat {
+                add(&mut flat_sum, &f, 1.0);
+            }
         }
         m.finish(n_updates);
+        if pearl {
+            m.improvement = Some(flat_metrics(flat_sum, n_updates));
+        }
         if let Some(imp) = self.improvement.as_mut() {
             m.improvement = Some(imp.update(new_imp_rows, &mut self.rng));
             let bytes = sisl_nets::weights::to_bytes(&imp.reward);

@@ -4,23 +4,24 @@ use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use burn::module::Module;
-use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
-use burn::tensor::{Device, Distribution, Tensor, TensorData};
+use burn::optim::{AdamConfig, ModuleOptimizer};
+use burn::tensor::{Device, Tensor, TensorData};
 use rand::RngExt;
 use rand_distr::StandardNormal;
 use sisl_config::metrics_csv::MetricsCsv;
 use sisl_config::{Algo, Config};
 use sisl_envs::dataset::OnlineTrajectory;
 use sisl_envs::rng::{SislRng, seeded};
-use sisl_nets::{DiagGaussian, KlCoefficient, SkillModel, TaskEncoder, TwinQ};
+use sisl_nets::{KlCoefficient, SkillModel, TaskEncoder, TwinQ};
 use sisl_protocol::{EpisodeOrder, PolicyKind, TrajectoryDims, WorkOrder};
 
 use crate::buffer::{HlBuffer, HlLayout};
 use crate::checkpoint::{self, LearnerState, LearnerWeights};
-use crate::improvement::Improvement;
+use crate::imp_sac::ImpSac;
+use crate::improvement::{Improvement, flat_sac};
 use crate::io::{Collected, LearnerIo};
 use crate::report::{UpdateMetrics, improvement_cells, report_progress};
-use crate::sac::{HighLevelSac, SacBatch, SacMetrics, SacSettings};
+use crate::sac::{HighLevelSac, SacSettings};
 use crate::transitions::{high_level_rows, low_level_rows, online_trajectory};
 
 /// A collected episode.
@@ -55,7 +56,7 @@ pub struct Learner {
     pub skill_version: u64,
     pub sac: HighLevelSac,
     pub encoder: TaskEncoder,
-    encoder_optim: ModuleOptimizer,
+    pub(crate) encoder_optim: ModuleOptimizer,
     pub beta: KlCoefficient,
     pub(crate) rl: Vec<HlBuffer>,
     pub(crate) enc: Vec<HlBuffer>,
@@ -73,10 +74,8 @@ pub struct Learner {
     pub started: Instant,
     /// SISL's π_imp, `B_imp`, `B_on` and R̂ (None for SiMPL).
     pub improvement: Option<Improvement>,
-}
-
-fn scalar(t: Tensor<1>) -> f64 {
-    t.into_scalar::<f32>() as f64
+    /// PEARL's flat policy π(a | s, e) and its critics (None for the skill methods, whose π_h is `sac`).
+    pub flat: Option<ImpSac>,
 }
 
 impl Learner {
@@ -97,12 +96,20 @@ impl Learner {
         let device = config.run.device.training();
         device.seed(config.run.seed);
         let hl = &config.high_level;
-        let layout = HlLayout { state: dims.state, z: dims.z };
+        let algo = config.run.algo;
+        // The buffers and the task encoder hold high-level transitions `[s, z, Σr, done, s']`, or
+        // in PEARL low-level ones `[s, a, r, done, s']`.
+        let layout = HlLayout { state: dims.state, z: if algo.uses_skills() { dims.z } else { dims.action } };
         let e = hl.net.e_dim;
         let tasks = train_tasks;
-        let improvement = (config.run.algo == Algo::Sisl).then(|| Improvement::new(&config, dims, tasks, &device));
+        let improvement = (algo == Algo::Sisl).then(|| Improvement::new(&config, dims, tasks, &device));
+        let intrinsic = if algo.flat_rnd() { config.sisl.imp.intrinsic } else { 0.0 };
+        let flat = (algo.meta_trains() && !algo.uses_skills()).then(|| flat_sac(&config, dims, e, intrinsic, 0.0, &device));
+        // PEARL's rows are env steps: its buffers are sized like π_imp's.
+        let buffer_size = if flat.is_some() { config.sisl.imp.buffer_size } else { hl.buffer_size };
         Learner {
             improvement,
+            flat,
             layout,
             skills: skills.no_grad(),
             skill_version,
@@ -110,8 +117,8 @@ impl Learner {
             encoder: hl.encoder.init(layout.width(), e, &device),
             encoder_optim: AdamConfig::new().init(),
             beta: KlCoefficient::new(hl.encoder_kl_init, hl.encoder_target_kl, hl.coefficient_lr),
-            rl: (0..tasks).map(|_| HlBuffer::new(layout, hl.buffer_size)).collect(),
-            enc: (0..tasks).map(|_| HlBuffer::new(layout, hl.buffer_size)).collect(),
+            rl: (0..tasks).map(|_| HlBuffer::new(layout, buffer_size)).collect(),
+            enc: (0..tasks).map(|_| HlBuffer::new(layout, buffer_size)).collect(),
             rng: seeded(config.run.seed, 0x1ea2),
             io,
             actors,
@@ -276,66 +283,14 @@ impl Learner {
         Ok(())
     }
 
-    /// Rows of `n` transitions from each of `tasks`' RL buffers, and their contexts.
-    fn sample_group(&mut self, tasks: &[usize], context: usize, batch: usize) -> (Vec<f32>, Vec<f32>) {
-        let mut ctx = Vec::new();
-        let mut rows = Vec::new();
-        for &t in tasks {
-            self.enc[t].sample_into(context, &mut self.rng, &mut ctx);
-            self.rl[t].sample_into(batch, &mut self.rng, &mut rows);
-        }
-        (ctx, rows)
-    }
-
-    /// One update of critic + encoder, policy, λ and β on a batch of tasks.
-    pub(crate) fn update(&mut self) -> (SacMetrics, f64) {
-        let hl = self.config.high_level.clone();
-        let ready: Vec<usize> = (0..self.rl.len()).filter(|&t| !self.rl[t].is_empty() && !self.enc[t].is_empty()).collect();
-        let pick = |rng: &mut SislRng, k: usize| -> Vec<usize> { (0..k).map(|_| ready[rng.random_range(0..ready.len())]).collect() };
-        let prior_tasks = pick(&mut self.rng, hl.prior_tasks);
-        let post_tasks = pick(&mut self.rng, hl.posterior_tasks);
-        let w = self.layout.width();
-        let mut es = Vec::new();
-        let mut rows_all = Vec::new();
-        let mut enc_kl_post = None;
-        let mut enc_kl_all = Vec::new();
-        for (tasks, context) in [(&prior_tasks, hl.prior_context_size), (&post_tasks, hl.context_size)] {
-            if tasks.is_empty() {
-                continue;
-            }
-            let (ctx, rows) = self.sample_group(tasks, context, hl.batch_size);
-            let sets = Tensor::<3>::from_data(TensorData::new(ctx, [tasks.len(), context, w]), &self.device);
-            let q = self.encoder.forward(sets);
-            let kl = q.kl_standard();
-            if context == hl.context_size {
-                enc_kl_post = Some(kl.clone());
-            }
-            enc_kl_all.push(kl);
-            es.push(per_row_sample(&q, hl.batch_size));
-            rows_all.extend(rows);
-        }
-        let e = Tensor::cat(es, 0);
-        let batch = SacBatch::from_rows(rows_all, self.layout.state, self.layout.z, &self.device);
-        let critic_span = tracing::info_span!("critic_and_encoder").entered();
-        let (critic_loss, q_mean) = self.sac.critic_loss(&batch, e.clone(), &self.skills);
-        let enc_kl = Tensor::cat(enc_kl_all, 0).mean();
-        let loss = critic_loss.clone() + enc_kl.clone().mul_scalar(self.beta.value());
-        let mut grads = loss.backward();
-        self.sac.step_critic(&mut grads);
-        let params = GradientsParams::from_module(&mut grads, &self.encoder);
-        self.encoder = self.encoder_optim.step(hl.lr, self.encoder.clone(), params);
-        let post_kl = enc_kl_post.map(|k| scalar(k.mean().detach())).unwrap_or_else(|| scalar(enc_kl.clone().detach()));
-        self.beta.update(post_kl);
-        drop(critic_span);
-        let _span = tracing::info_span!("policy").entered();
-        let (policy_loss, kl) = self.sac.step_policy(batch.s.clone(), e, &self.skills);
-        self.updates += 1;
-        let m = SacMetrics { critic_loss: scalar(critic_loss.detach()), policy_loss, q_mean, kl, alpha: self.sac.alpha.value() };
-        (m, scalar(enc_kl.detach()))
-    }
-
     fn weights(&self) -> LearnerWeights {
-        let [policy, critic, target] = self.sac.to_bytes();
+        let [policy, critic, target] = match &self.flat {
+            Some(f) => {
+                use sisl_nets::weights::to_bytes;
+                [to_bytes(&f.policy), to_bytes(&f.critic), to_bytes(&f.target)]
+            }
+            None => self.sac.to_bytes(),
+        };
         LearnerWeights { policy, critic, target, encoder: sisl_nets::weights::to_bytes(&self.encoder) }
     }
 
@@ -344,7 +299,7 @@ impl Learner {
         let _span = tracing::info_span!("checkpoint").entered();
         let state = LearnerState {
             iteration: self.iteration,
-            alpha: self.sac.alpha,
+            alpha: self.flat.as_ref().map_or(self.sac.alpha, |f| f.alpha),
             beta: self.beta,
             policy_version: self.io.policy_version,
             skill_version: self.skill_version,
@@ -360,11 +315,18 @@ impl Learner {
         let dir = self.run_dir.join("checkpoints/learner");
         let (w, state) = checkpoint::load(&dir).map_err(anyhow::Error::msg)?;
         let load = |e: sisl_nets::NetsError| anyhow::anyhow!("checkpoint {}: {e}", dir.display());
-        self.sac.policy = sisl_nets::weights::load_bytes(self.sac.policy.clone(), &w.policy).map_err(load)?;
-        self.sac.critic = sisl_nets::weights::load_bytes(self.sac.critic.clone(), &w.critic).map_err(load)?;
-        self.sac.target = sisl_nets::weights::load_bytes(self.sac.target.clone(), &w.target).map_err(load)?.no_grad();
+        if let Some(f) = self.flat.as_mut() {
+            f.policy = sisl_nets::weights::load_bytes(f.policy.clone(), &w.policy).map_err(load)?;
+            f.critic = sisl_nets::weights::load_bytes(f.critic.clone(), &w.critic).map_err(load)?;
+            f.target = sisl_nets::weights::load_bytes(f.target.clone(), &w.target).map_err(load)?.no_grad();
+            f.alpha = state.alpha;
+        } else {
+            self.sac.policy = sisl_nets::weights::load_bytes(self.sac.policy.clone(), &w.policy).map_err(load)?;
+            self.sac.critic = sisl_nets::weights::load_bytes(self.sac.critic.clone(), &w.critic).map_err(load)?;
+            self.sac.target = sisl_nets::weights::load_bytes(self.sac.target.clone(), &w.target).map_err(load)?.no_grad();
+            self.sac.alpha = state.alpha;
+        }
         self.encoder = sisl_nets::weights::load_bytes(self.encoder.clone(), &w.encoder).map_err(load)?;
-        self.sac.alpha = state.alpha;
         self.beta = state.beta;
         self.iteration = state.iteration;
         self.episodes = state.episodes;
@@ -388,14 +350,4 @@ pub(crate) fn fresh_sac(config: &Config, dims: TrajectoryDims, device: &Device) 
 /// Mean return of `results`, NaN when there are none.
 pub(crate) fn mean_return(results: &[EpisodeResult]) -> f64 {
     if results.is_empty() { f64::NAN } else { results.iter().map(|r| r.ret as f64).sum::<f64>() / results.len() as f64 }
-}
-
-/// e per row: each task's posterior sampled independently for each of its `batch` rows.
-fn per_row_sample(q: &DiagGaussian, batch: usize) -> Tensor<2> {
-    let [t, e] = q.mean.dims();
-    let rep = |x: Tensor<2>| x.unsqueeze_dim::<3>(1).repeat_dim(1, batch).reshape([t * batch, e]);
-    let mean = rep(q.mean.clone());
-    let std = rep(q.std());
-    let eps = Tensor::random([t * batch, e], Distribution::Normal(0.0, 1.0), &mean.device());
-    mean + std * eps
 }

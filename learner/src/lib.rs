@@ -12,5 +12,6 @@ pub mod meta_test;
 pub mod report;
 pub mod sac;
 pub mod transitions;
+pub mod update;
 
 pub use learner::Learner;

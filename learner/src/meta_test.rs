@@ -5,7 +5,7 @@ use std::time::Instant;
 use burn::module::Module;
 use burn::tensor::{Tensor, TensorData};
 use sisl_nets::KlCoefficient;
-use sisl_protocol::WorkOrder;
+use sisl_protocol::{PolicyKind, WorkOrder};
 
 use crate::buffer::HlBuffer;
 use crate::learner::{Learner, fresh_sac};
@@ -87,22 +87,30 @@ pub fn meta_test(l: &mut Learner, test_tasks: usize) -> anyhow::Result<f64> {
 
 /// Context episodes with e ~ N(0, I) under the meta-trained π_h (slot 0), logged as `phase =
 /// context`; e_i = the posterior mean of each task's newest `context_size` transitions.
-fn posterior_means(l: &mut Learner, n_tasks: usize) -> anyhow::Result<Vec<Vec<f32>>> {
+/// PEARL's context episodes run its flat π(a | s, e) and give low-level transitions.
+pub(crate) fn posterior_means(l: &mut Learner, n_tasks: usize) -> anyhow::Result<Vec<Vec<f32>>> {
     let context_episodes = l.config.meta_test.context_episodes;
     let mut contexts: Vec<Vec<f32>> = vec![Vec::new(); n_tasks];
     let mut episodes = Vec::new();
+    let flat_kind = l.flat.is_some().then_some(PolicyKind::Improvement as u32);
     for task in 0..n_tasks {
         for _ in 0..context_episodes {
             let latent = l.prior_latent();
-            episodes.push(l.order(1, task, latent, true, 0));
+            let mut o = l.order(1, task, latent, true, 0);
+            o.policy = flat_kind.unwrap_or(o.policy);
+            episodes.push(o);
         }
     }
-    let version = l.io.publish_policy(l.updates, 0, &sisl_nets::weights::to_bytes(&l.sac.policy))?;
-    let order = WorkOrder { iteration: 0, policy_version: version, skill_version: l.skill_version, improvement_version: 0, episodes };
+    let (policy_version, improvement_version) = match &l.flat {
+        Some(f) => (l.io.policy_version, l.io.publish_improvement(l.updates, 0, &sisl_nets::weights::to_bytes(&f.policy))?),
+        None => (l.io.publish_policy(l.updates, 0, &sisl_nets::weights::to_bytes(&l.sac.policy))?, 0),
+    };
+    let order = WorkOrder { iteration: 0, policy_version, skill_version: l.skill_version, improvement_version, episodes };
     let (collected, arrived) = l.collect_in_order(order)?;
     let mut results = Vec::new();
     for a in arrived {
-        contexts[a.result.task as usize].extend(a.rows);
+        let rows = if flat_kind.is_some() { a.low.map(|(low, _)| low).unwrap_or_default() } else { a.rows };
+        contexts[a.result.task as usize].extend(rows);
         results.push(a.result);
     }
     l.log("context", 0, &results, &UpdateMetrics::default(), 0, collected.env_steps, collected.seconds, 1.0, collected.policy_lag)?;

@@ -32,15 +32,22 @@ fn spirl_skips_meta_training_and_trains_a_high_level_policy_per_test_task() {
     assert_eq!(metrics_rows(&run_dir, "metrics-meta-test.csv", "test").len(), 3);
 }
 
-/// Runs `algo` on the smoke preset with an empty cache; returns the run directory's test rows.
-fn flat_baseline(algo: &str, tmp: &std::path::Path) -> Vec<Vec<f64>> {
+/// Runs `algo` on the smoke preset into `tmp`/run with an empty cache, which it must leave empty
+/// (no offline data, no skills); returns the run directory.
+fn run_without_data(algo: &str, tmp: &std::path::Path) -> std::path::PathBuf {
     let run_dir = tmp.join("run");
     let cache = tmp.join("cache");
     let cfg = config("maze2d-smoke.toml");
     let args = ["run", cfg.to_str().unwrap(), "--algo", algo, "--out", run_dir.to_str().unwrap(), "--cache", cache.to_str().unwrap()];
     let out = run(&args);
     assert!(out.status.success(), "{}", stderr(&out));
-    assert!(!cache.join("datasets").exists() && !cache.join("skills").exists(), "{algo} needs no offline data and no skills");
+    assert!(!cache.exists(), "{algo} needs no offline data and no skills");
+    run_dir
+}
+
+/// Runs SAC or SAC+RND; returns the run directory's test rows.
+fn flat_baseline(algo: &str, tmp: &std::path::Path) -> Vec<Vec<f64>> {
+    let run_dir = run_without_data(algo, tmp);
     let log = std::fs::read_to_string(run_dir.join("run.log")).unwrap_or_default();
     assert!(!log.contains("[skill-trainer]"), "no skill-trainer runs for {algo}: {log}");
     assert!(metrics_rows(&run_dir, "metrics.csv", "train").is_empty(), "{algo} does not meta-train");
@@ -103,4 +110,47 @@ fn a_prepared_sac_run_needs_no_skill_trainer_container() {
     assert!(out.status.success(), "{}", stderr(&out));
     assert!(stderr(&out).contains("uses no skills: no skill-trainer needed"), "{}", stderr(&out));
     assert!(!cache.exists(), "no dataset or skills were made");
+}
+
+/// Runs a PEARL variant on the smoke preset: meta-training rows, context rows and test rows.
+fn pearl(algo: &str, tmp: &std::path::Path) -> (Vec<Vec<f64>>, Vec<Vec<f64>>) {
+    let run_dir = run_without_data(algo, tmp);
+    let returns = std::fs::read_to_string(run_dir.join("returns.csv")).unwrap();
+    assert!(returns.lines().skip(1).all(|l| l.ends_with(",imp")), "flat-policy episodes only: {returns}");
+    // 4 iterations × 4 tasks × (prior-e, posterior-e), then 3 tasks × 2 context episodes, then 3 × 3 test episodes.
+    assert_eq!(returns.lines().skip(1).count(), 32 + 6 + 9, "{returns}");
+    let train = metrics_rows(&run_dir, "metrics.csv", "train");
+    assert_eq!(train.len(), 4, "4 meta-training iterations");
+    for r in &train {
+        assert_eq!(r[1], 8.0, "two episodes per sampled task: {r:?}");
+        // 8 episodes × 200 steps = 160 H_s-blocks: 64 · 160 / (4 · 64) = 40 updates, as SiMPL's π_h gets.
+        assert!(r[11] >= 1.0 && r[11] <= 40.0 && r[10].is_finite() && r[4].is_finite(), "updates, encoder KL, critic: {r:?}");
+    }
+    assert!(train.last().unwrap()[10] != train[0][10], "the task encoder trains");
+    assert_eq!(metrics_rows(&run_dir, "metrics.csv", "context").len(), 1);
+    let test = metrics_rows(&run_dir, "metrics.csv", "test");
+    assert_eq!(test.len(), 3);
+    assert!(test.iter().all(|r| r[1] == 3.0 && r[11] >= 3.0), "{test:?}");
+    assert_nothing_left(&run_dir);
+    (train, test)
+}
+
+#[test]
+fn pearl_meta_trains_a_flat_policy_on_task_latents_and_fine_tunes_it() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (train, _) = pearl("pearl", tmp.path());
+    assert!(train.iter().all(|r| r[24] == 0.0), "no RND: {train:?}");
+    // `sisl meta-test` reruns meta-test from the checkpoint of the flat policy and the encoder.
+    let run_dir = tmp.path().join("run");
+    assert!(run_dir.join("checkpoints/learner/state.json").exists());
+    let out = run(&["meta-test", run_dir.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert_eq!(metrics_rows(&run_dir, "metrics-meta-test.csv", "test").len(), 3);
+}
+
+#[test]
+fn pearl_rnd_trains_its_exploration_bonus_in_meta_training_and_at_test() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (train, test) = pearl("pearl-rnd", tmp.path());
+    assert!(train.iter().chain(&test).all(|r| r[24] > 0.0 && r[25] > 0.0), "RND trains and pays a bonus: {train:?} {test:?}");
 }
