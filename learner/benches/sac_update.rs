@@ -1,0 +1,54 @@
+//! Criterion benchmark of one flat SAC update (twin Q with Polyak targets, tanh-Gaussian policy, auto entropy) at Maze2D's paper sizes: [256]×4 networks, batch 1024; threads via RAYON_NUM_THREADS.
+
+use burn::tensor::Device;
+use criterion::{Criterion, criterion_group, criterion_main};
+use rand::RngExt;
+use sisl_envs::rng::seeded;
+use sisl_learner::imp_sac::{ImpBatch, ImpSac, ImpSettings, ImpShape};
+use sisl_nets::{ImpNetConfig, KlCoefficient, RndConfig, TwinQ};
+
+const SHAPE: ImpShape = ImpShape { state: 4, action: 2, tasks: 1 };
+const BATCH: usize = 1024;
+
+fn update(c: &mut Criterion) {
+    let device = Device::flex().autodiff();
+    device.seed(0);
+    let net = ImpNetConfig::default();
+    let input = SHAPE.state + SHAPE.tasks + SHAPE.action;
+    let settings = ImpSettings { gamma: 0.99, tau: 0.005, lr: 3e-4, extrinsic: 1.0, intrinsic: 0.0, bc: 0.0 };
+    let mut sac = ImpSac::new(
+        net.init_policy(SHAPE.state, SHAPE.tasks, SHAPE.action, &device),
+        TwinQ::new(input, &net.hidden, &device),
+        TwinQ::new(input, &net.hidden, &device),
+        RndConfig::default().init(SHAPE.state, &device),
+        KlCoefficient::entropy(0.1, -(SHAPE.action as f64), 3e-4),
+        settings,
+    );
+    let mut rng = seeded(0, 0);
+    let width = 2 * SHAPE.state + SHAPE.action + 2;
+    let rows: Vec<f32> = (0..BATCH * width).map(|_| rng.random_range(-1.0..1.0)).collect();
+    let tasks = vec![0; BATCH];
+    let mut g = c.benchmark_group("sac_update");
+    g.sample_size(20);
+    g.bench_function("maze2d_paper_sizes", |b| {
+        b.iter(|| {
+            let batch = ImpBatch::from_rows(&rows, &tasks, SHAPE, &device);
+            sac.update(&batch, None)
+        })
+    });
+    g.finish();
+}
+
+/// The update's typical layer on its own: `[1024, 256] × [256, 256]`, to tell the backend's GEMM
+/// rate apart from everything else in an update (2·1024·256·256 = 134 MFLOP per product).
+fn layer_matmul(c: &mut Criterion) {
+    let device = Device::flex();
+    let x = burn::tensor::Tensor::<2>::random([BATCH, 256], burn::tensor::Distribution::Default, &device);
+    let w = burn::tensor::Tensor::<2>::random([256, 256], burn::tensor::Distribution::Default, &device);
+    let mut g = c.benchmark_group("sac_update");
+    g.bench_function("layer_matmul_1024x256x256", |b| b.iter(|| x.clone().matmul(w.clone()).into_data()));
+    g.finish();
+}
+
+criterion_group!(benches, update, layer_matmul);
+criterion_main!(benches);
