@@ -37,7 +37,12 @@ pub enum Command {
 #[derive(Debug, Args)]
 pub struct RunArgs {
     /// Run config, e.g. configs/maze2d-smoke.toml.
-    pub config: PathBuf,
+    #[arg(required_unless_present = "resume")]
+    pub config: Option<PathBuf>,
+    /// Continue the interrupted run in RUN_DIR from its learner checkpoint (its own config and
+    /// algorithm; not SISL runs yet).
+    #[arg(long, value_name = "RUN_DIR", conflicts_with_all = ["config", "algo", "seed", "out", "set", "prepare_only"])]
+    pub resume: Option<PathBuf>,
     /// Algorithm (default: run.algo of the config).
     #[arg(long)]
     pub algo: Option<String>,

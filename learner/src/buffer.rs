@@ -75,9 +75,45 @@ impl HlBuffer {
     }
 }
 
+impl HlBuffer {
+    /// The rows, oldest first, as little-endian f32 bytes (a checkpoint's copy).
+    pub fn to_bytes(&self) -> Vec<u8> {
+        self.newest(self.len).iter().flat_map(|v| v.to_le_bytes()).collect()
+    }
+
+    /// A buffer of `capacity` holding the rows of [`Self::to_bytes`] (the newest `capacity` if
+    /// there are more).
+    pub fn from_bytes(layout: HlLayout, capacity: usize, bytes: &[u8]) -> Result<Self, String> {
+        let row_bytes = 4 * layout.width();
+        if !bytes.len().is_multiple_of(row_bytes) {
+            return Err(format!("{} bytes are not whole rows of {} floats", bytes.len(), layout.width()));
+        }
+        let values: Vec<f32> = bytes.chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect();
+        let mut buffer = HlBuffer::new(layout, capacity);
+        for row in values.chunks_exact(layout.width()) {
+            buffer.push(row);
+        }
+        Ok(buffer)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn rows_survive_the_bytes_in_order_and_a_full_ring_keeps_its_newest() {
+        let layout = HlLayout { state: 1, z: 1 };
+        let mut b = HlBuffer::new(layout, 3);
+        for k in 0..5 {
+            b.push(&[k as f32; 5]);
+        }
+        let back = HlBuffer::from_bytes(layout, 3, &b.to_bytes()).unwrap();
+        assert_eq!(back.len(), 3);
+        assert_eq!(back.newest(3), b.newest(3));
+        assert_eq!(back.newest(1), vec![4.0; 5]);
+        assert!(HlBuffer::from_bytes(layout, 3, &[0u8; 7]).unwrap_err().contains("not whole rows"));
+    }
 
     #[test]
     fn the_ring_keeps_the_newest_rows() {

@@ -1,10 +1,12 @@
-//! Learner checkpoints: π_h, Q_h, Q̄_h and q_e records plus a JSON state (iteration, λ, β, versions), each file replaced atomically, state last.
+//! Learner checkpoints: π_h, Q_h, Q̄_h and q_e records, the per-task buffers, plus a JSON state (iteration, λ, β, versions), each file replaced atomically, state last.
 
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 use sisl_envs::atomic_file::write_atomic;
 use sisl_nets::KlCoefficient;
+
+use crate::buffer::{HlBuffer, HlLayout};
 
 /// What a checkpoint says about itself.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -44,4 +46,103 @@ pub fn load(dir: &Path) -> Result<(LearnerWeights, LearnerState), String> {
     let state = serde_json::from_str(&text).map_err(|e| format!("{}: {e}", state_path.display()))?;
     let w = LearnerWeights { policy: read(FILES[0])?, critic: read(FILES[1])?, target: read(FILES[2])?, encoder: read(FILES[3])? };
     Ok((w, state))
+}
+
+const BUFFERS: &str = "buffers.bin";
+const BUFFERS_MAGIC: &[u8; 8] = b"SISLBUF1";
+
+/// Writes the per-task buffers (RL buffers, then encoder buffers) beside the weights, so that
+/// `sisl run --resume` continues with what the learner had collected.
+pub fn save_buffers(dir: &Path, buffers: &[&HlBuffer]) -> std::io::Result<()> {
+    let mut out = BUFFERS_MAGIC.to_vec();
+    out.extend((buffers.len() as u64).to_le_bytes());
+    for b in buffers {
+        let bytes = b.to_bytes();
+        out.extend((bytes.len() as u64).to_le_bytes());
+        out.extend(bytes);
+    }
+    write_atomic(&dir.join(BUFFERS), &out)
+}
+
+/// Reads `count` buffers of `layout` and `capacity` written by [`save_buffers`].
+pub fn load_buffers(dir: &Path, layout: HlLayout, capacity: usize, count: usize) -> Result<Vec<HlBuffer>, String> {
+    let path = dir.join(BUFFERS);
+    let bytes = std::fs::read(&path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let bad = |why: &str| format!("{}: {why}", path.display());
+    let (magic, mut rest) = bytes.split_at_checked(8).ok_or_else(|| bad("truncated"))?;
+    if magic != BUFFERS_MAGIC {
+        return Err(bad("not a sisl buffer file"));
+    }
+    let next_u64 = |rest: &mut &[u8]| -> Result<u64, String> {
+        let (n, tail) = rest.split_at_checked(8).ok_or_else(|| bad("truncated"))?;
+        *rest = tail;
+        Ok(u64::from_le_bytes(n.try_into().expect("8 bytes")))
+    };
+    let n = next_u64(&mut rest)? as usize;
+    if n != count {
+        return Err(bad(&format!("holds {n} buffers, this run has {count}")));
+    }
+    let mut out = Vec::with_capacity(n);
+    for _ in 0..n {
+        let len = next_u64(&mut rest)? as usize;
+        let (body, tail) = rest.split_at_checked(len).ok_or_else(|| bad("truncated"))?;
+        rest = tail;
+        out.push(HlBuffer::from_bytes(layout, capacity, body).map_err(|e| bad(&e))?);
+    }
+    Ok(out)
+}
+
+/// Keeps the header and the `train` rows of iterations up to `iteration` of a run's CSV
+/// (`metrics.csv`, `returns.csv`: phase, then iteration), dropping what a resumed run redoes.
+pub fn keep_train_rows_up_to(path: &Path, iteration: usize) -> Result<(), String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let mut lines = text.lines();
+    let mut kept = String::from(lines.next().unwrap_or_default());
+    kept.push('\n');
+    for line in lines {
+        let mut cells = line.split(',');
+        let keep = cells.next() == Some("train") && cells.next().and_then(|c| c.parse::<f64>().ok()).is_some_and(|i| i <= iteration as f64);
+        if keep {
+            kept.push_str(line);
+            kept.push('\n');
+        }
+    }
+    write_atomic(path, kept.as_bytes()).map_err(|e| format!("cannot rewrite {}: {e}", path.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn buffers_come_back_as_written_and_a_damaged_file_is_an_error() {
+        let dir = std::env::temp_dir().join(format!("sisl-buffers-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let layout = HlLayout { state: 1, z: 2 };
+        let mut a = HlBuffer::new(layout, 4);
+        let b = HlBuffer::new(layout, 4);
+        for k in 0..3 {
+            a.push(&[k as f32; 6]);
+        }
+        save_buffers(&dir, &[&a, &b]).unwrap();
+        let back = load_buffers(&dir, layout, 4, 2).unwrap();
+        assert_eq!(back[0].newest(4), a.newest(4));
+        assert!(back[1].is_empty());
+        assert!(load_buffers(&dir, layout, 4, 3).unwrap_err().contains("holds 2 buffers, this run has 3"));
+        let bytes = std::fs::read(dir.join(BUFFERS)).unwrap();
+        std::fs::write(dir.join(BUFFERS), &bytes[..bytes.len() - 5]).unwrap();
+        assert!(load_buffers(&dir, layout, 4, 2).unwrap_err().contains("truncated"));
+        std::fs::write(dir.join(BUFFERS), b"garbage!").unwrap();
+        assert!(load_buffers(&dir, layout, 4, 2).unwrap_err().contains("not a sisl buffer file"));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_resumed_csv_keeps_the_train_rows_up_to_the_checkpoint() {
+        let path = std::env::temp_dir().join(format!("sisl-keep-{}.csv", std::process::id()));
+        std::fs::write(&path, "phase,iteration,x\ntrain,1,0.5\ntrain,2,0.1\ntrain,3,0.2\ncontext,0,1\ntest,1,0\n").unwrap();
+        keep_train_rows_up_to(&path, 2).unwrap();
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), "phase,iteration,x\ntrain,1,0.5\ntrain,2,0.1\n");
+        std::fs::remove_file(&path).unwrap();
+    }
 }

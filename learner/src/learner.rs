@@ -105,8 +105,7 @@ impl Learner {
         let improvement = (algo == Algo::Sisl).then(|| Improvement::new(&config, dims, tasks, &device));
         let intrinsic = if algo.flat_rnd() { config.sisl.imp.intrinsic } else { 0.0 };
         let flat = (algo.meta_trains() && !algo.uses_skills()).then(|| flat_sac(&config, dims, e, intrinsic, 0.0, &device));
-        // PEARL's rows are env steps: its buffers are sized like π_imp's.
-        let buffer_size = if flat.is_some() { config.sisl.imp.buffer_size } else { hl.buffer_size };
+        let buffer_size = buffer_capacity(&config);
         Learner {
             improvement,
             flat,
@@ -306,7 +305,23 @@ impl Learner {
             episodes: self.episodes,
             updates: self.updates,
         };
-        checkpoint::save(&self.run_dir.join("checkpoints/learner"), &self.weights(), &state)?;
+        let dir = self.run_dir.join("checkpoints/learner");
+        std::fs::create_dir_all(&dir)?;
+        checkpoint::save_buffers(&dir, &self.rl.iter().chain(&self.enc).collect::<Vec<_>>())?;
+        checkpoint::save(&dir, &self.weights(), &state)?;
+        Ok(())
+    }
+
+    /// Continues meta-training from the checkpoint: its networks, coefficients and counters
+    /// ([`Self::restore`]) and the buffers it collected. The optimizers' moments start over.
+    pub fn resume(&mut self) -> anyhow::Result<()> {
+        self.restore()?;
+        let dir = self.run_dir.join("checkpoints/learner");
+        let tasks = self.rl.len();
+        let capacity = buffer_capacity(&self.config);
+        let mut buffers = checkpoint::load_buffers(&dir, self.layout, capacity, 2 * tasks).map_err(anyhow::Error::msg)?;
+        self.enc = buffers.split_off(tasks);
+        self.rl = buffers;
         Ok(())
     }
 
@@ -333,6 +348,12 @@ impl Learner {
         self.updates = state.updates;
         Ok(())
     }
+}
+
+/// Transitions per task of the RL and encoder buffers: high-level ones, or in PEARL env steps
+/// (sized like π_imp's buffers).
+fn buffer_capacity(config: &Config) -> usize {
+    if config.run.algo.uses_skills() { config.high_level.buffer_size } else { config.sisl.imp.buffer_size }
 }
 
 /// π_h, Q_h, Q̄_h and λ freshly initialised.

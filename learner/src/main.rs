@@ -8,6 +8,7 @@ use clap::Parser;
 use sisl_config::metrics_csv::MetricsCsv;
 use sisl_config::role::RoleSetup;
 use sisl_envs::TaskSet;
+use sisl_learner::checkpoint;
 use sisl_learner::io::{Interrupted, LearnerIo};
 use sisl_learner::report::COLUMNS;
 use sisl_learner::{Learner, meta_test::meta_test};
@@ -30,6 +31,10 @@ struct Args {
     /// Skip meta-training: load RUN_DIR's learner checkpoint and run meta-test only.
     #[arg(long)]
     meta_test_only: bool,
+    /// Continue meta-training from RUN_DIR's learner checkpoint (`sisl run --resume`): its networks,
+    /// buffers and iteration; metrics rows after the checkpoint are dropped and redone.
+    #[arg(long, conflicts_with = "meta_test_only")]
+    resume: bool,
     /// Write a Chrome/Perfetto trace of the spans here.
     #[arg(long, value_name = "FILE")]
     trace: Option<PathBuf>,
@@ -69,10 +74,23 @@ fn run(args: &Args) -> anyhow::Result<()> {
         if config.run.algo.uses_skills() { io.wait_for_skills(template, Duration::from_secs(600))? } else { (template, 0) };
     let (metrics_name, returns_name) =
         if args.meta_test_only { ("metrics-meta-test.csv", "returns-meta-test.csv") } else { ("metrics.csv", "returns.csv") };
-    let metrics = MetricsCsv::create(&args.out.join(metrics_name), COLUMNS)?;
-    let mut returns = std::fs::File::create(args.out.join(returns_name))?;
-    std::io::Write::write_all(&mut returns, b"phase,iteration,task,return,success,policy\n")?;
+    let (metrics, returns) = if args.resume {
+        let (_, state) = checkpoint::load(&args.out.join("checkpoints/learner")).map_err(anyhow::Error::msg)?;
+        for name in [metrics_name, returns_name] {
+            checkpoint::keep_train_rows_up_to(&args.out.join(name), state.iteration).map_err(anyhow::Error::msg)?;
+        }
+        let returns = std::fs::OpenOptions::new().append(true).open(args.out.join(returns_name))?;
+        (MetricsCsv::append(&args.out.join(metrics_name), COLUMNS)?, returns)
+    } else {
+        let mut returns = std::fs::File::create(args.out.join(returns_name))?;
+        std::io::Write::write_all(&mut returns, b"phase,iteration,task,return,success,policy\n")?;
+        (MetricsCsv::create(&args.out.join(metrics_name), COLUMNS)?, returns)
+    };
     let mut learner = Learner::new(config, dims, train_tasks, skills, skill_version, io, args.actors, args.out.clone(), metrics, returns);
+    if args.resume {
+        learner.resume()?;
+        eprintln!("learner: resuming after iteration {}", learner.iteration);
+    }
     if args.actors == 0 {
         learner.actors = learner.io.discover_actors(Duration::from_secs(600), Duration::from_secs(3))?;
         eprintln!("learner: {} actors connected", learner.actors);

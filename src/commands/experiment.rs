@@ -58,7 +58,8 @@ pub fn run_experiment(args: ExperimentArgs) -> anyhow::Result<()> {
                 let mut set = overrides.clone();
                 set.extend(args.set.iter().cloned());
                 run::run(RunArgs {
-                    config: args.config.clone(),
+                    config: Some(args.config.clone()),
+                    resume: None,
                     algo: Some(algo.clone()),
                     actors: args.actors,
                     seed: Some(seed),

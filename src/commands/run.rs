@@ -27,7 +27,7 @@ fn absolute(p: &Path) -> PathBuf {
 }
 
 /// A run id unique on this host: the services of two runs never meet.
-fn fresh_run_id() -> RunId {
+pub fn fresh_run_id() -> RunId {
     let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.subsec_nanos());
     RunId::new(&format!("r{}-{:08x}", std::process::id(), nanos)).expect("a valid id")
 }
@@ -126,6 +126,10 @@ fn write_pointer(pointer: &Path, run_dir: &Path) -> anyhow::Result<()> {
 }
 
 pub fn run(args: RunArgs) -> anyhow::Result<()> {
+    if let Some(run_dir) = &args.resume {
+        return super::resume::resume(run_dir, args.actors, args.trace.as_deref());
+    }
+    let config_path = args.config.clone().expect("clap requires CONFIG without --resume");
     let mut overrides = args.set.clone();
     // An empty --algo= (docker compose's unset SISL_ALGO) means the config's own.
     if let Some(a) = args.algo.as_ref().filter(|a| !a.is_empty()) {
@@ -138,9 +142,9 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     if let Some(s) = args.seed {
         overrides.push(format!("run.seed={s}"));
     }
-    let base = Config::load(&args.config).map_err(bad_input)?;
+    let base = Config::load(&config_path).map_err(bad_input)?;
     overrides.push(format!("base_dir={:?}", absolute(&base.base_dir).display().to_string()));
-    let config = Config::load_with_overrides(&args.config, &overrides).map_err(bad_input)?;
+    let config = Config::load_with_overrides(&config_path, &overrides).map_err(bad_input)?;
     let world = config.world.load(&config.base_dir).map_err(|e| bad_input(format!("config {}: {e}", config.path.display())))?;
     let run_dir = match &args.out {
         Some(d) => d.clone(),
@@ -181,8 +185,22 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         return Ok(());
     }
     eprintln!("sisl: run {} in {} with {} actors", info.run_id, run_dir.display(), info.actors);
-    let outcome = launch(&run_dir, &info, &[], "run.log", args.trace.as_deref())?;
-    run_plot::learning_curves(&run_dir).context("plotting the learning curves")?;
+    let outcome = launch(&run_dir, &info, &[], "run.log", args.trace.as_deref()).map_err(|e| with_resume_hint(e, &run_dir))?;
+    finish(&run_dir, outcome)
+}
+
+/// A failed run that left a learner checkpoint says how to continue it.
+pub fn with_resume_hint(e: anyhow::Error, run_dir: &Path) -> anyhow::Error {
+    if run_dir.join("checkpoints/learner/state.json").exists() {
+        anyhow::anyhow!("{e:#}; continue it with `sisl run --resume {}`", run_dir.display())
+    } else {
+        e
+    }
+}
+
+/// After the roles ended: the plots, and the summary line (or the interruption).
+pub fn finish(run_dir: &Path, outcome: Outcome) -> anyhow::Result<()> {
+    run_plot::learning_curves(run_dir).context("plotting the learning curves")?;
     if outcome == Outcome::Interrupted {
         return Err(Interrupted.into());
     }

@@ -4,6 +4,7 @@ mod bad_input;
 mod baselines;
 mod dataset;
 mod experiment;
+mod resume;
 mod rogue;
 mod roles;
 mod run;

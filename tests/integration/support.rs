@@ -68,3 +68,12 @@ pub fn metrics_rows(run_dir: &Path, file: &str, phase: &str) -> Vec<Vec<f64>> {
         .map(|(_, rest)| rest.split(',').map(|c| c.parse::<f64>().unwrap()).collect())
         .collect()
 }
+
+/// Waits until `run_dir`'s metrics.csv has `rows` training rows.
+pub fn wait_for_rows(run_dir: &Path, rows: usize) {
+    let started = std::time::Instant::now();
+    while std::fs::read_to_string(run_dir.join("metrics.csv")).map_or(0, |t| t.lines().filter(|l| l.starts_with("train,")).count()) < rows {
+        assert!(started.elapsed() < std::time::Duration::from_secs(120), "the run did not reach iteration {rows}");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+}

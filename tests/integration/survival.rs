@@ -5,18 +5,9 @@ use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use crate::support::{config, metrics_rows, processes_with, run, run_id, sisl, stderr};
+use crate::support::{config, metrics_rows, processes_with, run, run_id, sisl, stderr, wait_for_rows};
 
 const ITERATIONS: &str = "run.iterations=30";
-
-/// Waits until `run_dir`'s metrics.csv has `rows` training rows.
-fn wait_for_rows(run_dir: &Path, rows: usize) {
-    let started = Instant::now();
-    while std::fs::read_to_string(run_dir.join("metrics.csv")).map_or(0, |t| t.lines().filter(|l| l.starts_with("train,")).count()) < rows {
-        assert!(started.elapsed() < Duration::from_secs(120), "the run did not reach iteration {rows}");
-        std::thread::sleep(Duration::from_millis(20));
-    }
-}
 
 /// Freezes actor `id` of the run in `run_dir` (SIGSTOP), waits until the learner must be waiting for
 /// its episodes, then SIGKILLs it: a death in the middle of an iteration, every time. Returns when

@@ -1,0 +1,40 @@
+//! `sisl run --resume RUN_DIR`: continues an interrupted run (a killed learner, a stopped `sisl run`) from its learner checkpoint with fresh roles under a new run id; iteration numbers go on and the run ends like any other.
+
+use std::path::Path;
+
+use sisl_config::Algo;
+
+use super::run::{RunInfo, finish, fresh_run_id, launch, with_resume_hint};
+use crate::failure::bad_input;
+
+pub fn resume(run_dir: &Path, actors: Option<usize>, trace: Option<&Path>) -> anyhow::Result<()> {
+    let info_path = run_dir.join("run.json");
+    let text = std::fs::read(&info_path)
+        .map_err(|e| bad_input(format!("cannot read {}: {e} (is it a `sisl run` directory?)", info_path.display())))?;
+    let mut info: RunInfo = serde_json::from_slice(&text).map_err(|e| bad_input(format!("{}: {e}", info_path.display())))?;
+    let algo = Algo::parse(&info.algo).map_err(|e| bad_input(format!("{}: {e}", info_path.display())))?;
+    if run_dir.join("summary.json").exists() {
+        return Err(bad_input(format!("{} is complete (summary.json): nothing to resume", run_dir.display())));
+    }
+    if !algo.meta_trains() {
+        return Err(bad_input(format!("{} is a {} run: it has no meta-training to resume; rerun it", run_dir.display(), info.algo)));
+    }
+    if algo == Algo::Sisl {
+        return Err(bad_input(format!(
+            "{}: resuming SISL runs is not supported yet (π_imp, R̂ and B_on are not in the learner checkpoint)",
+            run_dir.display()
+        )));
+    }
+    let state = run_dir.join("checkpoints/learner/state.json");
+    if !state.exists() {
+        return Err(bad_input(format!("{} has no learner checkpoint to resume from ({})", run_dir.display(), state.display())));
+    }
+    if let Some(n) = actors {
+        info.actors = n;
+    }
+    // Fresh services: whatever the dead run left in shared memory is not reused.
+    info.run_id = fresh_run_id().as_str().to_string();
+    eprintln!("sisl: resuming {} as run {} with {} actors", run_dir.display(), info.run_id, info.actors);
+    let outcome = launch(run_dir, &info, &["--resume"], "resume.log", trace).map_err(|e| with_resume_hint(e, run_dir))?;
+    finish(run_dir, outcome)
+}
