@@ -94,7 +94,7 @@ pub struct RoleArgs {
 pub struct ExperimentArgs {
     /// Run config, e.g. configs/maze2d-small.toml.
     pub config: PathBuf,
-    /// Algorithms, comma-separated (e.g. simpl,sisl).
+    /// Algorithms, comma-separated, of sac, sac-rnd, pearl, pearl-rnd, spirl, simpl, sisl (e.g. simpl,sisl).
     #[arg(long, value_delimiter = ',', required = true)]
     pub algos: Vec<String>,
     /// Datasets, comma-separated: `expert` or a noise σ (e.g. expert,0.5,1.0,1.5).
