@@ -18,8 +18,7 @@ fn main() -> ExitCode {
             return ExitCode::SUCCESS;
         }
         Err(e) => {
-            let text = e.render().to_string();
-            eprintln!("{}", text.lines().next().unwrap_or("error: bad command line"));
+            eprintln!("{}", sisl_config::cli::one_line(&e.render().to_string()));
             return ExitCode::from(2);
         }
     };

@@ -76,6 +76,10 @@ fn runs_that_cannot_resume_get_one_line_and_exit_2() {
     let out = run(&["run", "--resume", dir.to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
     assert!(stderr(&out).contains("has no learner checkpoint"), "{}", stderr(&out));
+    // Neither CONFIG nor --resume: one line naming what is missing.
+    let out = run(&["run"]);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert_eq!(stderr(&out).trim(), "error: the following required arguments were not provided: <CONFIG>");
     // --resume takes the run's own config: giving another is an error.
     let out = run(&["run", cfg.to_str().unwrap(), "--resume", dir.to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
