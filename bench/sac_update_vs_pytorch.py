@@ -20,6 +20,8 @@ from pathlib import Path
 import torch
 from torch import nn
 
+import torch_nets
+
 ROOT = Path(__file__).resolve().parent.parent
 S, T, A, HIDDEN, B = 4, 1, 2, [256] * 4, 1024
 GAMMA, TAU, LR = 0.99, 0.005, 3e-4
@@ -27,12 +29,7 @@ LOG_STD_MIN, LOG_STD_MAX, EDGE = -20.0, 2.0, 1e-6
 
 
 def mlp(i, o):
-    layers, d = [], i
-    for h in HIDDEN:
-        layers += [nn.Linear(d, h), nn.LeakyReLU(0.2)]
-        d = h
-    layers.append(nn.Linear(d, o))
-    return nn.Sequential(*layers)
+    return torch_nets.mlp(i, HIDDEN, o)
 
 
 def linear_flops(i, o):
@@ -114,18 +111,21 @@ def torch_rate(threads, steps):
     return steps / (time.perf_counter() - t)
 
 
-def sgemm_peak(threads):
-    """GFLOP/s of a large float32 matmul in PyTorch (MKL/oneDNN): this CPU's practical peak."""
+def matmul_gflops(threads, x, w, warmup, reps):
+    """GFLOP/s of `x @ w` in PyTorch on `threads` threads."""
     torch.set_num_threads(threads)
-    n = 2048
-    m1, m2 = torch.rand(n, n), torch.rand(n, n)
-    for _ in range(3):
-        m1 @ m2
-    reps = 20
+    for _ in range(warmup):
+        x @ w
     t = time.perf_counter()
     for _ in range(reps):
-        m1 @ m2
-    return 2 * n ** 3 * reps / (time.perf_counter() - t) / 1e9
+        x @ w
+    return 2 * x.shape[0] * x.shape[1] * w.shape[1] * reps / (time.perf_counter() - t) / 1e9
+
+
+def sgemm_peak(threads):
+    """GFLOP/s of a large float32 matmul in PyTorch (MKL/oneDNN): this CPU's practical peak."""
+    n = 2048
+    return matmul_gflops(threads, torch.rand(n, n), torch.rand(n, n), 3, 20)
 
 
 LAYER_FLOPS = 2 * B * 256 * 256
@@ -133,15 +133,7 @@ LAYER_FLOPS = 2 * B * 256 * 256
 
 def torch_layer(threads):
     """GFLOP/s of the update's typical layer product, [1024, 256] x [256, 256]."""
-    torch.set_num_threads(threads)
-    x, w = torch.rand(B, 256), torch.rand(256, 256)
-    for _ in range(20):
-        x @ w
-    reps = 500
-    t = time.perf_counter()
-    for _ in range(reps):
-        x @ w
-    return LAYER_FLOPS * reps / (time.perf_counter() - t) / 1e9
+    return matmul_gflops(threads, torch.rand(B, 256), torch.rand(256, 256), 20, 500)
 
 
 def burn_rates(threads, quick):

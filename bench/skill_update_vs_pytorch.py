@@ -16,17 +16,10 @@ from pathlib import Path
 import torch
 from torch import nn
 
+from torch_nets import mlp
+
 ROOT = Path(__file__).resolve().parent.parent
 S, A, Z, H, B = 4, 2, 10, 10, 128
-
-
-def mlp(i, hidden, o):
-    layers, d = [], i
-    for h in hidden:
-        layers += [nn.Linear(d, h), nn.LeakyReLU(0.2)]
-        d = h
-    layers.append(nn.Linear(d, o))
-    return nn.Sequential(*layers)
 
 
 class Skills(nn.Module):
