@@ -3,6 +3,6 @@
 # libgcc_s) is not copied: docker-compose.yml mounts the host's read-only, the same files the
 # binaries were linked against on this host.
 FROM scratch
-COPY target/release/sisl target/release/sisl-skill-trainer target/release/sisl-learner target/release/sisl-actor /bin/
+COPY target/release/sisl target/release/sisl-skill-trainer target/release/sisl-learner target/release/sisl-actor target/release/sisl-bridge /bin/
 WORKDIR /work
 ENTRYPOINT ["/bin/sisl"]

@@ -12,7 +12,7 @@ cleanup() { dc down --remove-orphans >/dev/null 2>&1 || true; rm -f "$log"; }
 trap cleanup EXIT
 fail() { echo "compose-smoke: $*" >&2; tail -n 30 "$log" >&2; exit 1; }
 
-for b in sisl sisl-skill-trainer sisl-learner sisl-actor; do
+for b in sisl sisl-skill-trainer sisl-learner sisl-actor sisl-bridge; do
   [ -x "target/release/$b" ] || { echo "compose-smoke: target/release/$b missing: run cargo build --release first" >&2; exit 1; }
 done
 start=$(date +%s)

@@ -76,6 +76,9 @@ pub enum RoleName {
     SkillTrainer,
     Learner,
     Actor,
+    /// Carries the run's services to and from another host over zenoh (`--listen` on the
+    /// learner's host, `--connect` on an actor host).
+    Bridge,
 }
 
 #[derive(Debug, Args)]
@@ -88,6 +91,16 @@ pub struct RoleArgs {
     /// environment writes RUN_DIR/traces/ROLE.json).
     #[arg(long, value_name = "FILE")]
     pub trace: Option<PathBuf>,
+    /// Actor: take the lowest free id from N up (give each host's actors their own range, e.g. 32 on
+    /// a second host, since every actor id of a run must be unique).
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    pub first_id: usize,
+    /// Bridge on the learner's host: zenoh endpoints to accept actor hosts on (e.g. tcp/0.0.0.0:7447).
+    #[arg(long, value_name = "ENDPOINT")]
+    pub listen: Vec<String>,
+    /// Bridge on an actor host: the learner host's bridge (e.g. tcp/learner-host:7447).
+    #[arg(long, value_name = "ENDPOINT", conflicts_with = "listen")]
+    pub connect: Vec<String>,
 }
 
 #[derive(Debug, Args)]

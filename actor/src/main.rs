@@ -48,13 +48,13 @@ fn main() -> ExitCode {
 }
 
 fn run(args: &Args) -> anyhow::Result<()> {
-    let RoleSetup { config, world, spec, names, dims } = RoleSetup::load(&args.config, &args.run)?;
-    sisl_protocol::name_this_process(&names.actor_node(args.id));
+    let setup = RoleSetup::load(&args.config, &args.run)?;
+    sisl_protocol::name_this_process(&setup.names.actor_node(args.id));
     let _ = rayon::ThreadPoolBuilder::new().num_threads(1).build_global();
     let device = burn::tensor::Device::flex();
-    let train_tasks = world.num_tasks(sisl_envs::TaskSet::Train);
-    let mut nets = NetsCache::new(&config, &names, spec.obs_dim, spec.act_dim, train_tasks, &device)?;
-    let mut control = BlobSubscriber::new(&names.control(), BlobKind::Control, "postcard/v1")?;
+    let mut nets = NetsCache::new(&setup, &device)?;
+    let RoleSetup { world, names, dims, .. } = setup;
+    let mut control = BlobSubscriber::new(&names.control(), BlobKind::Control, sisl_protocol::CONTROL_LAYOUT)?;
     let mut publisher = TrajectoryPublisher::new(&names.trajectories(), dims, MAX_ACTORS, args.max_envs)?;
     let run_hash = names.run().hash();
     let mut pending: Option<WorkOrder> = None;

@@ -3,10 +3,10 @@
 use std::collections::BTreeMap;
 
 use burn::tensor::Device;
-use sisl_config::Config;
+use sisl_config::role::RoleSetup;
 use sisl_nets::weights::load_bytes;
 use sisl_nets::{HighPolicy, ImpPolicy, SkillModel};
-use sisl_protocol::{BlobKind, BlobSubscriber, EpisodeOrder, PolicyKind, ProtocolError, ServiceNames, WorkOrder};
+use sisl_protocol::{BlobKind, BlobSubscriber, EpisodeOrder, PolicyKind, ProtocolError, WorkOrder};
 
 /// What the actor acts with.
 pub struct NetsCache {
@@ -28,33 +28,29 @@ pub struct NetsCache {
 }
 
 impl NetsCache {
-    /// `train_tasks` sizes π_imp's task one-hot; flat policies are followed only in SISL and SAC runs.
-    pub fn new(
-        config: &Config,
-        names: &ServiceNames,
-        state_dim: usize,
-        action_dim: usize,
-        train_tasks: usize,
-        device: &Device,
-    ) -> Result<Self, ProtocolError> {
+    /// `train_tasks` sizes π_imp's task one-hot; flat policies are followed only in runs that have them.
+    pub fn new(setup: &RoleSetup, device: &Device) -> Result<Self, ProtocolError> {
+        let (config, names, layouts) = (&setup.config, &setup.names, setup.layouts());
+        let (state_dim, action_dim) = (setup.dims.state, setup.dims.action);
         let skill_cfg = config.skills.model.clone().for_dims(state_dim, action_dim);
         let net = &config.high_level.net;
-        let improvement_tasks = config.run.algo.flat_policy_tasks(train_tasks, config.high_level.net.e_dim).unwrap_or(0);
-        let improvement_sub = if improvement_tasks > 0 {
-            let imp = &config.sisl.imp.net;
-            let layout = imp.policy_layout(state_dim, improvement_tasks, action_dim);
-            let sub = BlobSubscriber::new(&names.improvement(), BlobKind::Improvement, &layout)?;
-            Some((sub, imp.init_policy(state_dim, improvement_tasks, action_dim, device)))
-        } else {
-            None
+        let train_tasks = setup.world.num_tasks(sisl_envs::TaskSet::Train);
+        let improvement_tasks = config.run.algo.flat_policy_tasks(train_tasks, net.e_dim).unwrap_or(0);
+        let improvement_sub = match &layouts.improvement {
+            Some(layout) => {
+                let imp = &config.sisl.imp.net;
+                let sub = BlobSubscriber::new(&names.improvement(), BlobKind::Improvement, layout)?;
+                Some((sub, imp.init_policy(state_dim, improvement_tasks, action_dim, device)))
+            }
+            None => None,
         };
         Ok(NetsCache {
             improvement: BTreeMap::new(),
             improvement_version: 0,
             improvement_tasks,
             improvement_sub,
-            skills_sub: BlobSubscriber::new(&names.skills(), BlobKind::Skills, &skill_cfg.layout())?,
-            policy_sub: BlobSubscriber::new(&names.policy(), BlobKind::Policy, &net.policy_layout(state_dim, skill_cfg.z_dim))?,
+            skills_sub: BlobSubscriber::new(&names.skills(), BlobKind::Skills, &layouts.skills)?,
+            policy_sub: BlobSubscriber::new(&names.policy(), BlobKind::Policy, &layouts.policy)?,
             skills: None,
             skill_version: 0,
             policies: BTreeMap::new(),

@@ -1,4 +1,4 @@
-//! What every role process does first: load the run's config and world, name the run's services, and derive the trajectory shapes.
+//! What every role process does first: load the run's config and world, name the run's services, derive the trajectory shapes and the weight services' layouts.
 
 use std::path::Path;
 
@@ -25,5 +25,37 @@ impl RoleSetup {
         let spec = world.spec().clone();
         let dims = config.trajectory_dims(&spec);
         Ok(RoleSetup { config, world, spec, names, dims })
+    }
+}
+
+/// The `sisl.layout` attribute of each weight service of a run: every process that opens one of
+/// them (learner, actors, skill-trainer, bridges) derives it here, so they cannot disagree.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Layouts {
+    pub skills: String,
+    pub policy: String,
+    /// Flat policies (SISL's π_imp, SAC's and PEARL's): `None` when the run has none.
+    pub improvement: Option<String>,
+    /// SISL's reward model R̂.
+    pub reward_model: Option<String>,
+}
+
+impl Layouts {
+    /// `train_tasks` sizes π_imp's task one-hot and R̂'s input.
+    pub fn new(config: &Config, dims: &TrajectoryDims, train_tasks: usize) -> Self {
+        let tasks = config.run.algo.flat_policy_tasks(train_tasks, config.high_level.net.e_dim);
+        Layouts {
+            skills: config.skills.model.clone().for_dims(dims.state, dims.action).layout(),
+            policy: config.high_level.net.policy_layout(dims.state, dims.z),
+            improvement: tasks.map(|t| config.sisl.imp.net.policy_layout(dims.state, t, dims.action)),
+            reward_model: (config.run.algo == crate::Algo::Sisl)
+                .then(|| config.sisl.reward_model.layout(dims.state, dims.action, train_tasks)),
+        }
+    }
+}
+
+impl RoleSetup {
+    pub fn layouts(&self) -> Layouts {
+        Layouts::new(&self.config, &self.dims, self.world.num_tasks(sisl_envs::TaskSet::Train))
     }
 }

@@ -4,7 +4,8 @@ use std::collections::BTreeSet;
 use std::time::{Duration, Instant};
 
 use anyhow::bail;
-use sisl_config::{Algo, Config};
+use sisl_config::Config;
+use sisl_config::role::Layouts;
 use sisl_nets::SkillModel;
 use sisl_nets::weights::load_bytes;
 use sisl_protocol::{
@@ -56,28 +57,22 @@ pub struct Collected {
 impl LearnerIo {
     /// `train_tasks` sizes π_imp's task one-hot (SISL runs).
     pub fn open(config: &Config, names: &ServiceNames, dims: TrajectoryDims, train_tasks: usize) -> anyhow::Result<Self> {
-        let skill_layout = config.skills.model.clone().for_dims(dims.state, dims.action).layout();
-        let s = &config.sisl;
-        let improvement = match config.run.algo.flat_policy_tasks(train_tasks, config.high_level.net.e_dim) {
-            Some(tasks) => {
-                let layout = s.imp.net.policy_layout(dims.state, tasks, dims.action);
-                Some(BlobPublisher::new(&names.improvement(), BlobKind::Improvement, &layout)?)
-            }
+        let layouts = Layouts::new(config, &dims, train_tasks);
+        let improvement = match &layouts.improvement {
+            Some(layout) => Some(BlobPublisher::new(&names.improvement(), BlobKind::Improvement, layout)?),
             None => None,
         };
-        let reward_model = if config.run.algo == Algo::Sisl {
-            let reward_layout = s.reward_model.layout(dims.state, dims.action, train_tasks);
-            Some(BlobPublisher::new(&names.reward_model(), BlobKind::RewardModel, &reward_layout)?)
-        } else {
-            None
+        let reward_model = match &layouts.reward_model {
+            Some(layout) => Some(BlobPublisher::new(&names.reward_model(), BlobKind::RewardModel, layout)?),
+            None => None,
         };
         Ok(LearnerIo {
             improvement,
             reward_model,
-            policy: BlobPublisher::new(&names.policy(), BlobKind::Policy, &config.high_level.net.policy_layout(dims.state, dims.z))?,
-            control: BlobPublisher::new(&names.control(), BlobKind::Control, "postcard/v1")?,
+            policy: BlobPublisher::new(&names.policy(), BlobKind::Policy, &layouts.policy)?,
+            control: BlobPublisher::new(&names.control(), BlobKind::Control, sisl_protocol::CONTROL_LAYOUT)?,
             trajectories: TrajectorySubscriber::new(&names.trajectories(), dims, MAX_ACTORS, names.run().hash())?,
-            skills: BlobSubscriber::new(&names.skills(), BlobKind::Skills, &skill_layout)?,
+            skills: BlobSubscriber::new(&names.skills(), BlobKind::Skills, &layouts.skills)?,
             policy_version: 0,
             duplicates: 0,
             reassigned: 0,

@@ -38,7 +38,7 @@ impl BlobKind {
 }
 
 /// The header that travels with every blob.
-#[derive(Debug, Default, Clone, Copy, PartialEq, Eq, ZeroCopySend)]
+#[derive(Debug, Default, Clone, Copy, PartialEq, Eq, ZeroCopySend, serde::Serialize, serde::Deserialize)]
 #[repr(C)]
 #[type_name("sisl::BlobHeader")]
 pub struct BlobHeader {
@@ -152,6 +152,36 @@ impl BlobPublisher {
         self.publisher.update_connections().map_err(|e| terr(format!("update connections: {e:?}")))?;
         self.version = version;
         Ok(version)
+    }
+}
+
+impl BlobPublisher {
+    /// Sends a blob received from elsewhere (a bridge) with its header unchanged, so its version and
+    /// slot stay the original publisher's; refused when the header does not describe `bytes` or does
+    /// not come after the last version sent.
+    pub fn forward(&mut self, header: &BlobHeader, bytes: &[u8]) -> Result<(), ProtocolError> {
+        let terr = |m: String| ProtocolError::Transport { service: self.service.clone(), message: m };
+        let valid = header.protocol == PROTOCOL_VERSION
+            && header.kind == self.kind as u32
+            && header.len == bytes.len() as u64
+            && header.checksum == checksum(bytes);
+        if !valid {
+            return Err(terr(format!("forwarded blob v{}: its header does not describe its bytes", header.version)));
+        }
+        if header.version <= self.version {
+            return Err(terr(format!("forwarded blob v{} after v{}", header.version, self.version)));
+        }
+        let mut sample = self.publisher.loan_slice_uninit(bytes.len()).map_err(|e| terr(format!("loan: {e:?}")))?;
+        *sample.user_header_mut() = *header;
+        sample.write_from_slice(bytes).send().map_err(|e| terr(format!("send: {e:?}")))?;
+        self.publisher.update_connections().map_err(|e| terr(format!("update connections: {e:?}")))?;
+        self.version = header.version;
+        Ok(())
+    }
+
+    /// The last version sent (0: none).
+    pub fn version(&self) -> u64 {
+        self.version
     }
 }
 

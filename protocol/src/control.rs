@@ -2,6 +2,9 @@
 
 use serde::{Deserialize, Serialize};
 
+/// The layout attribute of the control service.
+pub const CONTROL_LAYOUT: &str = "postcard/v1";
+
 /// How an episode picks its task latent e and its skills.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct EpisodeOrder {

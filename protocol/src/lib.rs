@@ -8,9 +8,9 @@ pub mod shutdown;
 pub mod trajectory;
 
 pub use blob::{BlobHeader, BlobKind, BlobPublisher, BlobSubscriber, ReceivedBlob};
-pub use control::{Control, EpisodeOrder, WorkOrder};
+pub use control::{CONTROL_LAYOUT, Control, EpisodeOrder, WorkOrder};
 pub use names::{RunId, ServiceNames};
-pub use service::{clean_dead_nodes, live_node_names, name_this_process, services_with_prefix};
+pub use service::{IPC_DOMAIN_VAR, clean_dead_nodes, ipc_config, live_node_names, name_this_process, services_with_prefix};
 pub use trajectory::{
     PolicyKind, ReceivedTrajectory, Rejection, TrajectoryDims, TrajectoryHeader, TrajectoryPublisher, TrajectorySubscriber,
     TrajectoryWriter,

@@ -32,6 +32,46 @@ impl Attributes {
 
 static NODE_NAME: OnceLock<String> = OnceLock::new();
 
+/// The environment variable naming this process's iceoryx2 domain (see [`ipc_config`]).
+pub const IPC_DOMAIN_VAR: &str = "SISL_IPC_DOMAIN";
+
+/// The iceoryx2 settings every port of this process uses: the defaults, or with `SISL_IPC_DOMAIN=NAME`
+/// (1-32 characters from `[A-Za-z0-9_-]`) a root path and file prefix of its own, so processes of two
+/// domains on one host share no service, node or shared-memory segment — as if on two hosts.
+pub fn ipc_config() -> &'static Config {
+    static CONFIG: OnceLock<Config> = OnceLock::new();
+    CONFIG.get_or_init(|| {
+        set_log_level_from_env_or(LogLevel::Error);
+        let mut config = Config::global_config().clone();
+        if let Ok(domain) = std::env::var(IPC_DOMAIN_VAR)
+            && !domain.is_empty()
+        {
+            match domain_paths(&domain) {
+                Some((root, prefix)) => {
+                    config.global.set_root_path(&root);
+                    config.global.prefix = prefix;
+                }
+                None => {
+                    eprintln!("error: {IPC_DOMAIN_VAR}={domain:?}: use 1-32 characters from [A-Za-z0-9_-]");
+                    std::process::exit(2);
+                }
+            }
+        }
+        config
+    })
+}
+
+/// The root path and file prefix of iceoryx2 domain `domain`, if the name is valid.
+fn domain_paths(domain: &str) -> Option<(Path, FileName)> {
+    let ok = !domain.is_empty() && domain.len() <= 32 && domain.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
+    if !ok {
+        return None;
+    }
+    let root = Path::new(format!("/tmp/iceoryx2/domains/{domain}/").as_bytes()).ok()?;
+    let prefix = FileName::new(format!("iox2_{domain}_").as_bytes()).ok()?;
+    Some((root, prefix))
+}
+
 /// Names every iceoryx2 node this process creates from now on (at most 128 characters; the first
 /// call wins), so that other processes can tell whose node is alive or dead.
 pub fn name_this_process(name: &str) {
@@ -42,7 +82,7 @@ pub fn name_this_process(name: &str) {
 pub fn live_node_names() -> Vec<String> {
     set_log_level_from_env_or(LogLevel::Error);
     let mut names = Vec::new();
-    let _ = Node::<ipc::Service>::list(Config::global_config(), |state| {
+    let _ = Node::<ipc::Service>::list(ipc_config(), |state| {
         if let NodeState::Alive(view) = state
             && let Some(details) = view.details()
         {
@@ -57,10 +97,29 @@ pub fn live_node_names() -> Vec<String> {
 pub(crate) type Opened<E, H> = (Node<ipc::Service>, PortFactory<ipc::Service, [E], H>);
 
 /// A node and the port factory of `service`, created or opened with `attrs` required; `build`
-/// sets the payload types and the service's limits.
+/// sets the payload types and the service's limits. The node is named by [`name_this_process`].
 pub(crate) fn open_pubsub<E, H>(
     service: &str,
     attrs: &Attributes,
+    build: impl FnOnce(Builder<ipc::Service>) -> PubSubBuilder<[E], H, ipc::Service>,
+) -> Result<Opened<E, H>, ProtocolError>
+where
+    E: Debug + ZeroCopySend + 'static,
+    H: Debug + ZeroCopySend + 'static,
+{
+    open_pubsub_as(service, attrs, this_process_name(), build)
+}
+
+/// The name given by [`name_this_process`], if any.
+pub(crate) fn this_process_name() -> Option<&'static str> {
+    NODE_NAME.get().map(String::as_str)
+}
+
+/// [`open_pubsub`] with a node named `node` (a bridge stands in for a process of another host).
+pub(crate) fn open_pubsub_as<E, H>(
+    service: &str,
+    attrs: &Attributes,
+    node: Option<&str>,
     build: impl FnOnce(Builder<ipc::Service>) -> PubSubBuilder<[E], H, ipc::Service>,
 ) -> Result<Opened<E, H>, ProtocolError>
 where
@@ -71,8 +130,8 @@ where
     // iceoryx2 warns on every start that it found no config file; only errors concern the user
     // (IOX2_LOG_LEVEL overrides).
     set_log_level_from_env_or(LogLevel::Error);
-    let mut builder = NodeBuilder::new();
-    if let Some(n) = NODE_NAME.get() {
+    let mut builder = NodeBuilder::new().config(ipc_config());
+    if let Some(n) = node {
         builder = builder.name(&NodeName::new(n).map_err(|e| err(format!("node name {n}: {e:?}")))?);
     }
     let node = builder.create::<ipc::Service>().map_err(|e| err(format!("{e:?}")))?;
@@ -93,7 +152,7 @@ where
 pub fn services_with_prefix(prefix: &str) -> Result<Vec<String>, ProtocolError> {
     set_log_level_from_env_or(LogLevel::Error);
     let mut found = Vec::new();
-    ipc::Service::list(Config::global_config(), |s| {
+    ipc::Service::list(ipc_config(), |s| {
         let name = s.static_details.name().to_string();
         if name.starts_with(prefix) {
             found.push(name);
@@ -109,7 +168,7 @@ pub fn services_with_prefix(prefix: &str) -> Result<Vec<String>, ProtocolError> 
 pub fn clean_dead_nodes() -> usize {
     set_log_level_from_env_or(LogLevel::Error);
     let mut dead = 0;
-    let _ = Node::<ipc::Service>::list(Config::global_config(), |state| {
+    let _ = Node::<ipc::Service>::list(ipc_config(), |state| {
         if let NodeState::Dead(view) = state
             && view.try_remove_stale_resources().is_ok()
         {

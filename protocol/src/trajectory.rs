@@ -7,7 +7,7 @@ use iceoryx2::prelude::*;
 use iceoryx2::sample::Sample;
 use iceoryx2::sample_mut::SampleMut;
 
-use crate::service::{Attributes, open_pubsub};
+use crate::service::{Attributes, open_pubsub_as};
 use crate::{PROTOCOL_VERSION, ProtocolError};
 
 /// Which policy acted.
@@ -51,7 +51,7 @@ impl TrajectoryDims {
 }
 
 /// The header of one episode.
-#[derive(Debug, Default, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Default, Clone, Copy, PartialEq, ZeroCopySend, serde::Serialize, serde::Deserialize)]
 #[repr(C)]
 #[type_name("sisl::TrajectoryHeader")]
 pub struct TrajectoryHeader {
@@ -96,8 +96,14 @@ fn attributes(dims: &TrajectoryDims) -> Attributes {
     Attributes::new("trajectory").with("sisl.layout", dims.layout())
 }
 
-fn open(service: &str, dims: &TrajectoryDims, max_actors: usize) -> Result<(Node<ipc::Service>, Factory), ProtocolError> {
-    open_pubsub(service, &attributes(dims), |b| {
+fn open(
+    service: &str,
+    dims: &TrajectoryDims,
+    max_actors: usize,
+    node: Option<&str>,
+) -> Result<(Node<ipc::Service>, Factory), ProtocolError> {
+    let node = node.or(crate::service::this_process_name());
+    open_pubsub_as(service, &attributes(dims), node, |b| {
         b.publish_subscribe::<[f32]>()
             .user_header::<TrajectoryHeader>()
             .max_publishers(max_actors)
@@ -160,7 +166,20 @@ impl TrajectoryDims {
 impl TrajectoryPublisher {
     /// `max_open` is how many episodes this publisher writes at once (the actor's environments).
     pub fn new(service: &str, dims: TrajectoryDims, max_actors: usize, max_open: usize) -> Result<Self, ProtocolError> {
-        let (node, factory) = open(service, &dims, max_actors)?;
+        Self::new_as(service, dims, max_actors, max_open, None)
+    }
+
+    /// [`TrajectoryPublisher::new`] on an iceoryx2 node named `node` rather than this process's name:
+    /// a bridge publishes a remote actor's episodes under that actor's node name, so the learner
+    /// sees the actor alive exactly as long as the bridge does.
+    pub fn new_as(
+        service: &str,
+        dims: TrajectoryDims,
+        max_actors: usize,
+        max_open: usize,
+        node: Option<&str>,
+    ) -> Result<Self, ProtocolError> {
+        let (node, factory) = open(service, &dims, max_actors, node)?;
         let publisher = factory
             .publisher_builder()
             .initial_max_slice_len(dims.capacity())
@@ -201,6 +220,20 @@ impl TrajectoryPublisher {
         writer.sample.send().map_err(|e| terr(format!("send: {e:?}")))?;
         Ok(self.seq)
     }
+
+    /// Sends an episode received from elsewhere (a bridge) with its header unchanged; the payload must
+    /// be a whole one ([`TrajectoryDims::capacity`] floats).
+    pub fn forward(&mut self, header: &TrajectoryHeader, payload: &[f32]) -> Result<(), ProtocolError> {
+        let terr = |m: String| ProtocolError::Transport { service: self.service.clone(), message: m };
+        if payload.len() != self.dims.capacity() {
+            return Err(terr(format!("forwarded payload of {} floats, the layout holds {}", payload.len(), self.dims.capacity())));
+        }
+        let mut sample = self.publisher.loan_slice_uninit(payload.len()).map_err(|e| terr(format!("loan: {e:?}")))?;
+        *sample.user_header_mut() = *header;
+        self.publisher.update_connections().map_err(|e| terr(format!("update connections: {e:?}")))?;
+        sample.write_from_slice(payload).send().map_err(|e| terr(format!("send: {e:?}")))?;
+        Ok(())
+    }
 }
 
 /// Why a received trajectory was dropped.
@@ -231,6 +264,11 @@ impl ReceivedTrajectory {
 
     pub fn is_empty(&self) -> bool {
         self.len() == 0
+    }
+
+    /// The whole payload ([`TrajectoryDims::capacity`] floats), as the actor wrote it.
+    pub fn payload(&self) -> &[f32] {
+        self.sample.payload()
     }
 
     /// Row of step `t`: `s, a, r, terminal`.
@@ -300,7 +338,7 @@ pub struct TrajectorySubscriber {
 impl TrajectorySubscriber {
     /// Subscribes to `service`, accepting only episodes of run hash `run` with these dimensions.
     pub fn new(service: &str, dims: TrajectoryDims, max_actors: usize, run: u64) -> Result<Self, ProtocolError> {
-        let (node, factory) = open(service, &dims, max_actors)?;
+        let (node, factory) = open(service, &dims, max_actors, None)?;
         let subscriber = factory
             .subscriber_builder()
             .buffer_size(64)

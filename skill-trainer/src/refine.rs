@@ -158,7 +158,7 @@ pub fn refine_skills(role: &RoleSetup, skills_dir: &Path, dataset: &Path, run_di
         dataset: ds,
         trainer,
     };
-    let mut control = BlobSubscriber::new(&names.control(), BlobKind::Control, "postcard/v1")?;
+    let mut control = BlobSubscriber::new(&names.control(), BlobKind::Control, sisl_protocol::CONTROL_LAYOUT)?;
     let mut broadcaster = SkillBroadcaster::new(run, r.trainer.model(), run_dir).map_err(anyhow::Error::msg)?;
     let version = broadcaster.publish(state.step, r.trainer.model(), &bytes).map_err(anyhow::Error::msg)?;
     let mut metrics = MetricsCsv::create(&run_dir.join("skills-online.csv"), COLUMNS)?;

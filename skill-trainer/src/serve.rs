@@ -20,7 +20,7 @@ pub fn serve_skills(role: &RoleSetup, skills_dir: &Path, run_dir: &Path) -> anyh
     let device = burn::tensor::Device::flex();
     let template = config.skills.model.clone().for_dims(s, a).init(&device);
     let model = load_bytes(template, &bytes).with_context(|| format!("skills of {}", skills_dir.display()))?;
-    let mut control = BlobSubscriber::new(&names.control(), BlobKind::Control, "postcard/v1")?;
+    let mut control = BlobSubscriber::new(&names.control(), BlobKind::Control, sisl_protocol::CONTROL_LAYOUT)?;
     let mut broadcaster = SkillBroadcaster::new(run, &model, run_dir).map_err(anyhow::Error::msg)?;
     let version = broadcaster.publish(state.step, &model, &bytes).map_err(anyhow::Error::msg)?;
     eprintln!("skill-trainer: serving skills v{version} (step {}) of {}", state.step, skills_dir.display());

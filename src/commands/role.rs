@@ -12,7 +12,7 @@ use super::run::{RunInfo, actor_role, roles};
 use super::run_plot;
 use crate::cli::{RoleArgs, RoleName};
 use crate::failure::bad_input;
-use crate::supervise::{Role, progress_message};
+use crate::supervise::{Role, progress_message, role_binary};
 
 /// Actor ids a run hands out (the learner addresses episodes to ids 0..N).
 const MAX_ACTORS: usize = 64;
@@ -31,17 +31,20 @@ fn resolve(path: &Path) -> anyhow::Result<PathBuf> {
 /// The lowest actor id no live actor of the run holds: an exclusive lock on RUN_DIR/.actors/ID.lock,
 /// kept by this process for its life (the kernel releases it when the process dies, so a restarted
 /// actor takes the id of the one that died).
-fn claim_actor_id(run_dir: &Path) -> anyhow::Result<(usize, std::fs::File)> {
+fn claim_actor_id(run_dir: &Path, first: usize) -> anyhow::Result<(usize, std::fs::File)> {
+    if first >= MAX_ACTORS {
+        return Err(bad_input(format!("--first-id {first}: actor ids of a run go from 0 to {}", MAX_ACTORS - 1)));
+    }
     let dir = run_dir.join(".actors");
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
-    for id in 0..MAX_ACTORS {
+    for id in first..MAX_ACTORS {
         let path = dir.join(format!("{id}.lock"));
         let file = std::fs::OpenOptions::new().create(true).truncate(false).write(true).open(&path)?;
         if file.try_lock().is_ok() {
             return Ok((id, file));
         }
     }
-    anyhow::bail!("all {MAX_ACTORS} actor ids of {} are taken", run_dir.display())
+    anyhow::bail!("all actor ids {first}..{MAX_ACTORS} of {} are taken", run_dir.display())
 }
 
 pub fn run(args: RoleArgs) -> anyhow::Result<()> {
@@ -66,10 +69,11 @@ pub fn run(args: RoleArgs) -> anyhow::Result<()> {
         },
         RoleName::Learner => named("learner")?.expect("every run has a learner"),
         RoleName::Actor => {
-            let (id, lock) = claim_actor_id(&run_dir)?;
+            let (id, lock) = claim_actor_id(&run_dir, args.first_id)?;
             _slot = lock;
             actor_role(&run_dir, &info, id)?
         }
+        RoleName::Bridge => bridge_role(&run_dir, &info, &args)?,
     };
     if args.role == RoleName::SkillTrainer {
         let cleaned = clean_dead_nodes();
@@ -82,7 +86,7 @@ pub fn run(args: RoleArgs) -> anyhow::Result<()> {
     let from_env = std::env::var_os("SISL_TRACE")
         .filter(|v| !v.is_empty() && v != "0")
         .map(|_| run_dir.join("traces").join(format!("{}.json", role.name)));
-    let trace = if args.role == RoleName::SkillTrainer { None } else { args.trace.clone().or(from_env) };
+    let trace = if matches!(args.role, RoleName::SkillTrainer | RoleName::Bridge) { None } else { args.trace.clone().or(from_env) };
     if let Some(trace) = &trace {
         if let Some(dir) = trace.parent() {
             std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
@@ -98,6 +102,19 @@ pub fn run(args: RoleArgs) -> anyhow::Result<()> {
         std::process::exit(code);
     }
     Ok(())
+}
+
+/// The bridge of this host: `--listen` on the learner's host, `--connect` on an actor host.
+fn bridge_role(run_dir: &Path, info: &RunInfo, args: &RoleArgs) -> anyhow::Result<Role> {
+    let mut bridge_args = vec![run_dir.join("config.toml").display().to_string(), "--run".into(), info.run_id.clone()];
+    match (args.listen.is_empty(), args.connect.is_empty()) {
+        (false, _) => args.listen.iter().for_each(|e| bridge_args.extend(["--listen".into(), e.clone()])),
+        (true, false) => args.connect.iter().for_each(|e| bridge_args.extend(["--connect".into(), e.clone()])),
+        (true, true) => {
+            return Err(bad_input("sisl role bridge: give --listen ENDPOINT on the learner's host or --connect ENDPOINT on an actor host"));
+        }
+    }
+    Ok(Role { name: "bridge".into(), program: role_binary("sisl-bridge")?, args: bridge_args, restart: false })
 }
 
 /// Runs the role to its end, forwarding SIGINT/SIGTERM as SIGTERM and the learner's progress lines

@@ -1,6 +1,6 @@
 //! The paper's baselines on the same role binaries (smoke preset): SPiRL trains a fresh π_h per test task with no meta-training; SAC and SAC+RND train a flat policy per test task with no skills and no offline data.
 
-use crate::support::{assert_nothing_left, config, metrics_rows, run, stderr};
+use crate::support::{assert_nothing_left, config, metrics_rows, prepare_smoke, run, stderr};
 
 #[test]
 fn spirl_skips_meta_training_and_trains_a_high_level_policy_per_test_task() {
@@ -91,20 +91,8 @@ fn sac_rnd_adds_the_exploration_bonus() {
 #[test]
 fn a_prepared_sac_run_needs_no_skill_trainer_container() {
     let tmp = tempfile::tempdir().unwrap();
-    let (run_dir, pointer, cache) = (tmp.path().join("run"), tmp.path().join("current"), tmp.path().join("cache"));
-    let cfg = config("maze2d-smoke.toml");
-    let out = run(&[
-        "run",
-        cfg.to_str().unwrap(),
-        "--algo=sac",
-        "--out",
-        run_dir.to_str().unwrap(),
-        "--cache",
-        cache.to_str().unwrap(),
-        "--prepare-only",
-        pointer.to_str().unwrap(),
-    ]);
-    assert!(out.status.success(), "{}", stderr(&out));
+    let (pointer, _) = prepare_smoke(tmp.path(), "sac");
+    let cache = tmp.path().join("cache");
     // docker compose starts every service: the skill-trainer's exits 0 at once.
     let out = run(&["role", "skill-trainer", pointer.to_str().unwrap()]);
     assert!(out.status.success(), "{}", stderr(&out));

@@ -2,6 +2,7 @@
 
 mod bad_input;
 mod baselines;
+mod bridge;
 mod dataset;
 mod experiment;
 mod resume;
