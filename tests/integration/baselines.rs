@@ -91,7 +91,7 @@ fn sac_rnd_adds_the_exploration_bonus() {
 #[test]
 fn a_prepared_sac_run_needs_no_skill_trainer_container() {
     let tmp = tempfile::tempdir().unwrap();
-    let (pointer, _) = prepare_smoke(tmp.path(), "sac");
+    let (pointer, _) = prepare_smoke(tmp.path(), "sac", &[]);
     let cache = tmp.path().join("cache");
     // docker compose starts every service: the skill-trainer's exits 0 at once.
     let out = run(&["role", "skill-trainer", pointer.to_str().unwrap()]);

@@ -78,14 +78,14 @@ pub fn wait_for_rows(run_dir: &Path, rows: usize) {
     }
 }
 
-/// `sisl run CONFIG --algo=ALGO --prepare-only` on the smoke preset in `dir` (run directory `dir/run`,
-/// cache `dir/cache`); returns the pointer file and the run directory.
-pub fn prepare_smoke(dir: &Path, algo: &str) -> (PathBuf, PathBuf) {
+/// `sisl run CONFIG --algo=ALGO EXTRA… --prepare-only` on the smoke preset in `dir` (run directory
+/// `dir/run`, cache `dir/cache`); returns the pointer file and the run directory.
+pub fn prepare_smoke(dir: &Path, algo: &str, extra: &[&str]) -> (PathBuf, PathBuf) {
     let (pointer, run_dir, cache) = (dir.join("current"), dir.join("run"), dir.join("cache"));
     let cfg = config("maze2d-smoke.toml");
     let algo = format!("--algo={algo}");
     let dirs = ["--out", run_dir.to_str().unwrap(), "--cache", cache.to_str().unwrap()];
-    let o = run(&[&["run", cfg.to_str().unwrap(), &algo][..], &dirs[..], &["--prepare-only", pointer.to_str().unwrap()]].concat());
+    let o = run(&[&["run", cfg.to_str().unwrap(), &algo][..], &dirs[..], extra, &["--prepare-only", pointer.to_str().unwrap()]].concat());
     assert!(o.status.success(), "{}", stderr(&o));
     (pointer, run_dir)
 }

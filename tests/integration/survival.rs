@@ -12,7 +12,7 @@ const ITERATIONS: &str = "run.iterations=30";
 /// Freezes actor `id` of the run in `run_dir` (SIGSTOP), waits until the learner must be waiting for
 /// its episodes, then SIGKILLs it: a death in the middle of an iteration, every time. Returns when
 /// the kill was sent.
-fn kill_actor_mid_iteration(run_dir: &Path, id: u32) -> Instant {
+pub fn kill_actor_mid_iteration(run_dir: &Path, id: u32) -> Instant {
     let needle = format!("{} --id {id}", run_id(run_dir));
     let found: Vec<String> = processes_with(&needle).into_iter().filter(|c| c.contains("sisl-actor")).collect();
     assert_eq!(found.len(), 1, "actor {id}: {found:?}");
