@@ -18,6 +18,8 @@ use crate::{Counts, downstream};
 
 /// How often the local actors' presence is looked at.
 const PRESENCE_CHECK: Duration = Duration::from_millis(250);
+/// How long to wait for the learner's host before giving up (as long as an actor waits for a learner).
+const HUB_WAIT: Duration = Duration::from_secs(600);
 
 /// One blob service relayed inwards.
 struct Inbound {
@@ -70,6 +72,7 @@ pub fn run(setup: &RoleSetup, connect: Vec<String>, linger: Duration) -> anyhow:
     let mut counts = Counts::default();
     let (mut hub_seen, mut stopped, mut checked): (bool, Option<Instant>, Option<Instant>) = (false, None, None);
     eprintln!("sisl-bridge: actor host of run {} is connecting", names.run().as_str());
+    let started = Instant::now();
     loop {
         let mut busy = false;
         while let Ok(Some(sample)) = hub.try_recv() {
@@ -113,6 +116,9 @@ pub fn run(setup: &RoleSetup, connect: Vec<String>, linger: Duration) -> anyhow:
         }
         if stopped.is_some_and(|t| t.elapsed() >= linger) || shutdown::requested() {
             return Ok(counts);
+        }
+        if !hub_seen && started.elapsed() > HUB_WAIT {
+            anyhow::bail!("the learner's host of run {} did not answer within {HUB_WAIT:?}", names.run().as_str());
         }
         if !busy {
             std::thread::sleep(Duration::from_micros(200));
