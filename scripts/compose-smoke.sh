@@ -4,19 +4,10 @@
 # Usage: scripts/compose-smoke.sh   (after cargo build --release; needs Docker Engine and compose)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-if docker compose version >/dev/null 2>&1; then compose=(docker compose); else compose=(docker-compose); fi
-project="sisl-smoke-$$"
-dc() { "${compose[@]}" -p "$project" "$@"; }
-log=$(mktemp)
-cleanup() { dc down --remove-orphans >/dev/null 2>&1 || true; rm -f "$log"; }
-trap cleanup EXIT
-fail() { echo "compose-smoke: $*" >&2; tail -n 30 "$log" >&2; exit 1; }
-
-for b in sisl sisl-skill-trainer sisl-learner sisl-actor sisl-bridge; do
-  [ -x "target/release/$b" ] || { echo "compose-smoke: target/release/$b missing: run cargo build --release first" >&2; exit 1; }
-done
+. scripts/compose-common.sh
+compose_setup compose-smoke
 start=$(date +%s)
-SISL_CONFIG=configs/maze2d-smoke.toml SISL_ALGO=${SISL_ALGO:-simpl} SISL_TRACE=1 timeout 600 "${compose[@]}" -p "$project" up --build --scale actor=3 --no-color >"$log" 2>&1 \
+SISL_CONFIG=configs/maze2d-smoke.toml SISL_ALGO=${SISL_ALGO:-simpl} SISL_TRACE=1 timeout 600 "${compose[@]}" -p "$project" "${compose_args[@]}" up --build --scale actor=3 --no-color >"$log" 2>&1 \
   || fail "docker compose up failed"
 for id in $(dc ps -q); do
   name=$(docker inspect -f '{{.Name}}' "$id")

@@ -5,20 +5,10 @@
 # Usage: scripts/compose-two-hosts.sh   (after cargo build --release; needs Docker Engine and compose)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-if docker compose version >/dev/null 2>&1; then compose=(docker compose); else compose=(docker-compose); fi
-project="sisl-two-hosts-$$"
-dc() { "${compose[@]}" -p "$project" -f docker/two-hosts.yml --project-directory . "$@"; }
-log=$(mktemp)
-cleanup() { dc down --volumes --remove-orphans >/dev/null 2>&1 || true; rm -f "$log"; }
-trap cleanup EXIT
-fail() { echo "compose-two-hosts: $*" >&2; tail -n 40 "$log" >&2; exit 1; }
-
-for b in sisl sisl-skill-trainer sisl-learner sisl-actor sisl-bridge; do
-  [ -x "target/release/$b" ] || { echo "compose-two-hosts: target/release/$b missing: run cargo build --release first" >&2; exit 1; }
-done
+. scripts/compose-common.sh
+compose_setup compose-two-hosts -f docker/two-hosts.yml --project-directory .
 start=$(date +%s)
-SISL_CONFIG=configs/maze2d-smoke.toml SISL_ALGO=${SISL_ALGO:-simpl} timeout 600 "${compose[@]}" -p "$project" -f docker/two-hosts.yml \
-  --project-directory . up --build --scale actor=2 --no-color >"$log" 2>&1 || fail "docker compose up failed"
+SISL_CONFIG=configs/maze2d-smoke.toml SISL_ALGO=${SISL_ALGO:-simpl} timeout 600 "${compose[@]}" -p "$project" "${compose_args[@]}" up --build --scale actor=2 --no-color >"$log" 2>&1 || fail "docker compose up failed"
 for id in $(dc ps -q); do
   name=$(docker inspect -f '{{.Name}}' "$id")
   code=$(docker inspect -f '{{.State.ExitCode}}' "$id")
