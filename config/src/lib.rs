@@ -6,6 +6,7 @@ pub mod metrics_csv;
 pub mod overrides;
 pub mod role;
 pub mod run;
+pub mod run_dir;
 pub mod sisl;
 pub mod skills;
 pub mod trace;

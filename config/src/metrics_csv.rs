@@ -46,6 +46,20 @@ impl MetricsCsv {
     }
 }
 
+/// Keeps the header of `path` and the rows `keep` accepts (given the row's cells), dropping the
+/// rest: what a resumed run redoes. The file is replaced atomically.
+pub fn keep_rows(path: &Path, keep: impl Fn(&[&str]) -> bool) -> Result<(), String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let mut lines = text.lines();
+    let mut kept = String::from(lines.next().unwrap_or_default());
+    kept.push('\n');
+    for line in lines.filter(|l| keep(&l.split(',').collect::<Vec<_>>())) {
+        kept.push_str(line);
+        kept.push('\n');
+    }
+    sisl_envs::atomic_file::write_atomic(path, kept.as_bytes()).map_err(|e| format!("cannot rewrite {}: {e}", path.display()))
+}
+
 /// Parses a metrics file back: the header and the rows.
 pub fn read(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>), String> {
     let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;

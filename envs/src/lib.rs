@@ -5,6 +5,7 @@ pub mod dataset;
 pub mod env;
 pub mod error;
 pub mod expert;
+pub mod frames;
 pub mod maze2d;
 pub mod noise;
 pub mod rng;

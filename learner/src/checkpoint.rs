@@ -1,9 +1,10 @@
-//! Learner checkpoints: π_h, Q_h, Q̄_h and q_e records, the per-task buffers, plus a JSON state (iteration, λ, β, versions), each file replaced atomically, state last.
+//! Learner checkpoints: π_h, Q_h, Q̄_h and q_e records, the per-task buffers, plus a JSON state (iteration, λ, β, versions), each file replaced atomically, state last; SISL's part is in `improvement`.
 
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 use sisl_envs::atomic_file::write_atomic;
+use sisl_envs::frames::{read_frames, write_frames};
 use sisl_nets::KlCoefficient;
 
 use crate::buffer::{HlBuffer, HlLayout};
@@ -19,6 +20,9 @@ pub struct LearnerState {
     pub skill_version: u64,
     pub episodes: u64,
     pub updates: u64,
+    /// SISL: π_imp's entropy coefficient (absent in other runs' checkpoints).
+    #[serde(default)]
+    pub imp_alpha: Option<KlCoefficient>,
 }
 
 /// The networks' record bytes.
@@ -54,60 +58,31 @@ const BUFFERS_MAGIC: &[u8; 8] = b"SISLBUF1";
 /// Writes the per-task buffers (RL buffers, then encoder buffers) beside the weights, so that
 /// `sisl run --resume` continues with what the learner had collected.
 pub fn save_buffers(dir: &Path, buffers: &[&HlBuffer]) -> std::io::Result<()> {
-    let mut out = BUFFERS_MAGIC.to_vec();
-    out.extend((buffers.len() as u64).to_le_bytes());
-    for b in buffers {
-        let bytes = b.to_bytes();
-        out.extend((bytes.len() as u64).to_le_bytes());
-        out.extend(bytes);
-    }
-    write_atomic(&dir.join(BUFFERS), &out)
+    save_buffer_file(&dir.join(BUFFERS), buffers)
 }
 
 /// Reads `count` buffers of `layout` and `capacity` written by [`save_buffers`].
 pub fn load_buffers(dir: &Path, layout: HlLayout, capacity: usize, count: usize) -> Result<Vec<HlBuffer>, String> {
-    let path = dir.join(BUFFERS);
-    let bytes = std::fs::read(&path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    let bad = |why: &str| format!("{}: {why}", path.display());
-    let (magic, mut rest) = bytes.split_at_checked(8).ok_or_else(|| bad("truncated"))?;
-    if magic != BUFFERS_MAGIC {
-        return Err(bad("not a sisl buffer file"));
-    }
-    let next_u64 = |rest: &mut &[u8]| -> Result<u64, String> {
-        let (n, tail) = rest.split_at_checked(8).ok_or_else(|| bad("truncated"))?;
-        *rest = tail;
-        Ok(u64::from_le_bytes(n.try_into().expect("8 bytes")))
-    };
-    let n = next_u64(&mut rest)? as usize;
-    if n != count {
-        return Err(bad(&format!("holds {n} buffers, this run has {count}")));
-    }
-    let mut out = Vec::with_capacity(n);
-    for _ in 0..n {
-        let len = next_u64(&mut rest)? as usize;
-        let (body, tail) = rest.split_at_checked(len).ok_or_else(|| bad("truncated"))?;
-        rest = tail;
-        out.push(HlBuffer::from_bytes(layout, capacity, body).map_err(|e| bad(&e))?);
-    }
-    Ok(out)
+    load_buffer_file(&dir.join(BUFFERS), layout, capacity, count)
+}
+
+/// Writes `buffers` to the file `path`.
+pub fn save_buffer_file(path: &Path, buffers: &[&HlBuffer]) -> std::io::Result<()> {
+    write_frames(path, BUFFERS_MAGIC, &buffers.iter().map(|b| b.to_bytes()).collect::<Vec<_>>())
+}
+
+/// Reads the `count` buffers of [`save_buffer_file`].
+pub fn load_buffer_file(path: &Path, layout: HlLayout, capacity: usize, count: usize) -> Result<Vec<HlBuffer>, String> {
+    let frames = read_frames(path, BUFFERS_MAGIC, "sisl buffer", count)?;
+    frames.iter().map(|f| HlBuffer::from_bytes(layout, capacity, f).map_err(|e| format!("{}: {e}", path.display()))).collect()
 }
 
 /// Keeps the header and the `train` rows of iterations up to `iteration` of a run's CSV
 /// (`metrics.csv`, `returns.csv`: phase, then iteration), dropping what a resumed run redoes.
 pub fn keep_train_rows_up_to(path: &Path, iteration: usize) -> Result<(), String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    let mut lines = text.lines();
-    let mut kept = String::from(lines.next().unwrap_or_default());
-    kept.push('\n');
-    for line in lines {
-        let mut cells = line.split(',');
-        let keep = cells.next() == Some("train") && cells.next().and_then(|c| c.parse::<f64>().ok()).is_some_and(|i| i <= iteration as f64);
-        if keep {
-            kept.push_str(line);
-            kept.push('\n');
-        }
-    }
-    write_atomic(path, kept.as_bytes()).map_err(|e| format!("cannot rewrite {}: {e}", path.display()))
+    sisl_config::metrics_csv::keep_rows(path, |cells| {
+        cells.first() == Some(&"train") && cells.get(1).and_then(|c| c.parse::<f64>().ok()).is_some_and(|i| i <= iteration as f64)
+    })
 }
 
 #[cfg(test)]

@@ -1,12 +1,18 @@
 //! SISL's learner-side state: π_imp with RND and its buffers `B_imp^i`, the online buffers `B_on^i` of the best trajectories, and the reward model R̂; what the π_h and π_imp episodes of an iteration feed into them, and their updates.
 
+use std::path::Path;
+
+use burn::module::Module;
 use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
 use burn::tensor::{Device, Tensor, TensorData};
 use rand::RngExt;
+use sisl_config::run_dir::ONLINE_BUFFERS;
 use sisl_config::{Ablation, Config};
-use sisl_envs::dataset::{OnlineBuffer, OnlineTrajectory};
+use sisl_envs::atomic_file::write_atomic;
+use sisl_envs::dataset::{OnlineBuffer, OnlineTrajectory, load_online_buffers, save_online_buffers};
 use sisl_envs::rng::SislRng;
 use sisl_nets::imp_policy::with_task_one_hot;
+use sisl_nets::weights::{load_bytes, to_bytes};
 use sisl_nets::{KlCoefficient, RewardModel, TwinQ};
 use sisl_protocol::TrajectoryDims;
 
@@ -195,6 +201,41 @@ impl Improvement {
     }
 }
 
+/// Files of SISL's part of a learner checkpoint.
+const IMP_NETS: [&str; 5] = ["imp-policy.bpk", "imp-critic.bpk", "imp-target.bpk", "imp-rnd.bpk", "reward.bpk"];
+const IMP_BUFFERS: &str = "imp-buffers.bin";
+
+impl Improvement {
+    /// Writes π_imp, Q_imp, Q̄_imp, RND, R̂, `B_imp` and `B_on` into the checkpoint directory `dir`.
+    pub fn save(&self, dir: &Path) -> std::io::Result<()> {
+        let s = &self.sac;
+        let nets = [to_bytes(&s.policy), to_bytes(&s.critic), to_bytes(&s.target), to_bytes(&s.rnd), to_bytes(&self.reward)];
+        for (name, bytes) in IMP_NETS.iter().zip(nets) {
+            write_atomic(&dir.join(name), &bytes)?;
+        }
+        crate::checkpoint::save_buffer_file(&dir.join(IMP_BUFFERS), &self.imp.iter().collect::<Vec<_>>())?;
+        save_online_buffers(&dir.join(ONLINE_BUFFERS), &self.online)
+    }
+
+    /// Reads what [`Self::save`] wrote, with π_imp's α; the optimizers' moments start over.
+    pub fn load(&mut self, dir: &Path, alpha: KlCoefficient) -> Result<(), String> {
+        let read = |name: &str| std::fs::read(dir.join(name)).map_err(|e| format!("cannot read {}: {e}", dir.join(name).display()));
+        let bad = |name: &'static str| move |e: sisl_nets::NetsError| format!("{}: {e}", dir.join(name).display());
+        let [p, c, t, r, m] = IMP_NETS;
+        self.sac.policy = load_bytes(self.sac.policy.clone(), &read(p)?).map_err(bad(p))?;
+        self.sac.critic = load_bytes(self.sac.critic.clone(), &read(c)?).map_err(bad(c))?;
+        self.sac.target = load_bytes(self.sac.target.clone(), &read(t)?).map_err(bad(t))?.no_grad();
+        self.sac.rnd = load_bytes(self.sac.rnd.clone(), &read(r)?).map_err(bad(r))?.with_fixed_target();
+        self.reward = load_bytes(self.reward.clone(), &read(m)?).map_err(bad(m))?;
+        self.sac.alpha = alpha;
+        let (tasks, s) = (self.shape.tasks, &self.config.sisl);
+        let layout = HlLayout { state: self.shape.state, z: self.shape.action };
+        self.imp = crate::checkpoint::load_buffer_file(&dir.join(IMP_BUFFERS), layout, s.imp.buffer_size, tasks)?;
+        self.online = load_online_buffers(&dir.join(ONLINE_BUFFERS), tasks, s.online_capacity, self.shape.state, self.shape.action)?;
+        Ok(())
+    }
+}
+
 /// Adds `w` · `m` into `acc` (α: the newest).
 pub(crate) fn add(acc: &mut ImpMetrics, m: &ImpMetrics, w: f64) {
     acc.critic_loss += w * m.critic_loss;
@@ -205,4 +246,53 @@ pub(crate) fn add(acc: &mut ImpMetrics, m: &ImpMetrics, w: f64) {
     acc.bc_nll += w * m.bc_nll;
     acc.rnd_loss += w * m.rnd_loss;
     acc.intrinsic += w * m.intrinsic;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use sisl_config::role::RoleSetup;
+
+    fn weights(imp: &Improvement) -> Vec<Vec<u8>> {
+        let s = &imp.sac;
+        vec![to_bytes(&s.policy), to_bytes(&s.critic), to_bytes(&s.target), to_bytes(&s.rnd), to_bytes(&imp.reward)]
+    }
+
+    #[test]
+    fn a_checkpoint_brings_back_the_networks_and_buffers_of_pi_imp_and_b_on() {
+        let cfg = concat!(env!("CARGO_MANIFEST_DIR"), "/../configs/maze2d-smoke.toml");
+        let role = RoleSetup::load(Path::new(cfg), "imp-checkpoint").unwrap();
+        let (device, tasks) = (role.config.run.device.training(), 3);
+        let (sd, ad) = (role.dims.state, role.dims.action);
+        let mut saved = Improvement::new(&role.config, role.dims, tasks, &device);
+        let mut rng = sisl_envs::rng::seeded(0, 1);
+        let row: Vec<f32> = (0..2 * sd + ad + 2).map(|k| k as f32 / 10.0).collect();
+        assert_eq!(saved.store_improvement_rows(1, &[row.clone(), row.clone()].concat()), 2);
+        let traj = |episode: u64, ret: f64| OnlineTrajectory {
+            episode,
+            ret,
+            states: vec![0.5; 3 * sd],
+            actions: vec![0.1; 3 * ad],
+            rewards: vec![0.0, 0.0, 1.0],
+        };
+        assert!(saved.offer_online(2, traj(7, 1.0)).unwrap() && saved.offer_online(2, traj(9, 0.0)).unwrap());
+        saved.update(2, &mut rng);
+        saved.sac.alpha = KlCoefficient::entropy(0.3, -2.0, 1e-3);
+        let dir = tempfile::tempdir().unwrap();
+        saved.save(dir.path()).unwrap();
+
+        // A fresh π_imp with other initial weights takes the saved ones.
+        let mut back = Improvement::new(&role.config, role.dims, tasks, &device);
+        assert_ne!(weights(&back), weights(&saved));
+        back.load(dir.path(), saved.sac.alpha).unwrap();
+        assert_eq!(weights(&back), weights(&saved));
+        assert_eq!(back.sac.alpha, saved.sac.alpha);
+        assert_eq!(back.imp[1].newest(10), [row.clone(), row].concat());
+        assert!(back.imp[0].is_empty());
+        assert_eq!(back.online.iter().map(OnlineBuffer::episode_ids).collect::<Vec<_>>(), vec![vec![], vec![], vec![7, 9]]);
+        // Another run's sizes are refused with the file named.
+        let mut other = Improvement::new(&role.config, role.dims, tasks + 1, &device);
+        let err = other.load(dir.path(), saved.sac.alpha).unwrap_err();
+        assert!(err.contains("imp-policy.bpk"), "{err}");
+    }
 }

@@ -154,11 +154,12 @@ impl Learner {
         let of = self.config.run.iterations;
         results.extend(imp_results);
         self.log("train", self.iteration, &results, &m, n_updates, collected.env_steps, collected.seconds, update_s, collected.policy_lag)?;
-        if self.iteration.is_multiple_of(self.config.run.checkpoint_every) || self.iteration == of {
-            self.checkpoint()?;
-        }
         if self.improvement.is_some() && self.iteration.is_multiple_of(self.config.sisl.k_iter) && self.iteration < of {
             self.refresh_skills()?;
+        }
+        // After the refresh, so that a resumed run starts with the skills and π_h it had.
+        if self.iteration.is_multiple_of(self.config.run.checkpoint_every) || self.iteration == of {
+            self.checkpoint()?;
         }
         Ok(())
     }

@@ -304,30 +304,50 @@ impl Learner {
             skill_version: self.skill_version,
             episodes: self.episodes,
             updates: self.updates,
+            imp_alpha: self.improvement.as_ref().map(|i| i.sac.alpha),
         };
-        let dir = self.run_dir.join("checkpoints/learner");
+        let dir = sisl_config::run_dir::learner_checkpoint(&self.run_dir);
         std::fs::create_dir_all(&dir)?;
         checkpoint::save_buffers(&dir, &self.rl.iter().chain(&self.enc).collect::<Vec<_>>())?;
+        if let Some(imp) = &self.improvement {
+            imp.save(&dir)?;
+            // The acting skills of this iteration (refreshed ones after a K_iter refresh): what a
+            // resumed skill-trainer serves again.
+            sisl_envs::atomic_file::write_atomic(
+                &dir.join(sisl_config::run_dir::ACTING_SKILLS),
+                &sisl_nets::weights::to_bytes(&self.skills),
+            )?;
+        }
         checkpoint::save(&dir, &self.weights(), &state)?;
         Ok(())
     }
 
     /// Continues meta-training from the checkpoint: its networks, coefficients and counters
-    /// ([`Self::restore`]) and the buffers it collected. The optimizers' moments start over.
+    /// ([`Self::restore`]) and the buffers it collected; in SISL π_imp, R̂, `B_imp` and `B_on` too,
+    /// and R̂ is published again for the skill-trainer's next relabelling. The optimizers' moments
+    /// start over.
     pub fn resume(&mut self) -> anyhow::Result<()> {
         self.restore()?;
-        let dir = self.run_dir.join("checkpoints/learner");
+        let dir = sisl_config::run_dir::learner_checkpoint(&self.run_dir);
         let tasks = self.rl.len();
         let capacity = buffer_capacity(&self.config);
         let mut buffers = checkpoint::load_buffers(&dir, self.layout, capacity, 2 * tasks).map_err(anyhow::Error::msg)?;
         self.enc = buffers.split_off(tasks);
         self.rl = buffers;
+        if let Some(imp) = self.improvement.as_mut() {
+            let (_, state) = checkpoint::load(&dir).map_err(anyhow::Error::msg)?;
+            let alpha =
+                state.imp_alpha.ok_or_else(|| anyhow::anyhow!("{}: the checkpoint has no π_imp (not a SISL run's)", dir.display()))?;
+            imp.load(&dir, alpha).map_err(anyhow::Error::msg)?;
+            let bytes = sisl_nets::weights::to_bytes(&imp.reward);
+            self.io.publish_reward_model(self.iteration as u64, &bytes)?;
+        }
         Ok(())
     }
 
     /// Loads a checkpoint's networks and coefficients (for meta-test of a finished run).
     pub fn restore(&mut self) -> anyhow::Result<()> {
-        let dir = self.run_dir.join("checkpoints/learner");
+        let dir = sisl_config::run_dir::learner_checkpoint(&self.run_dir);
         let (w, state) = checkpoint::load(&dir).map_err(anyhow::Error::msg)?;
         let load = |e: sisl_nets::NetsError| anyhow::anyhow!("checkpoint {}: {e}", dir.display());
         if let Some(f) = self.flat.as_mut() {

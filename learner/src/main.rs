@@ -75,7 +75,7 @@ fn run(args: &Args) -> anyhow::Result<()> {
     let (metrics_name, returns_name) =
         if args.meta_test_only { ("metrics-meta-test.csv", "returns-meta-test.csv") } else { ("metrics.csv", "returns.csv") };
     let (metrics, returns) = if args.resume {
-        let (_, state) = checkpoint::load(&args.out.join("checkpoints/learner")).map_err(anyhow::Error::msg)?;
+        let (_, state) = checkpoint::load(&sisl_config::run_dir::learner_checkpoint(&args.out)).map_err(anyhow::Error::msg)?;
         for name in [metrics_name, returns_name] {
             checkpoint::keep_train_rows_up_to(&args.out.join(name), state.iteration).map_err(anyhow::Error::msg)?;
         }
@@ -89,7 +89,14 @@ fn run(args: &Args) -> anyhow::Result<()> {
     let mut learner = Learner::new(config, dims, train_tasks, skills, skill_version, io, args.actors, args.out.clone(), metrics, returns);
     if args.resume {
         learner.resume()?;
-        eprintln!("learner: resuming after iteration {}", learner.iteration);
+        match &learner.improvement {
+            Some(imp) => eprintln!(
+                "learner: resuming after iteration {} with π_imp, R̂, B_imp and {} B_on trajectories",
+                learner.iteration,
+                imp.online.iter().map(|b| b.trajectories().len()).sum::<usize>()
+            ),
+            None => eprintln!("learner: resuming after iteration {}", learner.iteration),
+        }
     }
     if args.actors == 0 {
         learner.actors = learner.io.discover_actors(Duration::from_secs(600), Duration::from_secs(3))?;

@@ -60,6 +60,12 @@ impl Rnd {
         (self.predictor.forward(input) - target).square().sum_dim(1)
     }
 
+    /// The same networks with the target untracked again (after loading a checkpoint's record
+    /// into it, whatever the record's loader did with the parameters' tracking).
+    pub fn with_fixed_target(self) -> Self {
+        Rnd { target: self.target.no_grad(), ..self }
+    }
+
     /// The predictor's training loss on a batch: mean squared error with input dropout.
     pub fn loss(&self, states: Tensor<2>) -> Tensor<1> {
         self.error(states, true).mean()

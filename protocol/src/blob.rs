@@ -179,6 +179,12 @@ impl BlobPublisher {
         Ok(())
     }
 
+    /// Numbers the next blob `last + 1`: a restarted publisher (`sisl run --resume`) goes on from
+    /// the versions its run had reached instead of starting again at 1.
+    pub fn continue_after(&mut self, last: u64) {
+        self.version = self.version.max(last);
+    }
+
     /// The last version sent (0: none).
     pub fn version(&self) -> u64 {
         self.version
@@ -272,6 +278,11 @@ mod tests {
         assert_eq!((got.header.version, got.header.step, got.header.protocol), (1, 7, PROTOCOL_VERSION));
         assert_eq!(got.bytes, blob);
         assert_eq!(subscriber.rejected, 0);
+        // A resumed publisher goes on from the run's versions, never back.
+        publisher.continue_after(4);
+        assert_eq!(publisher.publish(8, &blob).unwrap(), 5);
+        publisher.continue_after(2);
+        assert_eq!(publisher.version(), 5);
     }
 
     #[test]

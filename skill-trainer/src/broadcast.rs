@@ -32,6 +32,11 @@ impl SkillBroadcaster {
         self.publisher.refresh().map_err(|e| e.to_string())
     }
 
+    /// Numbers the next version `last + 1` (a resumed run goes on from its versions).
+    pub fn continue_after(&mut self, last: u64) {
+        self.publisher.continue_after(last);
+    }
+
     /// Sends the model's weights; returns the version.
     pub fn publish(&mut self, step: usize, model: &SkillModel, bytes: &[u8]) -> Result<u64, String> {
         let version = self.publisher.publish(step as u64, bytes).map_err(|e| e.to_string())?;

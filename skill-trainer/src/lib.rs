@@ -4,6 +4,7 @@ pub mod broadcast;
 pub mod checkpoint;
 pub mod online;
 pub mod refine;
+pub mod refine_checkpoint;
 pub mod relabel;
 pub mod rollout;
 pub mod run;

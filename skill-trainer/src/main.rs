@@ -34,6 +34,10 @@ struct ServeArgs {
     /// new version whenever the learner asks for a refresh.
     #[arg(long, value_name = "DATASET")]
     refine: Option<PathBuf>,
+    /// With --refine: continue the refinement of the interrupted run in --out from its learner
+    /// checkpoint and the skill-trainer's refinement checkpoints (`sisl run --resume`).
+    #[arg(long, requires = "refine")]
+    resume: bool,
 }
 
 #[derive(Debug, clap::Args)]
@@ -98,7 +102,7 @@ fn serve(args: &ServeArgs) -> ExitCode {
     sisl_protocol::shutdown::install();
     let result =
         sisl_config::role::RoleSetup::load(&args.config, &args.run).map_err(anyhow::Error::from).and_then(|r| match &args.refine {
-            Some(dataset) => sisl_skill_trainer::refine::refine_skills(&r, &args.skills, dataset, &args.out),
+            Some(dataset) => sisl_skill_trainer::refine::refine_skills(&r, &args.skills, dataset, &args.out, args.resume),
             None => sisl_skill_trainer::serve::serve_skills(&r, &args.skills, &args.out),
         });
     match result {

@@ -1,15 +1,16 @@
 //! The skill-trainer in a SISL run: refines (π_l, q, p) on P_B_off-weighted offline windows mixed with windows of the online buffers by β (Eq. 6), a fixed number of steps per learner iteration, and publishes the refined skills as a new version whenever the learner asks for a refresh.
 
 use std::collections::BTreeMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use anyhow::Context;
-use sisl_config::metrics_csv::MetricsCsv;
+use sisl_config::metrics_csv::{MetricsCsv, keep_rows};
 use sisl_config::role::RoleSetup;
+use sisl_config::run_dir::{ACTING_SKILLS, ONLINE_BUFFERS, learner_checkpoint, learner_progress};
 use sisl_config::{Ablation, Config};
 use sisl_envs::TaskSet;
-use sisl_envs::dataset::OfflineDataset;
+use sisl_envs::dataset::{OfflineDataset, load_online_buffers};
 use sisl_envs::rng::{SislRng, seeded};
 use sisl_nets::weights::load_bytes;
 use sisl_nets::{RewardModel, SkillBatch};
@@ -18,6 +19,7 @@ use sisl_protocol::{BlobKind, BlobSubscriber, Control, MAX_ACTORS, TrajectorySub
 use crate::broadcast::SkillBroadcaster;
 use crate::checkpoint::{self, CheckpointState};
 use crate::online::OnlineCopies;
+use crate::refine_checkpoint::{self, RefinementState};
 use crate::relabel::{OfflinePriorities, mixing_weight};
 use crate::serve::LearnerWatch;
 use crate::trainer::SkillTrainer;
@@ -41,6 +43,7 @@ struct Refiner {
     reward_sub: BlobSubscriber,
     reward_template: RewardModel,
     rng: SislRng,
+    run_dir: PathBuf,
 }
 
 impl Refiner {
@@ -99,19 +102,20 @@ impl Refiner {
 }
 
 /// Takes the `pending` steps left of `iteration` and writes its row.
-fn finish_steps(r: &mut Refiner, pending: &mut usize, metrics: &mut MetricsCsv, iteration: u32, version: u64) -> std::io::Result<()> {
+fn finish_steps(r: &mut Refiner, pending: &mut usize, metrics: &mut MetricsCsv, iteration: u32, version: u64) -> anyhow::Result<()> {
     while *pending > 0 {
         let step = r.step();
         *pending -= 1;
         if *pending == 0 {
-            record(metrics, r, iteration, step, version)?;
+            iteration_done(metrics, r, iteration, step, version)?;
         }
     }
     Ok(())
 }
 
-/// The `skills-online.csv` row of an iteration, from its last step.
-fn record(metrics: &mut MetricsCsv, r: &Refiner, iteration: u32, (beta, n_on, m): Step, version: u64) -> std::io::Result<()> {
+/// An iteration's steps are done: its `skills-online.csv` row, from its last step, and at the
+/// learner's checkpoint cadence a refinement checkpoint.
+fn iteration_done(metrics: &mut MetricsCsv, r: &Refiner, iteration: u32, (beta, n_on, m): Step, version: u64) -> anyhow::Result<()> {
     let g_on = r.online.mean_return().unwrap_or(f64::NAN);
     metrics.row(&[
         iteration as f64,
@@ -125,13 +129,50 @@ fn record(metrics: &mut MetricsCsv, r: &Refiner, iteration: u32, (beta, n_on, m)
         m.kl_q,
         m.kl_prior,
         version as f64,
-    ])
+    ])?;
+    if iteration > 0 && (iteration as usize).is_multiple_of(r.config.run.checkpoint_every) {
+        let _span = tracing::info_span!("refine_checkpoint").entered();
+        let state = RefinementState { iteration, steps: r.trainer.steps(), cursor: r.priorities.cursor() };
+        let (model, optim) = (r.trainer.model_bytes(), r.trainer.optimizer_bytes());
+        refine_checkpoint::save(&r.run_dir, state, &model, &optim, &r.priorities.g_hat)?;
+    }
+    Ok(())
+}
+
+/// A resumed run's refinement put back: the learner checkpoint's acting skills served again under
+/// their version, its `B_on` copies, and the refining model and Ĝ of the newest refinement
+/// checkpoint not beyond it (the pre-trained skills when there is none). Returns the iterations
+/// whose refinement is done, the learner's, and the acting version.
+fn resume(r: &mut Refiner, broadcaster: &mut SkillBroadcaster, tasks: usize) -> anyhow::Result<(u32, u32, u64)> {
+    let progress = learner_progress(&r.run_dir).map_err(anyhow::Error::msg)?;
+    let learner = progress.iteration as u32;
+    let done = match refine_checkpoint::load_latest(&r.run_dir, learner).map_err(anyhow::Error::msg)? {
+        Some(c) => {
+            r.trainer.load_model(&c.model).context("refinement checkpoint")?;
+            r.trainer.count_from(c.state.steps);
+            r.priorities.restore(c.g_hat, c.state.cursor).map_err(anyhow::Error::msg)?;
+            c.state.iteration
+        }
+        None => 0,
+    };
+    let dir = learner_checkpoint(&r.run_dir);
+    let (sd, ad) = (r.dataset.obs_dim, r.dataset.act_dim);
+    r.online.buffers =
+        load_online_buffers(&dir.join(ONLINE_BUFFERS), tasks, r.config.sisl.online_capacity, sd, ad).map_err(anyhow::Error::msg)?;
+    let path = dir.join(ACTING_SKILLS);
+    let acting = std::fs::read(&path).with_context(|| format!("cannot read {}", path.display()))?;
+    let model = load_bytes(r.trainer.model().clone(), &acting).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+    broadcaster.continue_after(progress.skill_version.saturating_sub(1));
+    let version = broadcaster.publish(r.trainer.steps(), &model, &acting).map_err(anyhow::Error::msg)?;
+    // Draws of the resumed part differ from those the run began with.
+    r.rng = seeded(r.config.run.seed, 0x5eed_0002 + ((done as u64) << 32));
+    Ok((done, learner, version))
 }
 
 /// Runs the refinement for run `role` from the pre-trained skills in `skills_dir` on `dataset`,
 /// writing `skills-online.csv`, `skills/checkpoints/` (each published version) and
 /// `online-skill-trainer.json` (the episode ids of its `B_on` copies) into `run_dir`.
-pub fn refine_skills(role: &RoleSetup, skills_dir: &Path, dataset: &Path, run_dir: &Path) -> anyhow::Result<()> {
+pub fn refine_skills(role: &RoleSetup, skills_dir: &Path, dataset: &Path, run_dir: &Path, resumed: bool) -> anyhow::Result<()> {
     let (config, names, run) = (&role.config, &role.names, role.names.run().as_str());
     let (bytes, state) = checkpoint::load(&skills_dir.join("checkpoints")).map_err(anyhow::Error::msg)?;
     let (sd, ad) = (role.spec.obs_dim, role.spec.act_dim);
@@ -157,19 +198,27 @@ pub fn refine_skills(role: &RoleSetup, skills_dir: &Path, dataset: &Path, run_di
         rng: seeded(config.run.seed, 0x5eed_0002),
         dataset: ds,
         trainer,
+        run_dir: run_dir.to_path_buf(),
     };
     let mut control = BlobSubscriber::new(&names.control(), BlobKind::Control, sisl_protocol::CONTROL_LAYOUT)?;
     let mut broadcaster = SkillBroadcaster::new(run, r.trainer.model(), run_dir).map_err(anyhow::Error::msg)?;
-    let version = broadcaster.publish(state.step, r.trainer.model(), &bytes).map_err(anyhow::Error::msg)?;
-    let mut metrics = MetricsCsv::create(&run_dir.join("skills-online.csv"), COLUMNS)?;
-    eprintln!(
-        "skill-trainer: serving skills v{version} (step {}), refining {} steps per iteration",
-        state.step, c.skill_steps_per_iteration
-    );
+    let csv = run_dir.join("skills-online.csv");
+    let (mut iteration, mut version, mut metrics) = if resumed {
+        let (done, learner, version) = resume(&mut r, &mut broadcaster, tasks)?;
+        keep_rows(&csv, |cells| cells.first().and_then(|c| c.parse::<f64>().ok()).is_some_and(|i| i <= done as f64))
+            .map_err(anyhow::Error::msg)?;
+        eprintln!("skill-trainer: resuming the refinement after iteration {done} (learner: {learner}), serving skills v{version} again");
+        (done, version, MetricsCsv::append(&csv, COLUMNS)?)
+    } else {
+        let version = broadcaster.publish(state.step, r.trainer.model(), &bytes).map_err(anyhow::Error::msg)?;
+        eprintln!(
+            "skill-trainer: serving skills v{version} (step {}), refining {} steps per iteration",
+            state.step, c.skill_steps_per_iteration
+        );
+        (0, version, MetricsCsv::create(&csv, COLUMNS)?)
+    };
     let mut watch = LearnerWatch::new(run);
     let mut pending = 0usize;
-    let mut iteration = 0u32;
-    let mut version = version;
     while !shutdown::requested() {
         broadcaster.refresh().map_err(anyhow::Error::msg)?;
         r.online.drain()?;
@@ -186,6 +235,12 @@ pub fn refine_skills(role: &RoleSetup, skills_dir: &Path, dataset: &Path, run_di
                 Ok(Control::Work(order)) if order.episodes.iter().any(|e| e.task_set == 0) && order.iteration > iteration => {
                     // A lagging skill-trainer catches up first: every iteration gets its steps and its row.
                     finish_steps(&mut r, &mut pending, &mut metrics, iteration, version)?;
+                    // Iterations whose orders it never read (a resumed run whose refinement
+                    // checkpoint is behind the learner's) get their steps now, on the buffers as they are.
+                    for missed in iteration + 1..order.iteration {
+                        pending = c.skill_steps_per_iteration;
+                        finish_steps(&mut r, &mut pending, &mut metrics, missed, version)?;
+                    }
                     // Every episode of the earlier iterations was published before this order: take
                     // them all into B_on now, and R̂ as trained after the last iteration, so the
                     // steps of this iteration do not depend on arrival timing.
@@ -220,7 +275,7 @@ pub fn refine_skills(role: &RoleSetup, skills_dir: &Path, dataset: &Path, run_di
             let step = r.step();
             pending -= 1;
             if pending == 0 {
-                record(&mut metrics, &r, iteration, step, version)?;
+                iteration_done(&mut metrics, &r, iteration, step, version)?;
             }
             continue;
         }

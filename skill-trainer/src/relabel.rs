@@ -45,6 +45,20 @@ impl OfflinePriorities {
         self.g_hat.iter().sum::<f64>() / self.g_hat.len().max(1) as f64
     }
 
+    /// Where the round-robin relabelling goes on from.
+    pub fn cursor(&self) -> usize {
+        self.cursor
+    }
+
+    /// Puts back Ĝ and the cursor of [`Self::g_hat`] and [`Self::cursor`] (a resumed run).
+    pub fn restore(&mut self, g_hat: Vec<f64>, cursor: usize) -> Result<(), String> {
+        if g_hat.len() != self.episodes.len() || (cursor >= g_hat.len() && !g_hat.is_empty()) {
+            return Err(format!("Ĝ of {} episodes at {cursor}, the dataset has {} episodes", g_hat.len(), self.episodes.len()));
+        }
+        (self.g_hat, self.cursor) = (g_hat, cursor);
+        Ok(())
+    }
+
     /// Relabels the next `n` episodes (round-robin) with R̂ over `tasks` tasks and discount `gamma`.
     pub fn refresh(&mut self, n: usize, ds: &OfflineDataset, model: &RewardModel, gamma: f64, device: &Device) {
         let tasks = model.tasks();

@@ -79,6 +79,11 @@ impl SkillTrainer {
         self.steps
     }
 
+    /// Counts on from `steps` updates (a resumed refinement whose weights were loaded).
+    pub fn count_from(&mut self, steps: usize) {
+        self.steps = steps;
+    }
+
     /// One Adam step on Eq. 1.
     pub fn step(&mut self, batch: &SkillBatch) -> StepMetrics {
         let loss = self.model.loss(batch, self.cfg.kl_weight);

@@ -19,12 +19,6 @@ pub fn resume(run_dir: &Path, actors: Option<usize>, trace: Option<&Path>) -> an
     if !algo.meta_trains() {
         return Err(bad_input(format!("{} is a {} run: it has no meta-training to resume; rerun it", run_dir.display(), info.algo)));
     }
-    if algo == Algo::Sisl {
-        return Err(bad_input(format!(
-            "{}: resuming SISL runs is not supported yet (π_imp, R̂ and B_on are not in the learner checkpoint)",
-            run_dir.display()
-        )));
-    }
     let state = run_dir.join("checkpoints/learner/state.json");
     if !state.exists() {
         return Err(bad_input(format!("{} has no learner checkpoint to resume from ({})", run_dir.display(), state.display())));

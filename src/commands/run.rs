@@ -61,6 +61,9 @@ pub fn roles(run_dir: &Path, info: &RunInfo, learner_extra: &[&str], trace: bool
     serve_args.extend(["--run".into(), info.run_id.clone(), "--out".into(), out.clone()]);
     if info.algo == Algo::Sisl.name() && !meta_test_only {
         serve_args.extend(["--refine".into(), info.dataset.display().to_string()]);
+        if learner_extra.contains(&"--resume") {
+            serve_args.push("--resume".into());
+        }
     }
     let skill_trainer =
         Role { name: "skill-trainer".into(), program: role_binary("sisl-skill-trainer")?, args: serve_args, restart: false };

@@ -1,23 +1,25 @@
-//! `sisl run --resume`: a learner SIGKILLed mid-run ends the run; resuming it from the learner checkpoint continues the iteration numbers with the collected buffers, and the run finishes like any other; runs that cannot resume are refused with one line.
+//! `sisl run --resume`: a learner SIGKILLed mid-run ends the run; resuming it from the learner checkpoint (and in SISL the skill-trainer's refinement checkpoints) continues the iteration numbers with the collected buffers, and the run finishes like any other; runs that cannot resume are refused with one line.
 
+use std::path::Path;
 use std::process::{Command, Stdio};
 
 use crate::support::{assert_nothing_left, config, metrics_rows, processes_with, run, run_id, sisl, stderr, wait_for_rows};
 
-#[test]
-fn a_killed_learner_resumes_from_its_checkpoint_and_the_run_completes() {
-    let tmp = tempfile::tempdir().unwrap();
-    let (run_dir, cache) = (tmp.path().join("run"), tmp.path().join("cache"));
+/// Starts an 8-iteration smoke run (`extra` flags added) checkpointing every 2 iterations,
+/// SIGKILLs its learner once 5 iterations are logged, checks that the run failed with the resume
+/// hint, and returns the checkpoint's state.
+fn kill_the_learner_after_five_iterations(run_dir: &Path, cache: &Path, extra: &[&str]) -> serde_json::Value {
     let cfg = config("maze2d-smoke.toml");
     let child = sisl()
         .args(["run", cfg.to_str().unwrap(), "--set", "run.iterations=8", "--set", "run.checkpoint_every=2"])
+        .args(extra)
         .args(["--out", run_dir.to_str().unwrap(), "--cache", cache.to_str().unwrap()])
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    wait_for_rows(&run_dir, 5);
-    let needle = format!("--run {}", run_id(&run_dir));
+    wait_for_rows(run_dir, 5);
+    let needle = format!("--run {}", run_id(run_dir));
     assert_eq!(processes_with(&needle).iter().filter(|c| c.contains("sisl-learner")).count(), 1);
     assert!(Command::new("pkill").args(["-KILL", "-f", &format!("sisl-learner .*{needle}")]).status().unwrap().success());
     let first = child.wait_with_output().unwrap();
@@ -25,8 +27,15 @@ fn a_killed_learner_resumes_from_its_checkpoint_and_the_run_completes() {
     assert!(stderr(&first).contains("continue it with `sisl run --resume"), "{}", stderr(&first));
     assert!(!run_dir.join("summary.json").exists());
     let state: serde_json::Value = serde_json::from_slice(&std::fs::read(run_dir.join("checkpoints/learner/state.json")).unwrap()).unwrap();
-    let at = state["iteration"].as_u64().unwrap();
-    assert!((4..=6).contains(&at), "the last checkpoint before the kill: {state}");
+    assert!((4..=6).contains(&state["iteration"].as_u64().unwrap()), "the last checkpoint before the kill: {state}");
+    state
+}
+
+#[test]
+fn a_killed_learner_resumes_from_its_checkpoint_and_the_run_completes() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (run_dir, cache) = (tmp.path().join("run"), tmp.path().join("cache"));
+    let at = kill_the_learner_after_five_iterations(&run_dir, &cache, &[])["iteration"].as_u64().unwrap();
     assert!(run_dir.join("checkpoints/learner/buffers.bin").exists());
 
     let out = run(&["run", "--resume", run_dir.to_str().unwrap()]);
@@ -52,13 +61,63 @@ fn a_killed_learner_resumes_from_its_checkpoint_and_the_run_completes() {
 }
 
 #[test]
+fn a_killed_sisl_learner_resumes_with_pi_imp_b_on_and_the_refinement_and_refreshes_on() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (run_dir, cache) = (tmp.path().join("run"), tmp.path().join("cache"));
+    // Refreshes after iterations 3 and 6.
+    let state = kill_the_learner_after_five_iterations(&run_dir, &cache, &["--algo", "sisl", "--set", "sisl.k_iter=3"]);
+    let at = state["iteration"].as_u64().unwrap();
+    let ckpt = run_dir.join("checkpoints/learner");
+    // Checkpointed after the refresh of its iteration: v2 acts from iteration 4 on, v3 from 7 on.
+    let acting = if at >= 6 { 3 } else { 2 };
+    assert_eq!(state["skill_version"], acting, "{state}");
+    for f in ["imp-policy.bpk", "imp-rnd.bpk", "reward.bpk", "imp-buffers.bin", "online.bin", "skills.bpk"] {
+        assert!(ckpt.join(f).exists(), "{f} is in the learner checkpoint");
+    }
+    assert!(run_dir.join("checkpoints/skill-trainer").is_dir(), "the refinement checkpointed");
+
+    let out = run(&["run", "--resume", run_dir.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let log = std::fs::read_to_string(run_dir.join("resume.log")).unwrap();
+    let resumed = log.lines().find(|l| l.contains(&format!("learner: resuming after iteration {at} with π_imp"))).expect(&log);
+    let b_on: usize = resumed.split(" and ").nth(1).and_then(|t| t.split(' ').next()).and_then(|n| n.parse().ok()).expect(resumed);
+    assert!(b_on > 0, "B_on came back from the checkpoint: {resumed}");
+    assert!(
+        log.contains("skill-trainer: resuming the refinement after iteration") && log.contains(&format!("serving skills v{acting} again")),
+        "{log}"
+    );
+    let train = metrics_rows(&run_dir, "metrics.csv", "train");
+    assert_eq!(train.iter().map(|r| r[0] as u64).collect::<Vec<_>>(), (1..=8).collect::<Vec<_>>(), "{train:?}");
+    // Versions go on across the resume: v2 from the refresh after 3, v3 after 6.
+    assert_eq!(train.iter().map(|r| r[29]).collect::<Vec<_>>(), vec![1.0, 1.0, 1.0, 2.0, 2.0, 2.0, 3.0, 3.0], "skill versions");
+    assert!(train.iter().all(|r| r[19] >= 1.0 && r[26].is_finite()), "π_imp and R̂ updated every iteration: {train:?}");
+    // Every iteration's refinement steps once, the step count carried across the resume.
+    let refine = std::fs::read_to_string(run_dir.join("skills-online.csv")).unwrap();
+    let rows: Vec<(f64, f64)> = refine
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let c: Vec<f64> = l.split(',').map(|c| c.parse().unwrap()).collect();
+            (c[0], c[1])
+        })
+        .collect();
+    assert_eq!(rows, (1..=8).map(|i| (i as f64, 20.0 * i as f64)).collect::<Vec<_>>(), "{refine}");
+    // The learner's and the skill-trainer's B_on still agree, both having started again from the checkpoint's.
+    let ids = |f: &str| -> Vec<Vec<u64>> { serde_json::from_slice(&std::fs::read(run_dir.join(f)).unwrap()).unwrap() };
+    assert_eq!(ids("online-learner.json"), ids("online-skill-trainer.json"), "the two copies of B_on differ");
+    let summary: serde_json::Value = serde_json::from_slice(&std::fs::read(run_dir.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["iterations"], 8);
+    assert_nothing_left(&run_dir);
+}
+
+#[test]
 fn runs_that_cannot_resume_get_one_line_and_exit_2() {
     let tmp = tempfile::tempdir().unwrap();
     let out = run(&["run", "--resume", tmp.path().join("nothing").to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
     assert!(stderr(&out).contains("is it a `sisl run` directory?"), "{}", stderr(&out));
     let cfg = config("maze2d-smoke.toml");
-    for (algo, want) in [("sisl", "resuming SISL runs is not supported yet"), ("sac", "has no meta-training to resume")] {
+    for (algo, want) in [("sac", "has no meta-training to resume"), ("spirl", "has no meta-training to resume")] {
         let (dir, pointer) = (tmp.path().join(algo), tmp.path().join(format!("{algo}.current")));
         let cache = tmp.path().join("cache");
         let prepare = ["run", cfg.to_str().unwrap(), "--algo", algo, "--out", dir.to_str().unwrap()];

@@ -9,5 +9,5 @@ pub mod presets;
 
 pub use format::OfflineDataset;
 pub use generate::{CollectionStats, GenerateOptions, generate};
-pub use online::{OnlineBuffer, OnlineError, OnlineTrajectory};
+pub use online::{OnlineBuffer, OnlineError, OnlineTrajectory, load_online_buffers, save_online_buffers};
 pub use presets::{DatasetConfig, DatasetPreset};

@@ -1,8 +1,11 @@
 //! `B_on^i`, SISL's prioritised online buffer: the highest-return low-level trajectories of one task, the same contents whatever order the trajectory stream arrives in.
 
 use std::cmp::Ordering;
+use std::path::Path;
 
 use rand::RngExt;
+
+use crate::frames::{Reader, put_f32s, read_frames, write_frames};
 
 /// One low-level trajectory (of π_h or π_imp) as `B_on` keeps it.
 #[derive(Debug, Clone, PartialEq)]
@@ -177,6 +180,87 @@ impl OnlineBuffer {
     pub fn mean_return(&self) -> Option<f64> {
         (!self.kept.is_empty()).then(|| self.kept.iter().map(|t| t.ret).sum::<f64>() / self.kept.len() as f64)
     }
+
+    /// The buffer as bytes (a checkpoint's copy): sizes, the cutoff, then the kept trajectories best first.
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let mut out = Vec::new();
+        for n in [self.capacity, self.state_dim, self.action_dim] {
+            out.extend((n as u64).to_le_bytes());
+        }
+        let (cut_ret, cut_episode) = self.cutoff.unwrap_or((f64::NAN, u64::MAX));
+        out.extend(u64::from(self.cutoff.is_some()).to_le_bytes());
+        out.extend(cut_ret.to_le_bytes());
+        out.extend(cut_episode.to_le_bytes());
+        out.extend((self.kept.len() as u64).to_le_bytes());
+        for t in &self.kept {
+            out.extend(t.episode.to_le_bytes());
+            out.extend(t.ret.to_le_bytes());
+            out.extend((t.len() as u64).to_le_bytes());
+            for v in [&t.states, &t.actions, &t.rewards] {
+                put_f32s(&mut out, v);
+            }
+        }
+        out
+    }
+
+    /// The buffer of [`Self::to_bytes`]; its sizes must be `capacity`, `state_dim`, `action_dim`.
+    pub fn from_bytes(capacity: usize, state_dim: usize, action_dim: usize, bytes: &[u8]) -> Result<Self, String> {
+        let mut r = Reader::new(bytes);
+        let sizes = [r.u64()? as usize, r.u64()? as usize, r.u64()? as usize];
+        if sizes != [capacity, state_dim, action_dim] {
+            return Err(format!(
+                "B_on of capacity {} with state/action sizes {}/{}, this run has {capacity} and {state_dim}/{action_dim}",
+                sizes[0], sizes[1], sizes[2]
+            ));
+        }
+        let (has_cutoff, cut_ret, cut_episode) = (r.u64()? == 1, r.f64()?, r.u64()?);
+        let mut b = OnlineBuffer::new(capacity, state_dim, action_dim);
+        b.cutoff = has_cutoff.then_some((cut_ret, cut_episode));
+        for _ in 0..r.u64()? {
+            let (episode, ret, len) = (r.u64()?, r.f64()?, r.u64()? as usize);
+            let t = OnlineTrajectory {
+                episode,
+                ret,
+                states: r.f32s(len.saturating_mul(state_dim))?,
+                actions: r.f32s(len.saturating_mul(action_dim))?,
+                rewards: r.f32s(len)?,
+            };
+            if b.kept.last().is_some_and(|last| last.rank(&t) != Ordering::Less) || len == 0 {
+                return Err(format!("trajectory {episode} is empty or out of order"));
+            }
+            b.transitions += len;
+            b.kept.push(t);
+        }
+        if b.transitions > capacity || !r.is_empty() {
+            return Err(format!("{} transitions for a capacity of {capacity}, or trailing bytes", b.transitions));
+        }
+        Ok(b)
+    }
+}
+
+const ONLINE_MAGIC: &[u8; 8] = b"SISLBON1";
+
+/// Writes one `B_on^i` per task to `path` (replaced atomically).
+pub fn save_online_buffers(path: &Path, buffers: &[OnlineBuffer]) -> std::io::Result<()> {
+    write_frames(path, ONLINE_MAGIC, &buffers.iter().map(OnlineBuffer::to_bytes).collect::<Vec<_>>())
+}
+
+/// Reads the `tasks` buffers of [`save_online_buffers`]; any mismatch is an error naming the file.
+pub fn load_online_buffers(
+    path: &Path,
+    tasks: usize,
+    capacity: usize,
+    state_dim: usize,
+    action_dim: usize,
+) -> Result<Vec<OnlineBuffer>, String> {
+    let frames = read_frames(path, ONLINE_MAGIC, "sisl B_on", tasks)?;
+    frames
+        .iter()
+        .enumerate()
+        .map(|(i, f)| {
+            OnlineBuffer::from_bytes(capacity, state_dim, action_dim, f).map_err(|e| format!("{}: task {i}: {e}", path.display()))
+        })
+        .collect()
 }
 
 #[cfg(test)]
@@ -268,6 +352,25 @@ mod tests {
         assert_eq!((c.len(), c.states.len(), c.actions.len()), (4, 8, 4));
         let unrewarded = traj(2, 0.0, 5).clipped_after_last_reward(2, 1);
         assert_eq!(unrewarded.len(), 5);
+    }
+
+    #[test]
+    fn a_saved_buffer_comes_back_whole_and_keeps_its_cutoff() {
+        let mut b = OnlineBuffer::new(10, 2, 1);
+        for (e, ret, len) in [(1, 0.0, 4), (2, 1.0, 4), (3, 0.5, 4)] {
+            b.offer(traj(e, ret, len)).unwrap();
+        }
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("online.bin");
+        save_online_buffers(&path, &[b.clone(), OnlineBuffer::new(10, 2, 1)]).unwrap();
+        let mut back = load_online_buffers(&path, 2, 10, 2, 1).unwrap();
+        assert_eq!(back[0].trajectories(), b.trajectories());
+        assert_eq!((back[0].transitions(), back[1].transitions()), (8, 0));
+        // The cutoff came back too: what the original refuses, the copy refuses.
+        assert_eq!(back[0].offer(traj(4, 0.0, 2)).unwrap(), b.clone().offer(traj(4, 0.0, 2)).unwrap());
+        assert!(load_online_buffers(&path, 2, 12, 2, 1).unwrap_err().contains("task 0: B_on of capacity 10"));
+        let bytes = b.to_bytes();
+        assert_eq!(OnlineBuffer::from_bytes(10, 2, 1, &bytes[..bytes.len() - 3]).unwrap_err(), "truncated");
     }
 
     #[test]
