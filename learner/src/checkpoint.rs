@@ -23,6 +23,10 @@ pub struct LearnerState {
     /// SISL: π_imp's entropy coefficient (absent in other runs' checkpoints).
     #[serde(default)]
     pub imp_alpha: Option<KlCoefficient>,
+    /// SISL: the run stopped while waiting for the refresh after `iteration`, which a resumed run
+    /// does first.
+    #[serde(default)]
+    pub refresh_due: bool,
 }
 
 /// The networks' record bytes.

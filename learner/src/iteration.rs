@@ -155,6 +155,7 @@ impl Learner {
         results.extend(imp_results);
         self.log("train", self.iteration, &results, &m, n_updates, collected.env_steps, collected.seconds, update_s, collected.policy_lag)?;
         if self.improvement.is_some() && self.iteration.is_multiple_of(self.config.sisl.k_iter) && self.iteration < of {
+            self.refresh_due = true;
             self.refresh_skills()?;
         }
         // After the refresh, so that a resumed run starts with the skills and π_h it had.
@@ -167,7 +168,7 @@ impl Learner {
     /// SISL's periodic refresh: the skill-trainer's refined skills become the acting skills and
     /// the KL prior; π_h, Q_h, λ and the π_h buffers start over (unless `no_reinit`). Actors pick
     /// the new version up at the next work order, never mid-episode.
-    fn refresh_skills(&mut self) -> anyhow::Result<()> {
+    pub fn refresh_skills(&mut self) -> anyhow::Result<()> {
         let _span = tracing::info_span!("skill_refresh").entered();
         self.io.request_refresh(self.iteration as u32)?;
         let (skills, version) = self.io.wait_for_skills(self.skills.clone(), self.timeout())?;
@@ -178,6 +179,7 @@ impl Learner {
             let hl = &self.config.high_level;
             self.rl = (0..self.rl.len()).map(|_| HlBuffer::new(self.layout, hl.buffer_size)).collect();
         }
+        self.refresh_due = false;
         eprintln!("learner: skills v{version} after iteration {}", self.iteration);
         Ok(())
     }

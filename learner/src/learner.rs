@@ -76,6 +76,8 @@ pub struct Learner {
     pub improvement: Option<Improvement>,
     /// PEARL's flat policy π(a | s, e) and its critics (None for the skill methods, whose π_h is `sac`).
     pub flat: Option<ImpSac>,
+    /// SISL: the refresh after `iteration` has been asked for and its skills not taken in yet.
+    pub refresh_due: bool,
 }
 
 impl Learner {
@@ -109,6 +111,7 @@ impl Learner {
         Learner {
             improvement,
             flat,
+            refresh_due: false,
             layout,
             skills: skills.no_grad(),
             skill_version,
@@ -305,6 +308,7 @@ impl Learner {
             episodes: self.episodes,
             updates: self.updates,
             imp_alpha: self.improvement.as_ref().map(|i| i.sac.alpha),
+            refresh_due: self.refresh_due,
         };
         let dir = sisl_config::run_dir::learner_checkpoint(&self.run_dir);
         std::fs::create_dir_all(&dir)?;
@@ -339,6 +343,7 @@ impl Learner {
             let alpha =
                 state.imp_alpha.ok_or_else(|| anyhow::anyhow!("{}: the checkpoint has no π_imp (not a SISL run's)", dir.display()))?;
             imp.load(&dir, alpha).map_err(anyhow::Error::msg)?;
+            self.refresh_due = state.refresh_due;
             let bytes = sisl_nets::weights::to_bytes(&imp.reward);
             self.io.publish_reward_model(self.iteration as u64, &bytes)?;
         }

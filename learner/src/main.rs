@@ -126,6 +126,11 @@ fn drive(learner: &mut Learner, meta_test_only: bool, test_tasks: usize) -> anyh
             learner.restore()?;
         }
     } else {
+        // A run stopped while waiting for a refresh does it first.
+        if learner.refresh_due {
+            learner.refresh_skills()?;
+            learner.checkpoint()?;
+        }
         // SPiRL has no meta-training: its π_h are trained from scratch on the test tasks.
         while learner.config.run.algo.meta_trains() && learner.iteration < learner.config.run.iterations {
             learner.train_iteration()?;

@@ -113,6 +113,26 @@ fn finish_steps(r: &mut Refiner, pending: &mut usize, metrics: &mut MetricsCsv, 
     Ok(())
 }
 
+/// Finishes the steps of `iteration`, then does those of every later iteration up to `through`
+/// whose work order this skill-trainer never read (a resumed run whose refinement checkpoint is
+/// behind the learner's checkpoint), on the buffers as they are.
+fn catch_up(
+    r: &mut Refiner,
+    pending: &mut usize,
+    metrics: &mut MetricsCsv,
+    iteration: &mut u32,
+    through: u32,
+    version: u64,
+) -> anyhow::Result<()> {
+    finish_steps(r, pending, metrics, *iteration, version)?;
+    for missed in *iteration + 1..=through {
+        *pending = r.config.sisl.skill_steps_per_iteration;
+        finish_steps(r, pending, metrics, missed, version)?;
+        *iteration = missed;
+    }
+    Ok(())
+}
+
 /// An iteration's steps are done: its `skills-online.csv` row, from its last step, and at the
 /// learner's checkpoint cadence a refinement checkpoint.
 fn iteration_done(metrics: &mut MetricsCsv, r: &Refiner, iteration: u32, (beta, n_on, m): Step, version: u64) -> anyhow::Result<()> {
@@ -234,13 +254,7 @@ pub fn refine_skills(role: &RoleSetup, skills_dir: &Path, dataset: &Path, run_di
                 }
                 Ok(Control::Work(order)) if order.episodes.iter().any(|e| e.task_set == 0) && order.iteration > iteration => {
                     // A lagging skill-trainer catches up first: every iteration gets its steps and its row.
-                    finish_steps(&mut r, &mut pending, &mut metrics, iteration, version)?;
-                    // Iterations whose orders it never read (a resumed run whose refinement
-                    // checkpoint is behind the learner's) get their steps now, on the buffers as they are.
-                    for missed in iteration + 1..order.iteration {
-                        pending = c.skill_steps_per_iteration;
-                        finish_steps(&mut r, &mut pending, &mut metrics, missed, version)?;
-                    }
+                    catch_up(&mut r, &mut pending, &mut metrics, &mut iteration, order.iteration - 1, version)?;
                     // Every episode of the earlier iterations was published before this order: take
                     // them all into B_on now, and R̂ as trained after the last iteration, so the
                     // steps of this iteration do not depend on arrival timing.
@@ -256,9 +270,9 @@ pub fn refine_skills(role: &RoleSetup, skills_dir: &Path, dataset: &Path, run_di
                         }
                     }
                 }
-                Ok(Control::Refresh { .. }) => {
-                    // Finish this iteration's steps first, so the refreshed skills do not depend on timing.
-                    finish_steps(&mut r, &mut pending, &mut metrics, iteration, version)?;
+                Ok(Control::Refresh { iteration: after }) => {
+                    // Finish the steps up to that iteration first, so the refreshed skills do not depend on timing.
+                    catch_up(&mut r, &mut pending, &mut metrics, &mut iteration, after, version)?;
                     let bytes = r.trainer.model_bytes();
                     version = broadcaster.publish(r.trainer.steps(), r.trainer.model(), &bytes).map_err(anyhow::Error::msg)?;
                     let st = CheckpointState { step: state.step + r.trainer.steps(), holdout_mse: f64::NAN };

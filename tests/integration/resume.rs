@@ -111,6 +111,63 @@ fn a_killed_sisl_learner_resumes_with_pi_imp_b_on_and_the_refinement_and_refresh
 }
 
 #[test]
+fn a_skill_trainer_killed_during_a_refresh_ends_the_run_and_a_resume_redoes_the_lost_refinement_and_the_refresh() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (run_dir, cache) = (tmp.path().join("run"), tmp.path().join("cache"));
+    let cfg = config("maze2d-smoke.toml");
+    // Refinement checkpoints every 2 iterations, refreshes after 3 and 6.
+    let child = sisl()
+        .args(["run", cfg.to_str().unwrap(), "--algo", "sisl", "--set", "run.iterations=8", "--set", "run.checkpoint_every=2"])
+        .args(["--set", "sisl.k_iter=3", "--out", run_dir.to_str().unwrap(), "--cache", cache.to_str().unwrap()])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Stopped once its refinement of iteration 2 is checkpointed, the skill-trainer never answers
+    // the refresh after 3: the learner waits for it when the skill-trainer is killed.
+    let refined_2 = run_dir.join("checkpoints/skill-trainer/iter-000002/refinement.json");
+    let started = std::time::Instant::now();
+    while !refined_2.exists() {
+        assert!(started.elapsed() < std::time::Duration::from_secs(120), "no refinement checkpoint of iteration 2");
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    let needle = format!("sisl-skill-trainer .*--run {}", run_id(&run_dir));
+    assert!(Command::new("pkill").args(["-STOP", "-f", &needle]).status().unwrap().success());
+    wait_for_rows(&run_dir, 3);
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    assert!(Command::new("pkill").args(["-KILL", "-f", &needle]).status().unwrap().success());
+    let first = child.wait_with_output().unwrap();
+    assert!(!first.status.success(), "a run whose skill-trainer died fails");
+    assert!(stderr(&first).contains("skill-trainer exited early"), "{}", stderr(&first));
+    assert!(stderr(&first).contains("continue it with `sisl run --resume"), "{}", stderr(&first));
+    let state: serde_json::Value = serde_json::from_slice(&std::fs::read(run_dir.join("checkpoints/learner/state.json")).unwrap()).unwrap();
+    assert_eq!((&state["iteration"], &state["skill_version"], &state["refresh_due"]), (&3.into(), &1.into(), &true.into()), "{state}");
+
+    let out = run(&["run", "--resume", run_dir.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let log = std::fs::read_to_string(run_dir.join("resume.log")).unwrap();
+    // The refinement resumes from iteration 2's checkpoint, redoes iteration 3, then the refresh.
+    assert!(log.contains("skill-trainer: resuming the refinement after iteration 2 (learner: 3), serving skills v1 again"), "{log}");
+    assert!(log.contains("learner: skills v2 after iteration 3"), "{log}");
+    let train = metrics_rows(&run_dir, "metrics.csv", "train");
+    assert_eq!(train.iter().map(|r| r[0] as u64).collect::<Vec<_>>(), (1..=8).collect::<Vec<_>>(), "{train:?}");
+    assert_eq!(train.iter().map(|r| r[29]).collect::<Vec<_>>(), vec![1.0, 1.0, 1.0, 2.0, 2.0, 2.0, 3.0, 3.0], "skill versions");
+    let refine = std::fs::read_to_string(run_dir.join("skills-online.csv")).unwrap();
+    let rows: Vec<(f64, f64)> = refine
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let c: Vec<f64> = l.split(',').map(|c| c.parse().unwrap()).collect();
+            (c[0], c[1])
+        })
+        .collect();
+    assert_eq!(rows, (1..=8).map(|i| (i as f64, 20.0 * i as f64)).collect::<Vec<_>>(), "every iteration refined once: {refine}");
+    let ids = |f: &str| -> Vec<Vec<u64>> { serde_json::from_slice(&std::fs::read(run_dir.join(f)).unwrap()).unwrap() };
+    assert_eq!(ids("online-learner.json"), ids("online-skill-trainer.json"), "the two copies of B_on differ");
+    assert_nothing_left(&run_dir);
+}
+
+#[test]
 fn runs_that_cannot_resume_get_one_line_and_exit_2() {
     let tmp = tempfile::tempdir().unwrap();
     let out = run(&["run", "--resume", tmp.path().join("nothing").to_str().unwrap()]);
