@@ -20,7 +20,7 @@ use sisl_envs::{WORLDS, WorldConfig};
 
 pub use high_level::{HighLevelConfig, MetaTestConfig};
 pub use run::{Algo, RunConfig};
-pub use sisl::{Ablation, OnlineStart, SislConfig};
+pub use sisl::{Ablation, OnlineStart, Relabel, SislConfig};
 pub use skills::SkillTrainConfig;
 
 /// A config that cannot be used; the message is one line and names the file.

@@ -13,6 +13,19 @@ pub enum OnlineStart {
     Empty,
 }
 
+/// How the relabelled return Ĝ of an offline trajectory is computed from R̂.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Relabel {
+    /// The authors' release: per task, the steps where R̂ exceeds `reward_bound` are reward
+    /// events, counted up to `return_max`; Ĝ is the best task's count — on the scale of the
+    /// online returns Ḡ_on it is compared with in β (Eq. 7).
+    Events,
+    /// Eq. 5 as printed: `max_i Σ_t γ^t R̂(s_t, a_t, i)`. In worlds whose episodes end at the goal
+    /// an offline trajectory that lingers near one sums many rewards, so Ĝ outgrows any return.
+    Discounted,
+}
+
 /// One of the paper's ablations (Section 5.3), chosen with `--set sisl.ablations=["no_rnd"]`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -101,6 +114,13 @@ pub struct SislConfig {
     pub n_priority: usize,
     /// T of `P_B_off = softmax(Ĝ/T)` and of β (Eq. 7).
     pub temperature: f64,
+    /// How Ĝ is computed from R̂.
+    pub relabel: Relabel,
+    /// `relabel = "events"`: R̂ above this is a reward event (the authors' `reward_bound`).
+    pub reward_bound: f64,
+    /// `relabel = "events"`: the most events a trajectory counts (the authors' `return_max`: 1 in
+    /// Maze2D, whose episodes end at the goal; 4 in Kitchen's four subtasks).
+    pub return_max: f64,
     /// Iterations between skill refreshes (K_iter).
     pub k_iter: usize,
     /// Skill-refinement steps the skill-trainer takes per learner iteration (the paper refines in
@@ -121,6 +141,9 @@ impl Default for SislConfig {
             online_start: OnlineStart::Empty,
             n_priority: 200,
             temperature: 0.5,
+            relabel: Relabel::Events,
+            reward_bound: 0.8,
+            return_max: 1.0,
             k_iter: 1000,
             skill_steps_per_iteration: 100,
             ablations: Vec::new(),
@@ -167,6 +190,7 @@ impl SislConfig {
             ("imp.entropy_init", i.entropy_init),
             ("reward_lr", self.reward_lr),
             ("temperature", self.temperature),
+            ("return_max", self.return_max),
         ] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(format!("invalid setting sisl.{k}: must be > 0, got {v}"));
@@ -176,6 +200,9 @@ impl SislConfig {
             if !(v > 0.0 && v <= 1.0) {
                 return Err(format!("invalid setting sisl.{k}: must be in (0, 1], got {v}"));
             }
+        }
+        if !self.reward_bound.is_finite() {
+            return Err(format!("invalid setting sisl.reward_bound: must be a number, got {}", self.reward_bound));
         }
         if !(0.0..1.0).contains(&i.rnd.input_dropout) {
             return Err(format!("invalid setting sisl.imp.rnd.input_dropout: must be in [0, 1), got {}", i.rnd.input_dropout));

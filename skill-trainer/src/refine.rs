@@ -20,7 +20,7 @@ use crate::broadcast::SkillBroadcaster;
 use crate::checkpoint::{self, CheckpointState};
 use crate::online::OnlineCopies;
 use crate::refine_checkpoint::{self, RefinementState};
-use crate::relabel::{OfflinePriorities, mixing_weight};
+use crate::relabel::{OfflinePriorities, Score, mixing_weight};
 use crate::serve::LearnerWatch;
 use crate::trainer::SkillTrainer;
 
@@ -266,7 +266,8 @@ pub fn refine_skills(role: &RoleSetup, skills_dir: &Path, dataset: &Path, run_di
                     if iteration > 1 && !c.has(Ablation::UniformOffline) {
                         let _span = tracing::info_span!("relabel").entered();
                         if let Some(model) = r.reward_of(iteration as u64 - 1)?.cloned() {
-                            r.priorities.refresh(c.n_priority, &r.dataset, &model, config.high_level.gamma, &infer);
+                            let score = Score::of_config(c, config.high_level.gamma);
+                            r.priorities.refresh(c.n_priority, &r.dataset, &model, score, &infer);
                         }
                     }
                 }

@@ -59,8 +59,9 @@ impl OfflinePriorities {
         Ok(())
     }
 
-    /// Relabels the next `n` episodes (round-robin) with R̂ over `tasks` tasks and discount `gamma`.
-    pub fn refresh(&mut self, n: usize, ds: &OfflineDataset, model: &RewardModel, gamma: f64, device: &Device) {
+    /// Relabels the next `n` episodes (round-robin) with R̂ over its tasks, scoring each task's
+    /// predicted rewards by `score`.
+    pub fn refresh(&mut self, n: usize, ds: &OfflineDataset, model: &RewardModel, score: Score, device: &Device) {
         let tasks = model.tasks();
         let (sd, ad) = (ds.obs_dim, ds.act_dim);
         for _ in 0..n.min(self.episodes.len()) {
@@ -77,7 +78,7 @@ impl OfflinePriorities {
             }
             let input = Tensor::<2>::from_data(TensorData::new(x, [len * tasks, width]), device);
             let r = model.forward(input).into_data().try_into_vec::<f32>().unwrap_or_default();
-            self.g_hat[self.cursor] = r.chunks(len).map(|task_r| discounted(task_r, gamma)).fold(f64::NEG_INFINITY, f64::max);
+            self.g_hat[self.cursor] = r.chunks(len).map(|task_r| score.of(task_r)).fold(f64::NEG_INFINITY, f64::max);
             self.cursor = (self.cursor + 1) % self.episodes.len();
         }
     }
@@ -99,6 +100,32 @@ impl OfflinePriorities {
                 rng.random_range(e.start..=e.end - self.horizon)
             })
             .collect()
+    }
+}
+
+/// What one task's predicted rewards along an offline episode are worth (`sisl.relabel`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Score {
+    /// Σ_t γ^t R̂ (Eq. 5).
+    Discounted { gamma: f64 },
+    /// The steps with R̂ > `bound`, at most `max` (the authors' release).
+    Events { bound: f64, max: f64 },
+}
+
+impl Score {
+    /// The score `config` asks for, `gamma` discounting Eq. 5.
+    pub fn of_config(c: &sisl_config::SislConfig, gamma: f64) -> Self {
+        match c.relabel {
+            sisl_config::Relabel::Discounted => Score::Discounted { gamma },
+            sisl_config::Relabel::Events => Score::Events { bound: c.reward_bound, max: c.return_max },
+        }
+    }
+
+    fn of(self, r: &[f32]) -> f64 {
+        match self {
+            Score::Discounted { gamma } => discounted(r, gamma),
+            Score::Events { bound, max } => (r.iter().filter(|&&x| x as f64 > bound).count() as f64).min(max),
+        }
     }
 }
 
@@ -124,6 +151,17 @@ mod tests {
     #[test]
     fn discounting() {
         assert!((discounted(&[1.0, 0.0, 2.0], 0.5) - (1.0 + 0.25 * 2.0)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn events_are_counted_above_the_bound_up_to_the_cap() {
+        let r = [0.1, 0.9, 0.85, 0.75, 2.0];
+        // 0.9, 0.85 and 2.0 exceed 0.8: 3 events.
+        assert_eq!(Score::Events { bound: 0.8, max: 4.0 }.of(&r), 3.0);
+        assert_eq!(Score::Events { bound: 0.8, max: 1.0 }.of(&r), 1.0);
+        assert_eq!(Score::Events { bound: 0.8, max: 1.0 }.of(&[0.5; 100]), 0.0);
+        // The discounted sum of 100 steps of 0.5 is far above any Maze2D return.
+        assert!(Score::Discounted { gamma: 0.99 }.of(&[0.5; 100]) > 30.0);
     }
 
     #[test]
@@ -157,9 +195,14 @@ mod tests {
         }
         let model = burn::module::Module::map(model, &mut Const);
         let mut p = OfflinePriorities::new(&ds, 10, 1.0);
-        p.refresh(1, &ds, &model, 0.9, &device);
+        p.refresh(1, &ds, &model, Score::Discounted { gamma: 0.9 }, &device);
         let want = (1.0 - 0.9f64.powi(20)) / (1.0 - 0.9);
         assert!((p.g_hat[0] - want).abs() < 1e-4, "{} vs {want}", p.g_hat[0]);
         assert_eq!(p.g_hat[1], 1.0, "only one episode was refreshed");
+        // Counting events instead: R̂ = 1 is no event above 1.5, and one at each of the 20 steps above 0.5.
+        p.refresh(1, &ds, &model, Score::Events { bound: 1.5, max: 1.0 }, &device);
+        assert_eq!(p.g_hat[1], 0.0);
+        p.refresh(1, &ds, &model, Score::Events { bound: 0.5, max: 50.0 }, &device);
+        assert_eq!(p.g_hat[0], 20.0);
     }
 }
