@@ -173,14 +173,14 @@ mod tests {
         assert!(matches!(c.world, WorldConfig::Maze2d(_)));
         assert_eq!(c.skills.model.z_dim, 10);
         assert_eq!(c.dataset.presets["expert"].noise, Some(0.1));
-        assert_eq!(c.sisl.relabel, Relabel::Events);
+        assert_eq!(c.sisl.relabel, Relabel::Discounted);
     }
 
     #[test]
     fn the_relabelling_is_chosen_by_name_and_a_bad_one_is_named() {
         let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/maze2d.toml");
         let set = |v: &str| Config::load_with_overrides(&path, &[v.to_string()]);
-        assert_eq!(set("sisl.relabel=\"discounted\"").unwrap().sisl.relabel, Relabel::Discounted);
+        assert_eq!(set("sisl.relabel=\"events\"").unwrap().sisl.relabel, Relabel::Events);
         let err = set("sisl.relabel=\"sum\"").expect_err("an unknown relabelling").to_string();
         assert!(err.contains("unknown variant `sum`"), "{err}");
         let err = set("sisl.return_max=0").expect_err("a zero cap").to_string();

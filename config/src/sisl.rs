@@ -17,13 +17,13 @@ pub enum OnlineStart {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Relabel {
-    /// The authors' release: per task, the steps where R̂ exceeds `reward_bound` are reward
-    /// events, counted up to `return_max`; Ĝ is the best task's count — on the scale of the
-    /// online returns Ḡ_on it is compared with in β (Eq. 7).
-    Events,
-    /// Eq. 5 as printed: `max_i Σ_t γ^t R̂(s_t, a_t, i)`. In worlds whose episodes end at the goal
-    /// an offline trajectory that lingers near one sums many rewards, so Ĝ outgrows any return.
+    /// Eq. 5 as printed (SPEC §1, the default): `max_i Σ_t γ^t R̂(s_t, a_t, i)`. In worlds whose
+    /// episodes end at the goal an offline trajectory that lingers near one sums many rewards, so
+    /// Ĝ can outgrow any return it is compared with in β (Eq. 7).
     Discounted,
+    /// The authors' release: per task, the steps where R̂ exceeds `reward_bound` are reward
+    /// events, counted up to `return_max`; Ĝ is the best task's count, on the returns' scale.
+    Events,
 }
 
 /// One of the paper's ablations (Section 5.3), chosen with `--set sisl.ablations=["no_rnd"]`.
@@ -141,7 +141,7 @@ impl Default for SislConfig {
             online_start: OnlineStart::Empty,
             n_priority: 200,
             temperature: 0.5,
-            relabel: Relabel::Events,
+            relabel: Relabel::Discounted,
             reward_bound: 0.8,
             return_max: 1.0,
             k_iter: 1000,
