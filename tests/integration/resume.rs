@@ -60,6 +60,31 @@ fn a_killed_learner_resumes_from_its_checkpoint_and_the_run_completes() {
     assert!(stderr(&out).contains("is complete"), "{}", stderr(&out));
 }
 
+/// What a resumed 8-iteration SISL smoke run with refreshes after 3 and 6 must show: every
+/// iteration once, skill versions that went on across the resume, every iteration's refinement
+/// steps once with the step count carried over, and the two copies of `B_on` equal. Returns the
+/// training rows of metrics.csv.
+fn assert_a_whole_resumed_sisl_run(run_dir: &Path) -> Vec<Vec<f64>> {
+    let train = metrics_rows(run_dir, "metrics.csv", "train");
+    assert_eq!(train.iter().map(|r| r[0] as u64).collect::<Vec<_>>(), (1..=8).collect::<Vec<_>>(), "{train:?}");
+    // v2 from the refresh after 3, v3 after 6.
+    assert_eq!(train.iter().map(|r| r[29]).collect::<Vec<_>>(), vec![1.0, 1.0, 1.0, 2.0, 2.0, 2.0, 3.0, 3.0], "skill versions");
+    let refine = std::fs::read_to_string(run_dir.join("skills-online.csv")).unwrap();
+    let rows: Vec<(f64, f64)> = refine
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let c: Vec<f64> = l.split(',').map(|c| c.parse().unwrap()).collect();
+            (c[0], c[1])
+        })
+        .collect();
+    assert_eq!(rows, (1..=8).map(|i| (i as f64, 20.0 * i as f64)).collect::<Vec<_>>(), "every iteration refined once: {refine}");
+    // Both copies of B_on started again from the learner checkpoint's.
+    let ids = |f: &str| -> Vec<Vec<u64>> { serde_json::from_slice(&std::fs::read(run_dir.join(f)).unwrap()).unwrap() };
+    assert_eq!(ids("online-learner.json"), ids("online-skill-trainer.json"), "the two copies of B_on differ");
+    train
+}
+
 #[test]
 fn a_killed_sisl_learner_resumes_with_pi_imp_b_on_and_the_refinement_and_refreshes_on() {
     let tmp = tempfile::tempdir().unwrap();
@@ -86,25 +111,8 @@ fn a_killed_sisl_learner_resumes_with_pi_imp_b_on_and_the_refinement_and_refresh
         log.contains("skill-trainer: resuming the refinement after iteration") && log.contains(&format!("serving skills v{acting} again")),
         "{log}"
     );
-    let train = metrics_rows(&run_dir, "metrics.csv", "train");
-    assert_eq!(train.iter().map(|r| r[0] as u64).collect::<Vec<_>>(), (1..=8).collect::<Vec<_>>(), "{train:?}");
-    // Versions go on across the resume: v2 from the refresh after 3, v3 after 6.
-    assert_eq!(train.iter().map(|r| r[29]).collect::<Vec<_>>(), vec![1.0, 1.0, 1.0, 2.0, 2.0, 2.0, 3.0, 3.0], "skill versions");
+    let train = assert_a_whole_resumed_sisl_run(&run_dir);
     assert!(train.iter().all(|r| r[19] >= 1.0 && r[26].is_finite()), "π_imp and R̂ updated every iteration: {train:?}");
-    // Every iteration's refinement steps once, the step count carried across the resume.
-    let refine = std::fs::read_to_string(run_dir.join("skills-online.csv")).unwrap();
-    let rows: Vec<(f64, f64)> = refine
-        .lines()
-        .skip(1)
-        .map(|l| {
-            let c: Vec<f64> = l.split(',').map(|c| c.parse().unwrap()).collect();
-            (c[0], c[1])
-        })
-        .collect();
-    assert_eq!(rows, (1..=8).map(|i| (i as f64, 20.0 * i as f64)).collect::<Vec<_>>(), "{refine}");
-    // The learner's and the skill-trainer's B_on still agree, both having started again from the checkpoint's.
-    let ids = |f: &str| -> Vec<Vec<u64>> { serde_json::from_slice(&std::fs::read(run_dir.join(f)).unwrap()).unwrap() };
-    assert_eq!(ids("online-learner.json"), ids("online-skill-trainer.json"), "the two copies of B_on differ");
     let summary: serde_json::Value = serde_json::from_slice(&std::fs::read(run_dir.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["iterations"], 8);
     assert_nothing_left(&run_dir);
@@ -149,21 +157,7 @@ fn a_skill_trainer_killed_during_a_refresh_ends_the_run_and_a_resume_redoes_the_
     // The refinement resumes from iteration 2's checkpoint, redoes iteration 3, then the refresh.
     assert!(log.contains("skill-trainer: resuming the refinement after iteration 2 (learner: 3), serving skills v1 again"), "{log}");
     assert!(log.contains("learner: skills v2 after iteration 3"), "{log}");
-    let train = metrics_rows(&run_dir, "metrics.csv", "train");
-    assert_eq!(train.iter().map(|r| r[0] as u64).collect::<Vec<_>>(), (1..=8).collect::<Vec<_>>(), "{train:?}");
-    assert_eq!(train.iter().map(|r| r[29]).collect::<Vec<_>>(), vec![1.0, 1.0, 1.0, 2.0, 2.0, 2.0, 3.0, 3.0], "skill versions");
-    let refine = std::fs::read_to_string(run_dir.join("skills-online.csv")).unwrap();
-    let rows: Vec<(f64, f64)> = refine
-        .lines()
-        .skip(1)
-        .map(|l| {
-            let c: Vec<f64> = l.split(',').map(|c| c.parse().unwrap()).collect();
-            (c[0], c[1])
-        })
-        .collect();
-    assert_eq!(rows, (1..=8).map(|i| (i as f64, 20.0 * i as f64)).collect::<Vec<_>>(), "every iteration refined once: {refine}");
-    let ids = |f: &str| -> Vec<Vec<u64>> { serde_json::from_slice(&std::fs::read(run_dir.join(f)).unwrap()).unwrap() };
-    assert_eq!(ids("online-learner.json"), ids("online-skill-trainer.json"), "the two copies of B_on differ");
+    assert_a_whole_resumed_sisl_run(&run_dir);
     assert_nothing_left(&run_dir);
 }
 
