@@ -331,7 +331,7 @@ impl Learner {
     /// and R̂ is published again for the skill-trainer's next relabelling. The optimizers' moments
     /// start over.
     pub fn resume(&mut self) -> anyhow::Result<()> {
-        self.restore()?;
+        let state = self.restore()?;
         let dir = sisl_config::run_dir::learner_checkpoint(&self.run_dir);
         let tasks = self.rl.len();
         let capacity = buffer_capacity(&self.config);
@@ -339,7 +339,6 @@ impl Learner {
         self.enc = buffers.split_off(tasks);
         self.rl = buffers;
         if let Some(imp) = self.improvement.as_mut() {
-            let (_, state) = checkpoint::load(&dir).map_err(anyhow::Error::msg)?;
             let alpha =
                 state.imp_alpha.ok_or_else(|| anyhow::anyhow!("{}: the checkpoint has no π_imp (not a SISL run's)", dir.display()))?;
             imp.load(&dir, alpha).map_err(anyhow::Error::msg)?;
@@ -350,8 +349,9 @@ impl Learner {
         Ok(())
     }
 
-    /// Loads a checkpoint's networks and coefficients (for meta-test of a finished run).
-    pub fn restore(&mut self) -> anyhow::Result<()> {
+    /// Loads a checkpoint's networks and coefficients (for meta-test of a finished run); returns
+    /// its state.
+    pub fn restore(&mut self) -> anyhow::Result<LearnerState> {
         let dir = sisl_config::run_dir::learner_checkpoint(&self.run_dir);
         let (w, state) = checkpoint::load(&dir).map_err(anyhow::Error::msg)?;
         let load = |e: sisl_nets::NetsError| anyhow::anyhow!("checkpoint {}: {e}", dir.display());
@@ -371,7 +371,7 @@ impl Learner {
         self.iteration = state.iteration;
         self.episodes = state.episodes;
         self.updates = state.updates;
-        Ok(())
+        Ok(state)
     }
 }
 
