@@ -1,6 +1,7 @@
 //! Per-task ring buffers of high-level transitions `[s, z, Σr, done, s']`, allocated once, sampled uniformly.
 
 use rand::RngExt;
+use sisl_envs::frames::{Reader, put_f32s};
 
 /// Row layout of one high-level transition.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -78,7 +79,9 @@ impl HlBuffer {
 impl HlBuffer {
     /// The rows, oldest first, as little-endian f32 bytes (a checkpoint's copy).
     pub fn to_bytes(&self) -> Vec<u8> {
-        self.newest(self.len).iter().flat_map(|v| v.to_le_bytes()).collect()
+        let mut out = Vec::new();
+        put_f32s(&mut out, &self.newest(self.len));
+        out
     }
 
     /// A buffer of `capacity` holding the rows of [`Self::to_bytes`] (the newest `capacity` if
@@ -88,7 +91,7 @@ impl HlBuffer {
         if !bytes.len().is_multiple_of(row_bytes) {
             return Err(format!("{} bytes are not whole rows of {} floats", bytes.len(), layout.width()));
         }
-        let values: Vec<f32> = bytes.chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect();
+        let values = Reader::new(bytes).f32s(bytes.len() / 4)?;
         let mut buffer = HlBuffer::new(layout, capacity);
         for row in values.chunks_exact(layout.width()) {
             buffer.push(row);
