@@ -104,11 +104,14 @@ pub struct SislConfig {
     pub reward_lr: f64,
     /// R̂ updates per iteration, and their batch (transitions per task).
     pub reward_updates: usize,
+    /// R̂ updates in the first iteration with data, before the per-iteration ones (the authors'
+    /// release pre-trains R̂ for 3,000 steps, so the first relabelling uses a trained model).
+    pub reward_pretrain_steps: usize,
     pub reward_batch_size: usize,
     /// Low-level transitions of `B_on^i` per task.
     pub online_capacity: usize,
-    /// Where `B_on` starts. Only `empty` (the authors' release) is implemented so far; the
-    /// paper's `offline` start is refused rather than silently ignored.
+    /// Where `B_on` starts: `offline` (the paper: each `B_on^i` holds a seeded pick of offline
+    /// episodes with return 0, displaced by rewarded online ones) or `empty` (the authors' release).
     pub online_start: OnlineStart,
     /// Offline trajectories whose relabelled return Ĝ is refreshed per iteration.
     pub n_priority: usize,
@@ -136,9 +139,10 @@ impl Default for SislConfig {
             reward_model: RewardModelConfig::default(),
             reward_lr: 3e-4,
             reward_updates: 10,
+            reward_pretrain_steps: 3000,
             reward_batch_size: 256,
             online_capacity: 10_000,
-            online_start: OnlineStart::Empty,
+            online_start: OnlineStart::Offline,
             n_priority: 200,
             temperature: 0.5,
             relabel: Relabel::Discounted,
@@ -154,6 +158,11 @@ impl Default for SislConfig {
 impl SislConfig {
     pub fn has(&self, a: Ablation) -> bool {
         self.ablations.contains(&a)
+    }
+
+    /// Whether `B_on` starts from the offline data (`online_start = "offline"`, and `B_on` not ablated).
+    pub fn online_from_offline(&self) -> bool {
+        self.online_start == OnlineStart::Offline && !self.has(Ablation::NoOnline)
     }
 
     /// δ_int after the ablations.
@@ -212,9 +221,6 @@ impl SislConfig {
                 return Err(format!("invalid setting sisl.{k}: must be ≥ 0, got {v}"));
             }
         }
-        if self.online_start == OnlineStart::Offline {
-            return Err("invalid setting sisl.online_start: \"offline\" (the paper's B_on start) is not implemented yet; use \"empty\" (the authors' release)".into());
-        }
         if !i.target_entropy_per_dim.is_finite() {
             return Err("invalid setting sisl.imp.target_entropy_per_dim: must be finite".into());
         }
@@ -244,5 +250,17 @@ mod tests {
         let mut c = SislConfig::default();
         c.imp.rnd.input_dropout = 1.0;
         assert!(c.validate().unwrap_err().contains("input_dropout"));
+    }
+
+    #[test]
+    fn b_on_starts_from_the_offline_data_by_default_unless_told_or_ablated() {
+        assert!(SislConfig::default().online_from_offline());
+        let c: SislConfig = toml::from_str("online_start = \"empty\"").unwrap();
+        assert_eq!(c.online_start, OnlineStart::Empty);
+        assert!(!c.online_from_offline());
+        let c: SislConfig = toml::from_str("ablations = [\"no_online\"]").unwrap();
+        assert!(!c.online_from_offline());
+        let err = toml::from_str::<SislConfig>("online_start = \"full\"").unwrap_err().to_string();
+        assert!(err.contains("full") && err.contains("offline") && err.contains("empty"), "{err}");
     }
 }

@@ -27,6 +27,9 @@ pub struct LearnerState {
     /// does first.
     #[serde(default)]
     pub refresh_due: bool,
+    /// SISL: R̂ updates taken (a resumed run does not pre-train R̂ again); absent in older checkpoints.
+    #[serde(default)]
+    pub reward_steps: Option<u64>,
 }
 
 /// The networks' record bytes.

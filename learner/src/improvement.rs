@@ -9,7 +9,7 @@ use rand::RngExt;
 use sisl_config::run_dir::ONLINE_BUFFERS;
 use sisl_config::{Ablation, Config};
 use sisl_envs::atomic_file::write_atomic;
-use sisl_envs::dataset::{OnlineBuffer, OnlineTrajectory, load_online_buffers, save_online_buffers};
+use sisl_envs::dataset::{OfflineDataset, OnlineBuffer, OnlineTrajectory, load_online_buffers, offline_start, save_online_buffers};
 use sisl_envs::rng::SislRng;
 use sisl_nets::imp_policy::with_task_one_hot;
 use sisl_nets::weights::{load_bytes, to_bytes};
@@ -38,6 +38,8 @@ pub struct Improvement {
     pub online: Vec<OnlineBuffer>,
     pub reward: RewardModel,
     reward_optim: ModuleOptimizer,
+    /// R̂ updates taken so far (0: not pre-trained yet).
+    pub reward_steps: u64,
     shape: ImpShape,
     config: Config,
     device: Device,
@@ -79,6 +81,7 @@ impl Improvement {
             online: (0..tasks).map(|_| OnlineBuffer::new(c.online_capacity, sd, ad)).collect(),
             reward: c.reward_model.init(sd, ad, tasks, device),
             reward_optim: AdamConfig::new().init(),
+            reward_steps: 0,
             shape: ImpShape { state: sd, action: ad, tasks },
             config: config.clone(),
             device: device.clone(),
@@ -92,6 +95,23 @@ impl Improvement {
             self.imp[task].push(r);
         }
         rows.len() / w
+    }
+
+    /// Whether `B_on` starts from the offline data (see [`sisl_config::SislConfig::online_from_offline`]).
+    pub fn starts_from_offline(&self) -> bool {
+        self.config.sisl.online_from_offline()
+    }
+
+    /// `sisl.online_start = "offline"`: every `B_on^i` starts from a seeded pick of `ds`'s episodes
+    /// (the same the skill-trainer picks).
+    pub fn start_online_from(&mut self, ds: &OfflineDataset) -> anyhow::Result<()> {
+        let (sd, ad) = (self.shape.state, self.shape.action);
+        if (ds.obs_dim, ds.act_dim) != (sd, ad) {
+            anyhow::bail!("the offline dataset has observation/action sizes {}/{}, the run has {sd}/{ad}", ds.obs_dim, ds.act_dim);
+        }
+        let c = &self.config;
+        self.online = offline_start(ds, self.online.len(), c.sisl.online_capacity, c.run.seed);
+        Ok(())
     }
 
     /// Offers an episode of either policy to `B_on^task`; true when it entered.
@@ -150,17 +170,21 @@ impl Improvement {
         self.sac.update(&batch, bc.as_ref())
     }
 
-    /// `reward_updates` MSE steps of R̂ on transitions of `B_imp^i ∪ B_on^i`; returns the mean MSE (NaN without data).
+    /// `reward_updates` MSE steps of R̂ on the rewarded transitions of `B_imp^i ∪ B_on^i` (the
+    /// first time there are any, `reward_pretrain_steps` more before them); returns the mean MSE
+    /// (NaN without data).
     fn update_reward_model(&mut self, rng: &mut SislRng) -> f64 {
         let c = &self.config.sisl;
         let (sd, ad) = (self.shape.state, self.shape.action);
-        let ready: Vec<usize> = (0..self.imp.len()).filter(|&t| !self.imp[t].is_empty() || self.online[t].transitions() > 0).collect();
-        if ready.is_empty() || c.reward_updates == 0 {
+        let ready: Vec<usize> =
+            (0..self.imp.len()).filter(|&t| !self.imp[t].is_empty() || self.online[t].rewarded_transitions() > 0).collect();
+        let steps = c.reward_updates + if self.reward_steps == 0 { c.reward_pretrain_steps } else { 0 };
+        if ready.is_empty() || steps == 0 {
             return f64::NAN;
         }
         let w = 2 * sd + ad + 2;
         let mut total = 0.0;
-        for _ in 0..c.reward_updates {
+        for _ in 0..steps {
             let _span = tracing::info_span!("reward_update").entered();
             let tasks = pick(rng, &ready, c.imp.tasks_per_update);
             let (mut s, mut a, mut r, mut task_of) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
@@ -169,7 +193,7 @@ impl Improvement {
                 let before = r.len();
                 if !self.imp[t].is_empty() {
                     let mut rows = Vec::new();
-                    let k = if self.online[t].transitions() > 0 { half } else { c.reward_batch_size };
+                    let k = if self.online[t].rewarded_transitions() > 0 { half } else { c.reward_batch_size };
                     self.imp[t].sample_into(k, rng, &mut rows);
                     for row in rows.chunks_exact(w) {
                         s.extend_from_slice(&row[..sd]);
@@ -178,7 +202,7 @@ impl Improvement {
                     }
                 }
                 let rest = c.reward_batch_size - (r.len() - before);
-                self.online[t].sample_into(rest, rng, &mut s, &mut a, &mut r);
+                self.online[t].sample_rewarded_into(rest, rng, &mut s, &mut a, &mut r);
                 task_of.extend(std::iter::repeat_n(t, r.len() - before));
             }
             let n = r.len();
@@ -197,7 +221,8 @@ impl Improvement {
             let params = GradientsParams::from_module(&mut grads, &self.reward);
             self.reward = self.reward_optim.step(c.reward_lr, self.reward.clone(), params);
         }
-        total / c.reward_updates as f64
+        self.reward_steps += steps as u64;
+        total / steps as f64
     }
 }
 
@@ -256,6 +281,33 @@ mod tests {
     fn weights(imp: &Improvement) -> Vec<Vec<u8>> {
         let s = &imp.sac;
         vec![to_bytes(&s.policy), to_bytes(&s.critic), to_bytes(&s.target), to_bytes(&s.rnd), to_bytes(&imp.reward)]
+    }
+
+    #[test]
+    fn r_hat_is_pre_trained_once_and_never_on_the_reward_free_offline_rows() {
+        let cfg = concat!(env!("CARGO_MANIFEST_DIR"), "/../configs/maze2d-smoke.toml");
+        let role = RoleSetup::load(Path::new(cfg), "imp-pretrain").unwrap();
+        let c = &role.config.sisl;
+        let (sd, ad) = (role.dims.state, role.dims.action);
+        let mut imp = Improvement::new(&role.config, role.dims, 2, &role.config.run.device.training());
+        let mut rng = sisl_envs::rng::seeded(0, 1);
+        // B_on holding only an offline trajectory: nothing with a reward to learn from yet.
+        let offline = OnlineTrajectory {
+            episode: sisl_envs::dataset::OFFLINE_ORIGIN | 3,
+            ret: 0.0,
+            states: vec![0.1; 5 * sd],
+            actions: vec![0.2; 5 * ad],
+            rewards: vec![0.0; 5],
+        };
+        assert!(imp.online[0].offer(offline).unwrap());
+        assert!(imp.update_reward_model(&mut rng).is_nan());
+        assert_eq!(imp.reward_steps, 0);
+        let row: Vec<f32> = (0..2 * sd + ad + 2).map(|k| k as f32 / 10.0).collect();
+        imp.store_improvement_rows(1, &row);
+        assert!(imp.update_reward_model(&mut rng).is_finite());
+        assert_eq!(imp.reward_steps as usize, c.reward_pretrain_steps + c.reward_updates);
+        imp.update_reward_model(&mut rng);
+        assert_eq!(imp.reward_steps as usize, c.reward_pretrain_steps + 2 * c.reward_updates);
     }
 
     #[test]

@@ -309,6 +309,7 @@ impl Learner {
             updates: self.updates,
             imp_alpha: self.improvement.as_ref().map(|i| i.sac.alpha),
             refresh_due: self.refresh_due,
+            reward_steps: self.improvement.as_ref().map(|i| i.reward_steps),
         };
         let dir = sisl_config::run_dir::learner_checkpoint(&self.run_dir);
         std::fs::create_dir_all(&dir)?;
@@ -342,6 +343,8 @@ impl Learner {
             let alpha =
                 state.imp_alpha.ok_or_else(|| anyhow::anyhow!("{}: the checkpoint has no π_imp (not a SISL run's)", dir.display()))?;
             imp.load(&dir, alpha).map_err(anyhow::Error::msg)?;
+            // A checkpoint from before R̂'s step count was kept was written after its pre-training.
+            imp.reward_steps = state.reward_steps.unwrap_or(1);
             self.refresh_due = state.refresh_due;
             let bytes = sisl_nets::weights::to_bytes(&imp.reward);
             self.io.publish_reward_model(self.iteration as u64, &bytes)?;

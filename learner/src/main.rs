@@ -35,9 +35,26 @@ struct Args {
     /// buffers and iteration; metrics rows after the checkpoint are dropped and redone.
     #[arg(long, conflicts_with = "meta_test_only")]
     resume: bool,
+    /// SISL with `sisl.online_start = "offline"`: the run's offline dataset, which every `B_on^i`
+    /// starts from (the skill-trainer picks the same episodes from it).
+    #[arg(long, value_name = "DATASET")]
+    offline: Option<PathBuf>,
     /// Write a Chrome/Perfetto trace of the spans here.
     #[arg(long, value_name = "FILE")]
     trace: Option<PathBuf>,
+}
+
+/// Starts `B_on` from the offline dataset where the config asks for it; true when it did.
+fn imp_starts_from_offline(imp: &mut sisl_learner::improvement::Improvement, dataset: Option<&std::path::Path>) -> anyhow::Result<bool> {
+    if !imp.starts_from_offline() {
+        return Ok(false);
+    }
+    let Some(path) = dataset else {
+        anyhow::bail!("sisl.online_start = \"offline\" needs the offline dataset: pass --offline DATASET");
+    };
+    let ds = sisl_envs::dataset::OfflineDataset::read_npz(path).map_err(|e| anyhow::anyhow!("dataset {}: {e}", path.display()))?;
+    imp.start_online_from(&ds)?;
+    Ok(true)
 }
 
 /// Exit code of a run stopped by SIGINT/SIGTERM (128 + SIGINT).
@@ -87,6 +104,12 @@ fn run(args: &Args) -> anyhow::Result<()> {
         (MetricsCsv::create(&args.out.join(metrics_name), COLUMNS)?, returns)
     };
     let mut learner = Learner::new(config, dims, train_tasks, skills, skill_version, io, args.actors, args.out.clone(), metrics, returns);
+    if let (Some(imp), false) = (learner.improvement.as_mut(), args.resume || args.meta_test_only)
+        && imp_starts_from_offline(imp, args.offline.as_deref())?
+    {
+        let per_task = imp.online.iter().map(|b| b.transitions()).sum::<usize>() / imp.online.len().max(1);
+        eprintln!("learner: B_on starts from the offline data, {per_task} transitions per task");
+    }
     if args.resume {
         learner.resume()?;
         match &learner.improvement {

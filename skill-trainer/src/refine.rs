@@ -10,7 +10,7 @@ use sisl_config::role::RoleSetup;
 use sisl_config::run_dir::{ACTING_SKILLS, ONLINE_BUFFERS, learner_checkpoint, learner_progress};
 use sisl_config::{Ablation, Config};
 use sisl_envs::TaskSet;
-use sisl_envs::dataset::{OfflineDataset, load_online_buffers};
+use sisl_envs::dataset::{OfflineDataset, load_online_buffers, offline_start};
 use sisl_envs::rng::{SislRng, seeded};
 use sisl_nets::weights::load_bytes;
 use sisl_nets::{RewardModel, SkillBatch};
@@ -220,6 +220,10 @@ pub fn refine_skills(role: &RoleSetup, skills_dir: &Path, dataset: &Path, run_di
         trainer,
         run_dir: run_dir.to_path_buf(),
     };
+    if c.online_from_offline() && !resumed {
+        // The learner picks the same episodes from the same file and seed.
+        r.online.buffers = offline_start(&r.dataset, tasks, c.online_capacity, config.run.seed);
+    }
     let mut control = BlobSubscriber::new(&names.control(), BlobKind::Control, sisl_protocol::CONTROL_LAYOUT)?;
     let mut broadcaster = SkillBroadcaster::new(run, r.trainer.model(), run_dir).map_err(anyhow::Error::msg)?;
     let csv = run_dir.join("skills-online.csv");

@@ -69,16 +69,16 @@ pub fn roles(run_dir: &Path, info: &RunInfo, learner_extra: &[&str], trace: bool
         Role { name: "skill-trainer".into(), program: role_binary("sisl-skill-trainer")?, args: serve_args, restart: false };
     let uses_skills = Algo::parse(&info.algo).map_err(bad_input)?.uses_skills();
     let mut roles: Vec<Role> = uses_skills.then_some(skill_trainer).into_iter().collect();
-    roles.push(Role {
-        name: "learner".into(),
-        program: role_binary("sisl-learner")?,
-        args: [config.as_str(), "--run", &info.run_id, "--out", &out, "--actors", &info.actors.to_string()]
-            .iter()
-            .map(|s| s.to_string())
-            .chain(learner_extra.iter().map(|s| s.to_string()))
-            .collect(),
-        restart: false,
-    });
+    let mut learner_args: Vec<String> = [config.as_str(), "--run", &info.run_id, "--out", &out, "--actors", &info.actors.to_string()]
+        .iter()
+        .map(|s| s.to_string())
+        .chain(learner_extra.iter().map(|s| s.to_string()))
+        .collect();
+    if info.algo == Algo::Sisl.name() && !meta_test_only {
+        // B_on may start from the offline data (sisl.online_start), in the learner as in the skill-trainer.
+        learner_args.extend(["--offline".into(), info.dataset.display().to_string()]);
+    }
+    roles.push(Role { name: "learner".into(), program: role_binary("sisl-learner")?, args: learner_args, restart: false });
     for i in 0..info.actors {
         roles.push(actor_role(run_dir, info, i)?);
     }

@@ -102,6 +102,8 @@ fn sisl_runs_pi_imp_refines_and_refreshes_the_skills_with_agreeing_online_buffer
     let (learner, trainer) = (ids("online-learner.json"), ids("online-skill-trainer.json"));
     assert!(learner.iter().map(Vec::len).sum::<usize>() > 0, "B_on is empty");
     assert_eq!(learner, trainer, "the two copies of B_on differ");
+    // B_on started from the offline data (the default, the paper): offline ids carry bit 63.
+    assert!(learner.iter().flatten().any(|&id| id >> 63 == 1), "no offline trajectory in B_on: {learner:?}");
     // Refinement steps every iteration (20 each), and the refreshed skills were published and saved.
     let refine = std::fs::read_to_string(run_dir.join("skills-online.csv")).unwrap();
     let steps: Vec<f64> = refine.lines().skip(1).map(|l| l.split(',').nth(1).unwrap().parse().unwrap()).collect();

@@ -5,9 +5,11 @@ pub mod generate;
 pub mod npy;
 pub mod npz;
 pub mod online;
+pub mod online_start;
 pub mod presets;
 
 pub use format::OfflineDataset;
 pub use generate::{CollectionStats, GenerateOptions, generate};
-pub use online::{OnlineBuffer, OnlineError, OnlineTrajectory, load_online_buffers, save_online_buffers};
+pub use online::{OFFLINE_ORIGIN, OnlineBuffer, OnlineError, OnlineTrajectory, load_online_buffers, save_online_buffers};
+pub use online_start::offline_start;
 pub use presets::{DatasetConfig, DatasetPreset};

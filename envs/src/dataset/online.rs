@@ -7,7 +7,11 @@ use rand::RngExt;
 
 use crate::frames::{Reader, put_f32s, read_frames, write_frames};
 
-/// One low-level trajectory (of π_h or π_imp) as `B_on` keeps it.
+/// The bit set in the ids of offline trajectories `B_on` starts from (`sisl.online_start =
+/// "offline"`); the learner's episode ids never reach it.
+pub const OFFLINE_ORIGIN: u64 = 1 << 63;
+
+/// One low-level trajectory (of π_h or π_imp, or an offline one `B_on` started from) as `B_on` keeps it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct OnlineTrajectory {
     /// The episode id the learner gave it: unique per run, the tie-break between equal returns.
@@ -57,9 +61,16 @@ impl OnlineTrajectory {
         self
     }
 
-    /// The priority order: higher return first, then the older (smaller) episode id.
+    /// An offline trajectory `B_on` started from: it has no observed rewards (its return is 0).
+    pub fn is_offline(&self) -> bool {
+        self.episode & OFFLINE_ORIGIN != 0
+    }
+
+    /// The priority order: higher return first, then offline trajectories (there first), then the
+    /// older (smaller) episode id. So an online episode displaces offline ones only by a higher return.
     fn rank(&self, other: &Self) -> Ordering {
-        other.ret.total_cmp(&self.ret).then(self.episode.cmp(&other.episode))
+        let online = |t: &Self| !t.is_offline();
+        other.ret.total_cmp(&self.ret).then(online(self).cmp(&online(other))).then(self.episode.cmp(&other.episode))
     }
 }
 
@@ -132,24 +143,56 @@ impl OnlineBuffer {
     /// Appends `n` transitions drawn uniformly (with replacement) over all kept transitions:
     /// states to `states`, actions to `actions`, rewards to `rewards`. Nothing when empty.
     pub fn sample_into(&self, n: usize, rng: &mut impl rand::Rng, states: &mut Vec<f32>, actions: &mut Vec<f32>, rewards: &mut Vec<f32>) {
-        if self.transitions == 0 {
+        self.sample_where(|_| true, self.transitions, n, rng, [states, actions, rewards]);
+    }
+
+    /// Like [`Self::sample_into`] over the transitions with observed rewards only (the online
+    /// trajectories, not the offline ones the buffer started from): what R̂ trains on.
+    pub fn sample_rewarded_into(
+        &self,
+        n: usize,
+        rng: &mut impl rand::Rng,
+        states: &mut Vec<f32>,
+        actions: &mut Vec<f32>,
+        rewards: &mut Vec<f32>,
+    ) {
+        let rewarded = self.rewarded_transitions();
+        self.sample_where(|t| !t.is_offline(), rewarded, n, rng, [states, actions, rewards]);
+    }
+
+    /// `n` transitions uniform over the kept trajectories that pass `keep` (`total` transitions).
+    fn sample_where(
+        &self,
+        keep: impl Fn(&OnlineTrajectory) -> bool,
+        total: usize,
+        n: usize,
+        rng: &mut impl rand::Rng,
+        out: [&mut Vec<f32>; 3],
+    ) {
+        if total == 0 {
             return;
         }
         let (sd, ad) = (self.state_dim, self.action_dim);
+        let [states, actions, rewards] = out;
         for _ in 0..n {
-            let mut k = rng.random_range(0..self.transitions);
-            let t = self.kept.iter().find(|t| {
+            let mut k = rng.random_range(0..total);
+            let t = self.kept.iter().filter(|t| keep(t)).find(|t| {
                 let inside = k < t.len();
                 if !inside {
                     k -= t.len();
                 }
                 inside
             });
-            let t = t.expect("k < transitions");
+            let t = t.expect("k < the transitions kept");
             states.extend_from_slice(&t.states[k * sd..(k + 1) * sd]);
             actions.extend_from_slice(&t.actions[k * ad..(k + 1) * ad]);
             rewards.push(t.rewards[k]);
         }
+    }
+
+    /// Transitions of the online trajectories held (those with observed rewards).
+    pub fn rewarded_transitions(&self) -> usize {
+        self.kept.iter().filter(|t| !t.is_offline()).map(OnlineTrajectory::len).sum()
     }
 
     /// The kept trajectories, best first.
