@@ -140,30 +140,11 @@ pub fn write_report(dir: &Path) -> anyhow::Result<()> {
         grid.values().flat_map(|a| a.keys().cloned()).collect::<std::collections::BTreeSet<_>>().into_iter().collect();
     algos.sort_by_key(|a| TABLE_ORDER.iter().position(|t| t == a).unwrap_or(TABLE_ORDER.len()));
     let mut table = String::from("# Final test return (mean ± std over seeds, n runs)\n\n");
-    let _ = writeln!(table, "| dataset | {} | paper: {} |", algos.join(" | "), algos.join(" / "));
-    let _ = writeln!(table, "|---|{}---|", "---|".repeat(algos.len()));
-    for dataset in datasets {
-        let by_algo = &grid[dataset];
-        let cells: Vec<String> = algos
-            .iter()
-            .map(|a| match by_algo.get(a) {
-                Some(runs) if !runs.is_empty() => {
-                    let (m, s) = mean_std(&runs.iter().map(|r| r.final_return).collect::<Vec<_>>());
-                    format!("{m:.2} ± {s:.2} ({})", runs.len())
-                }
-                _ => "—".into(),
-            })
-            .collect();
-        let paper_cells: Vec<String> = algos.iter().map(|a| paper(a, dataset).map_or("—".into(), |v| format!("{v:.2}"))).collect();
-        let paper = paper_cells.join(" / ");
-        let label = match dataset.as_str() {
-            "expert" => "Maze2D (expert)".to_string(),
-            NO_DATA => "Maze2D (no offline data)".to_string(),
-            sigma => format!("Maze2D (σ = {sigma})"),
-        };
-        let _ = writeln!(table, "| {label} | {} | {paper} |", cells.join(" | "));
-    }
+    write_table(&mut table, &datasets, &algos, &grid, |r| r.final_return, true);
     table.push_str("\nThe paper's numbers come from its own MuJoCo worlds and budgets; ours from the config in each run directory.\n");
+    table.push_str("\n# Mean test return over all fine-tuning iterations (mean ± std over seeds, n runs)\n\n");
+    table.push_str("Binary successes on a few test goals make the last iteration alone noisy; this is every iteration's.\n\n");
+    write_table(&mut table, &datasets, &algos, &grid, |r| r.test.iter().sum::<f64>() / r.test.len().max(1) as f64, false);
     std::fs::write(dir.join("table.md"), &table)?;
 
     let plots = dir.join("plots");
@@ -204,6 +185,46 @@ pub fn write_report(dir: &Path) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// One row per dataset, one column per algorithm: mean ± std over the runs of `value`, and with
+/// `paper` the paper's final test returns beside.
+fn write_table(
+    table: &mut String,
+    datasets: &[&String],
+    algos: &[String],
+    grid: &BTreeMap<String, BTreeMap<String, Vec<RunResult>>>,
+    value: impl Fn(&RunResult) -> f64,
+    paper_column: bool,
+) {
+    let paper_head = if paper_column { format!(" paper: {} |", algos.join(" / ")) } else { String::new() };
+    let _ = writeln!(table, "| dataset | {} |{paper_head}", algos.join(" | "));
+    let _ = writeln!(table, "|---|{}{}", "---|".repeat(algos.len()), if paper_column { "---|" } else { "" });
+    for dataset in datasets {
+        let by_algo = &grid[*dataset];
+        let cells: Vec<String> = algos
+            .iter()
+            .map(|a| match by_algo.get(a) {
+                Some(runs) if !runs.is_empty() => {
+                    let (m, s) = mean_std(&runs.iter().map(&value).collect::<Vec<_>>());
+                    format!("{m:.2} ± {s:.2} ({})", runs.len())
+                }
+                _ => "—".into(),
+            })
+            .collect();
+        let paper = if paper_column {
+            let v: Vec<String> = algos.iter().map(|a| paper(a, dataset).map_or("—".into(), |v| format!("{v:.2}"))).collect();
+            format!(" {} |", v.join(" / "))
+        } else {
+            String::new()
+        };
+        let label = match dataset.as_str() {
+            "expert" => "Maze2D (expert)".to_string(),
+            NO_DATA => "Maze2D (no offline data)".to_string(),
+            sigma => format!("Maze2D (σ = {sigma})"),
+        };
+        let _ = writeln!(table, "| {label} | {} |{paper}", cells.join(" | "));
+    }
+}
+
 /// One panel: each series against its index (1-based iteration).
 fn write_curves(path: &Path, title: &str, names: &[String], series: &[Vec<f64>]) -> anyhow::Result<()> {
     let len = series.iter().map(Vec::len).max().unwrap_or(0);
@@ -232,7 +253,7 @@ mod tests {
     fn fake_run(dir: &Path, final_return: f64) {
         std::fs::create_dir_all(dir).unwrap();
         std::fs::write(dir.join("summary.json"), format!("{{\"final_test_return\": {final_return}}}")).unwrap();
-        std::fs::write(dir.join("metrics.csv"), format!("phase,iteration,return\ntest,1,{final_return}\n")).unwrap();
+        std::fs::write(dir.join("metrics.csv"), format!("phase,iteration,return\ntest,1,0\ntest,2,{final_return}\n")).unwrap();
     }
 
     #[test]
@@ -248,6 +269,10 @@ mod tests {
         assert!(table.contains("| Maze2D (σ = 1.0) | 0.20 ± 0.14 (2) | 0.70 ± 0.00 (1) | 0.20 / 0.87 |"), "{table}");
         assert!(table.contains("| Maze2D (σ = 1.5) | 0.20 ± 0.14 (2) | 0.50 ± 0.00 (1) | 0.20 / 0.68 |"), "{table}");
         assert!(!table.contains("no offline data"), "{table}");
+        // The second table: the mean over each run's fine-tuning iterations (0 then the final
+        // return here: half of it), without the paper's column.
+        let (_, second) = table.split_once("# Mean test return over all fine-tuning iterations").unwrap();
+        assert!(second.contains("| Maze2D (σ = 1.0) | 0.10 ± 0.07 (2) | 0.35 ± 0.00 (1) |\n"), "{second}");
         // Alone, they get their own row.
         let alone = tempfile::tempdir().unwrap();
         fake_run(&alone.path().join("no-data/sac-rnd/seed0"), 0.4);
