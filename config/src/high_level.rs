@@ -84,6 +84,10 @@ pub struct MetaTestConfig {
     pub updates_per_transition: f64,
     pub target_kl: f64,
     pub kl_clip: f64,
+    /// Episodes per task under each task's final policy after the last iteration, with no
+    /// updates (`phase = eval`, `final_eval_return`): the final return from many episodes
+    /// instead of one per task (0: none).
+    pub eval_episodes: usize,
 }
 
 impl Default for MetaTestConfig {
@@ -97,6 +101,7 @@ impl Default for MetaTestConfig {
             updates_per_transition: 1.0,
             target_kl: 1.0,
             kl_clip: 5.0,
+            eval_episodes: 10,
         }
     }
 }

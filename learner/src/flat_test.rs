@@ -6,6 +6,7 @@ use burn::tensor::{Tensor, TensorData};
 use sisl_protocol::{PolicyKind, WorkOrder};
 
 use crate::buffer::{HlBuffer, HlLayout};
+use crate::final_eval::{PolicyService, TestOutcome, final_eval};
 use crate::imp_sac::{ImpBatch, ImpMetrics, ImpSac, ImpShape};
 use crate::improvement::{ImprovementMetrics, add, flat_sac};
 use crate::learner::Learner;
@@ -19,9 +20,9 @@ pub fn updates_for(updates_per_transition: f64, new_rows: usize, horizon: usize)
     (updates_per_transition * new_rows as f64 / horizon.max(1) as f64).ceil() as usize
 }
 
-/// Runs the test tasks under SAC or PEARL (with or without RND) and logs `phase = test` rows;
-/// returns the last iteration's mean return.
-pub fn meta_test_flat(l: &mut Learner, n_tasks: usize) -> anyhow::Result<f64> {
+/// Runs the test tasks under SAC or PEARL (with or without RND) and logs `phase = test` rows,
+/// then the final evaluation (`phase = eval`).
+pub fn meta_test_flat(l: &mut Learner, n_tasks: usize) -> anyhow::Result<TestOutcome> {
     let mt = l.config.meta_test.clone();
     let imp = l.config.sisl.imp.clone();
     // SAC+RND takes π_imp's δ_ext and δ_int; SAC the same δ_ext without the bonus.
@@ -102,7 +103,9 @@ pub fn meta_test_flat(l: &mut Learner, n_tasks: usize) -> anyhow::Result<f64> {
         final_return = results.iter().map(|r| r.ret as f64).sum::<f64>() / results.len().max(1) as f64;
         l.log("test", it, &results, &m, n_updates, collected.env_steps, collected.seconds, update_s, collected.policy_lag)?;
     }
-    Ok(final_return)
+    let weights: Vec<Vec<u8>> = agents.iter().map(|a| sisl_nets::weights::to_bytes(&a.policy)).collect();
+    let eval = final_eval(l, PolicyService::Flat, &weights, &latents, mt.iterations)?;
+    Ok(TestOutcome { final_return, eval })
 }
 
 /// The iteration's averages in the metrics columns: the SAC columns hold the flat SAC's critic

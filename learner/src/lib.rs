@@ -2,6 +2,7 @@
 
 pub mod buffer;
 pub mod checkpoint;
+pub mod final_eval;
 pub mod flat_test;
 pub mod imp_sac;
 pub mod improvement;

@@ -160,9 +160,11 @@ fn drive(learner: &mut Learner, meta_test_only: bool, test_tasks: usize) -> anyh
         }
         learner.write_online_digest()?;
     }
-    let final_return = meta_test(learner, test_tasks)?;
+    let outcome = meta_test(learner, test_tasks)?;
     let summary = serde_json::json!({
-        "final_test_return": final_return,
+        "final_test_return": outcome.final_return,
+        "final_eval_return": outcome.eval.map(|e| e.mean_return),
+        "final_eval_episodes": outcome.eval.map_or(0, |e| e.episodes),
         "iterations": learner.iteration,
         "updates": learner.updates,
         "episodes": learner.episodes,

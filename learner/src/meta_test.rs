@@ -8,12 +8,14 @@ use sisl_nets::KlCoefficient;
 use sisl_protocol::{PolicyKind, WorkOrder};
 
 use crate::buffer::HlBuffer;
+use crate::final_eval::{PolicyService, TestOutcome, final_eval};
 use crate::learner::{Learner, fresh_sac};
 use crate::report::UpdateMetrics;
 use crate::sac::{SacBatch, SacSettings};
 
-/// Runs meta-test on the configured test tasks and logs `phase = test` rows.
-pub fn meta_test(l: &mut Learner, test_tasks: usize) -> anyhow::Result<f64> {
+/// Runs meta-test on the configured test tasks and logs `phase = test` rows, then the final
+/// evaluation (`phase = eval`).
+pub fn meta_test(l: &mut Learner, test_tasks: usize) -> anyhow::Result<TestOutcome> {
     let mt = l.config.meta_test.clone();
     let n_tasks = if mt.tasks == 0 { test_tasks } else { mt.tasks.min(test_tasks) };
     if !l.config.run.algo.uses_skills() {
@@ -82,7 +84,9 @@ pub fn meta_test(l: &mut Learner, test_tasks: usize) -> anyhow::Result<f64> {
         final_return = results.iter().map(|r| r.ret as f64).sum::<f64>() / results.len().max(1) as f64;
         l.log("test", it, &results, &m, n_updates, collected.env_steps, collected.seconds, update_s, collected.policy_lag)?;
     }
-    Ok(final_return)
+    let weights: Vec<Vec<u8>> = learners.iter().map(|s| sisl_nets::weights::to_bytes(&s.policy)).collect();
+    let eval = final_eval(l, PolicyService::High, &weights, &latents, mt.iterations)?;
+    Ok(TestOutcome { final_return, eval })
 }
 
 /// Context episodes with e ~ N(0, I) under the meta-trained π_h (slot 0), logged as `phase =

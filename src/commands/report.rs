@@ -35,6 +35,9 @@ const TABLE_ORDER: &[&str] = &["sac", "sac-rnd", "pearl", "pearl-rnd", "spirl", 
 #[derive(Clone)]
 struct RunResult {
     final_return: f64,
+    /// The final policies' mean return over `meta_test.eval_episodes` episodes per test task
+    /// (`final_eval_return`; absent in runs without the evaluation).
+    eval_return: Option<f64>,
     /// Meta-test return per fine-tuning iteration.
     test: Vec<f64>,
     /// Meta-training return of π_h per iteration (and π_imp's, NaN outside SISL).
@@ -49,6 +52,7 @@ fn read_run(dir: &Path) -> anyhow::Result<Option<RunResult>> {
         serde_json::from_slice(&summary).map_err(|e| bad_input(format!("{}: {e}", dir.join("summary.json").display())))?;
     let final_return =
         summary["final_test_return"].as_f64().ok_or_else(|| bad_input(format!("{}: no final_test_return", dir.display())))?;
+    let eval_return = summary["final_eval_return"].as_f64();
     let metrics = std::fs::read_to_string(dir.join("metrics.csv"))?;
     let mut lines = metrics.lines();
     let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
@@ -75,7 +79,7 @@ fn read_run(dir: &Path) -> anyhow::Result<Option<RunResult>> {
                 .collect()
         })
         .unwrap_or_default();
-    Ok(Some(RunResult { final_return, test, train, beta }))
+    Ok(Some(RunResult { final_return, eval_return, test, train, beta }))
 }
 
 fn mean_std(v: &[f64]) -> (f64, f64) {
@@ -140,11 +144,19 @@ pub fn write_report(dir: &Path) -> anyhow::Result<()> {
         grid.values().flat_map(|a| a.keys().cloned()).collect::<std::collections::BTreeSet<_>>().into_iter().collect();
     algos.sort_by_key(|a| TABLE_ORDER.iter().position(|t| t == a).unwrap_or(TABLE_ORDER.len()));
     let mut table = String::from("# Final test return (mean ± std over seeds, n runs)\n\n");
-    write_table(&mut table, &datasets, &algos, &grid, |r| r.final_return, true);
+    write_table(&mut table, &datasets, &algos, &grid, |r| Some(r.final_return), true);
     table.push_str("\nThe paper's numbers come from its own MuJoCo worlds and budgets; ours from the config in each run directory.\n");
+    if grid.values().flat_map(|a| a.values()).flatten().any(|r| r.eval_return.is_some()) {
+        table.push_str("\n# Final policies evaluated (mean ± std over seeds, n runs)\n\n");
+        table.push_str(
+            "Each run's final per-task policies, `meta_test.eval_episodes` more episodes per test task with no updates \
+             (the last fine-tuning iteration has one per task): the same quantity as the first table from more episodes.\n\n",
+        );
+        write_table(&mut table, &datasets, &algos, &grid, |r| r.eval_return, true);
+    }
     table.push_str("\n# Mean test return over all fine-tuning iterations (mean ± std over seeds, n runs)\n\n");
     table.push_str("Binary successes on a few test goals make the last iteration alone noisy; this is every iteration's.\n\n");
-    write_table(&mut table, &datasets, &algos, &grid, |r| r.test.iter().sum::<f64>() / r.test.len().max(1) as f64, false);
+    write_table(&mut table, &datasets, &algos, &grid, |r| Some(r.test.iter().sum::<f64>() / r.test.len().max(1) as f64), false);
     std::fs::write(dir.join("table.md"), &table)?;
 
     let plots = dir.join("plots");
@@ -185,14 +197,14 @@ pub fn write_report(dir: &Path) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// One row per dataset, one column per algorithm: mean ± std over the runs of `value`, and with
-/// `paper` the paper's final test returns beside.
+/// One row per dataset, one column per algorithm: mean ± std over the runs that have a `value`,
+/// and with `paper` the paper's final test returns beside.
 fn write_table(
     table: &mut String,
     datasets: &[&String],
     algos: &[String],
     grid: &BTreeMap<String, BTreeMap<String, Vec<RunResult>>>,
-    value: impl Fn(&RunResult) -> f64,
+    value: impl Fn(&RunResult) -> Option<f64>,
     paper_column: bool,
 ) {
     let paper_head = if paper_column { format!(" paper: {} |", algos.join(" / ")) } else { String::new() };
@@ -202,12 +214,13 @@ fn write_table(
         let by_algo = &grid[*dataset];
         let cells: Vec<String> = algos
             .iter()
-            .map(|a| match by_algo.get(a) {
-                Some(runs) if !runs.is_empty() => {
-                    let (m, s) = mean_std(&runs.iter().map(&value).collect::<Vec<_>>());
-                    format!("{m:.2} ± {s:.2} ({})", runs.len())
+            .map(|a| {
+                let values: Vec<f64> = by_algo.get(a).map(|runs| runs.iter().filter_map(&value).collect()).unwrap_or_default();
+                if values.is_empty() {
+                    return "—".into();
                 }
-                _ => "—".into(),
+                let (m, s) = mean_std(&values);
+                format!("{m:.2} ± {s:.2} ({})", values.len())
             })
             .collect();
         let paper = if paper_column {
@@ -251,8 +264,13 @@ mod tests {
     }
 
     fn fake_run(dir: &Path, final_return: f64) {
+        fake_run_with(dir, final_return, "null");
+    }
+
+    fn fake_run_with(dir: &Path, final_return: f64, eval: &str) {
         std::fs::create_dir_all(dir).unwrap();
-        std::fs::write(dir.join("summary.json"), format!("{{\"final_test_return\": {final_return}}}")).unwrap();
+        let summary = format!("{{\"final_test_return\": {final_return}, \"final_eval_return\": {eval}}}");
+        std::fs::write(dir.join("summary.json"), summary).unwrap();
         std::fs::write(dir.join("metrics.csv"), format!("phase,iteration,return\ntest,1,0\ntest,2,{final_return}\n")).unwrap();
     }
 
@@ -269,6 +287,8 @@ mod tests {
         assert!(table.contains("| Maze2D (σ = 1.0) | 0.20 ± 0.14 (2) | 0.70 ± 0.00 (1) | 0.20 / 0.87 |"), "{table}");
         assert!(table.contains("| Maze2D (σ = 1.5) | 0.20 ± 0.14 (2) | 0.50 ± 0.00 (1) | 0.20 / 0.68 |"), "{table}");
         assert!(!table.contains("no offline data"), "{table}");
+        // No run was evaluated: no evaluation table.
+        assert!(!table.contains("Final policies evaluated"), "{table}");
         // The second table: the mean over each run's fine-tuning iterations (0 then the final
         // return here: half of it), without the paper's column.
         let (_, second) = table.split_once("# Mean test return over all fine-tuning iterations").unwrap();
@@ -279,5 +299,20 @@ mod tests {
         write_report(alone.path()).unwrap();
         let table = std::fs::read_to_string(alone.path().join("table.md")).unwrap();
         assert!(table.contains("| Maze2D (no offline data) | 0.40 ± 0.00 (1) | 0.35 |"), "{table}");
+    }
+
+    #[test]
+    fn the_evaluation_table_counts_only_evaluated_runs() {
+        let tmp = tempfile::tempdir().unwrap();
+        fake_run_with(&tmp.path().join("1.5/sisl/seed0"), 0.1, "0.25");
+        fake_run_with(&tmp.path().join("1.5/sisl/seed1"), 0.0, "0.35");
+        fake_run(&tmp.path().join("1.5/sisl/seed2"), 0.2);
+        fake_run(&tmp.path().join("1.5/simpl/seed0"), 0.3);
+        write_report(tmp.path()).unwrap();
+        let table = std::fs::read_to_string(tmp.path().join("table.md")).unwrap();
+        let (first, rest) = table.split_once("# Final policies evaluated").expect("an evaluation table");
+        assert!(first.contains("| Maze2D (σ = 1.5) | 0.30 ± 0.00 (1) | 0.10 ± 0.10 (3) | 0.68 / 0.99 |"), "{first}");
+        let (eval, _) = rest.split_once("# Mean test return").unwrap();
+        assert!(eval.contains("| Maze2D (σ = 1.5) | — | 0.30 ± 0.07 (2) | 0.68 / 0.99 |"), "{eval}");
     }
 }

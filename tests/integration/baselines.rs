@@ -1,6 +1,6 @@
 //! The paper's baselines on the same role binaries (smoke preset): SPiRL trains a fresh π_h per test task with no meta-training; SAC and SAC+RND train a flat policy per test task with no skills and no offline data.
 
-use crate::support::{assert_nothing_left, config, metrics_rows, prepare_smoke, run, stderr};
+use crate::support::{assert_final_eval, assert_nothing_left, config, metrics_rows, prepare_smoke, run, stderr};
 
 #[test]
 fn spirl_skips_meta_training_and_trains_a_high_level_policy_per_test_task() {
@@ -22,9 +22,11 @@ fn spirl_skips_meta_training_and_trains_a_high_level_policy_per_test_task() {
     let summary: serde_json::Value = serde_json::from_slice(&std::fs::read(run_dir.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["iterations"], 0);
     let returns = std::fs::read_to_string(run_dir.join("returns.csv")).unwrap();
-    // 3 iterations × 3 test tasks, and nothing else.
+    // 3 iterations × 3 test tasks, the final evaluation's 2 episodes per task, and nothing else.
     assert_eq!(returns.lines().skip(1).filter(|l| l.starts_with("test,")).count(), 9, "{returns}");
-    assert!(returns.lines().skip(1).all(|l| l.starts_with("test,")), "{returns}");
+    assert_eq!(returns.lines().skip(1).filter(|l| l.starts_with("eval,3,")).count(), 6, "{returns}");
+    assert!(returns.lines().skip(1).all(|l| l.starts_with("test,") || l.starts_with("eval,")), "{returns}");
+    assert_final_eval(&run_dir, "metrics.csv", "summary.json");
     assert_nothing_left(&run_dir);
     // `sisl meta-test` reruns it without a meta-training checkpoint.
     let out = run(&["meta-test", run_dir.to_str().unwrap()]);
@@ -52,9 +54,11 @@ fn flat_baseline(algo: &str, tmp: &std::path::Path) -> Vec<Vec<f64>> {
     assert!(!log.contains("[skill-trainer]"), "no skill-trainer runs for {algo}: {log}");
     assert!(metrics_rows(&run_dir, "metrics.csv", "train").is_empty(), "{algo} does not meta-train");
     let returns = std::fs::read_to_string(run_dir.join("returns.csv")).unwrap();
-    let test: Vec<&str> = returns.lines().skip(1).collect();
-    assert_eq!(test.len(), 9, "3 iterations × 3 test tasks and nothing else: {returns}");
-    assert!(test.iter().all(|l| l.starts_with("test,") && l.ends_with(",imp")), "flat-policy episodes only: {returns}");
+    let episodes: Vec<&str> = returns.lines().skip(1).collect();
+    assert_eq!(episodes.len(), 9 + 6, "3 iterations × 3 test tasks, 2 evaluation episodes per task, nothing else: {returns}");
+    assert!(episodes[..9].iter().all(|l| l.starts_with("test,") && l.ends_with(",imp")), "flat-policy episodes only: {returns}");
+    assert!(episodes[9..].iter().all(|l| l.starts_with("eval,3,") && l.ends_with(",imp")), "then the evaluation: {returns}");
+    assert_final_eval(&run_dir, "metrics.csv", "summary.json");
     assert_nothing_left(&run_dir);
     let rows = metrics_rows(&run_dir, "metrics.csv", "test");
     assert_eq!(rows.len(), 3, "3 fine-tuning iterations");
@@ -105,8 +109,9 @@ fn pearl(algo: &str, tmp: &std::path::Path) -> (Vec<Vec<f64>>, Vec<Vec<f64>>) {
     let run_dir = run_without_data(algo, tmp);
     let returns = std::fs::read_to_string(run_dir.join("returns.csv")).unwrap();
     assert!(returns.lines().skip(1).all(|l| l.ends_with(",imp")), "flat-policy episodes only: {returns}");
-    // 4 iterations × 4 tasks × (prior-e, posterior-e), then 3 tasks × 2 context episodes, then 3 × 3 test episodes.
-    assert_eq!(returns.lines().skip(1).count(), 32 + 6 + 9, "{returns}");
+    // 4 iterations × 4 tasks × (prior-e, posterior-e), then 3 tasks × 2 context episodes, then 3 × 3
+    // test episodes and 3 × 2 evaluation episodes.
+    assert_eq!(returns.lines().skip(1).count(), 32 + 6 + 9 + 6, "{returns}");
     let train = metrics_rows(&run_dir, "metrics.csv", "train");
     assert_eq!(train.len(), 4, "4 meta-training iterations");
     for r in &train {
@@ -119,6 +124,7 @@ fn pearl(algo: &str, tmp: &std::path::Path) -> (Vec<Vec<f64>>, Vec<Vec<f64>>) {
     let test = metrics_rows(&run_dir, "metrics.csv", "test");
     assert_eq!(test.len(), 3);
     assert!(test.iter().all(|r| r[1] == 3.0 && r[11] >= 3.0), "{test:?}");
+    assert_final_eval(&run_dir, "metrics.csv", "summary.json");
     assert_nothing_left(&run_dir);
     (train, test)
 }

@@ -4,7 +4,7 @@ use std::path::Path;
 use std::process::Stdio;
 use std::time::{Duration, Instant};
 
-use crate::support::{assert_nothing_left, config, metrics_rows, run, sisl, stderr};
+use crate::support::{assert_final_eval, assert_nothing_left, config, metrics_rows, run, sisl, stderr};
 
 #[test]
 fn simpl_runs_meta_train_and_meta_test_across_processes_and_leaves_nothing_behind() {
@@ -29,6 +29,7 @@ fn simpl_runs_meta_train_and_meta_test_across_processes_and_leaves_nothing_behin
     // Every ordered episode came back once: 4 tasks × (prior + posterior) per iteration, 3 test tasks per test iteration.
     assert!(train.iter().all(|r| r[1] == 8.0) && test.iter().all(|r| r[1] == 3.0));
     assert!(train.iter().all(|r| r[11] >= 1.0), "updates every iteration");
+    assert_final_eval(&run_dir, "metrics.csv", "summary.json");
     for f in [
         "config.toml",
         "run.json",
@@ -72,6 +73,7 @@ fn simpl_runs_meta_train_and_meta_test_across_processes_and_leaves_nothing_behin
     let out = run(&["meta-test", run_dir.to_str().unwrap()]);
     assert!(out.status.success(), "{}", stderr(&out));
     assert_eq!(metrics_rows(&run_dir, "metrics-meta-test.csv", "test").len(), 3);
+    assert_final_eval(&run_dir, "metrics-meta-test.csv", "summary-meta-test.json");
     assert_nothing_left(&run_dir);
 }
 

@@ -69,6 +69,20 @@ pub fn metrics_rows(run_dir: &Path, file: &str, phase: &str) -> Vec<Vec<f64>> {
         .collect()
 }
 
+/// The final evaluation of a smoke-preset meta-test (3 test tasks × `meta_test.eval_episodes` =
+/// 2): one `eval` row of 6 episodes after the fine-tuning, its mean return in the summary, its
+/// episodes in returns.csv.
+pub fn assert_final_eval(run_dir: &Path, metrics: &str, summary: &str) {
+    let eval = metrics_rows(run_dir, metrics, "eval");
+    assert_eq!(eval.len(), 1, "one evaluation row in {metrics}");
+    let (iteration, episodes, ret) = (eval[0][0], eval[0][1], eval[0][2]);
+    assert_eq!((iteration, episodes), (3.0, 6.0), "after fine-tuning iteration 3, 2 episodes for each of 3 tasks");
+    let summary: serde_json::Value = serde_json::from_slice(&std::fs::read(run_dir.join(summary)).unwrap()).unwrap();
+    assert_eq!(summary["final_eval_episodes"], 6);
+    let mean = summary["final_eval_return"].as_f64().expect("final_eval_return");
+    assert!((mean - ret).abs() < 1e-6 && (0.0..=1.0).contains(&mean), "summary {mean} vs eval row {ret}");
+}
+
 /// Waits until `run_dir`'s metrics.csv has `rows` training rows.
 pub fn wait_for_rows(run_dir: &Path, rows: usize) {
     let started = std::time::Instant::now();
