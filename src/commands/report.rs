@@ -34,6 +34,8 @@ const TABLE_ORDER: &[&str] = &["sac", "sac-rnd", "pearl", "pearl-rnd", "spirl", 
 /// One finished run of the grid.
 #[derive(Clone)]
 struct RunResult {
+    /// The run directory's name (`seedS`).
+    seed: String,
     final_return: f64,
     /// The final policies' mean return over `meta_test.eval_episodes` episodes per test task
     /// (`final_eval_return`; absent in runs without the evaluation).
@@ -79,7 +81,8 @@ fn read_run(dir: &Path) -> anyhow::Result<Option<RunResult>> {
                 .collect()
         })
         .unwrap_or_default();
-    Ok(Some(RunResult { final_return, eval_return, test, train, beta }))
+    let seed = dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    Ok(Some(RunResult { seed, final_return, eval_return, test, train, beta }))
 }
 
 fn mean_std(v: &[f64]) -> (f64, f64) {
@@ -156,7 +159,8 @@ pub fn write_report(dir: &Path) -> anyhow::Result<()> {
     }
     table.push_str("\n# Mean test return over all fine-tuning iterations (mean ± std over seeds, n runs)\n\n");
     table.push_str("Binary successes on a few test goals make the last iteration alone noisy; this is every iteration's.\n\n");
-    write_table(&mut table, &datasets, &algos, &grid, |r| Some(r.test.iter().sum::<f64>() / r.test.len().max(1) as f64), false);
+    write_table(&mut table, &datasets, &algos, &grid, |r| Some(mean_test(r)), false);
+    write_runs(&mut table, &datasets, &algos, &grid);
     std::fs::write(dir.join("table.md"), &table)?;
 
     let plots = dir.join("plots");
@@ -238,6 +242,24 @@ fn write_table(
     }
 }
 
+/// The mean test return over a run's fine-tuning iterations.
+fn mean_test(r: &RunResult) -> f64 {
+    r.test.iter().sum::<f64>() / r.test.len().max(1) as f64
+}
+
+/// Every finished run on its own line, for grids of a few seeds.
+fn write_runs(table: &mut String, datasets: &[&String], algos: &[String], grid: &BTreeMap<String, BTreeMap<String, Vec<RunResult>>>) {
+    table.push_str("\n# Every run\n\n| dataset | algorithm | run | final test return | final evaluation | mean over fine-tuning |\n|---|---|---|---|---|---|\n");
+    for dataset in datasets {
+        for algo in algos {
+            for r in grid[*dataset].get(algo).into_iter().flatten() {
+                let eval = r.eval_return.map_or("—".into(), |v| format!("{v:.3}"));
+                let _ = writeln!(table, "| {dataset} | {algo} | {} | {:.2} | {eval} | {:.3} |", r.seed, r.final_return, mean_test(r));
+            }
+        }
+    }
+}
+
 /// One panel: each series against its index (1-based iteration).
 fn write_curves(path: &Path, title: &str, names: &[String], series: &[Vec<f64>]) -> anyhow::Result<()> {
     let len = series.iter().map(Vec::len).max().unwrap_or(0);
@@ -312,7 +334,12 @@ mod tests {
         let table = std::fs::read_to_string(tmp.path().join("table.md")).unwrap();
         let (first, rest) = table.split_once("# Final policies evaluated").expect("an evaluation table");
         assert!(first.contains("| Maze2D (σ = 1.5) | 0.30 ± 0.00 (1) | 0.10 ± 0.10 (3) | 0.68 / 0.99 |"), "{first}");
-        let (eval, _) = rest.split_once("# Mean test return").unwrap();
+        let (eval, rest) = rest.split_once("# Mean test return").unwrap();
         assert!(eval.contains("| Maze2D (σ = 1.5) | — | 0.30 ± 0.07 (2) | 0.68 / 0.99 |"), "{eval}");
+        // Every run on its line, the unevaluated ones with a dash.
+        let (_, runs) = rest.split_once("# Every run").unwrap();
+        assert!(runs.contains("| 1.5 | sisl | seed1 | 0.00 | 0.350 | 0.000 |\n"), "{runs}");
+        assert!(runs.contains("| 1.5 | sisl | seed2 | 0.20 | — | 0.100 |\n"), "{runs}");
+        assert_eq!(runs.lines().filter(|l| l.starts_with("| 1.5 |")).count(), 4, "{runs}");
     }
 }
