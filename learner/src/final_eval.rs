@@ -33,6 +33,20 @@ pub enum PolicyService {
     Flat,
 }
 
+/// Publishes each test task's policy `weights[task]` on slot `1 + task` of `service`; returns the
+/// version of the last one (what a work order waits for).
+pub fn publish_task_policies(l: &mut Learner, service: PolicyService, weights: &[Vec<u8>]) -> anyhow::Result<u64> {
+    let mut version = 0;
+    for (task, bytes) in weights.iter().enumerate() {
+        let slot = 1 + task as u32;
+        version = match service {
+            PolicyService::High => l.io.publish_policy(l.updates, slot, bytes)?,
+            PolicyService::Flat => l.io.publish_improvement(l.updates, slot, bytes)?,
+        };
+    }
+    Ok(version)
+}
+
 /// Publishes `weights[task]` on slot `1 + task`, runs `eval_episodes` episodes per task with
 /// latent `latents[task]`, logs them as one `eval` row at `iteration` and returns their mean
 /// (`None` when `eval_episodes` is 0).
@@ -48,14 +62,7 @@ pub fn final_eval(
         return Ok(None);
     }
     let _span = tracing::info_span!("final_eval", episodes = per_task * weights.len()).entered();
-    let mut version = 0;
-    for (task, bytes) in weights.iter().enumerate() {
-        let slot = 1 + task as u32;
-        version = match service {
-            PolicyService::High => l.io.publish_policy(l.updates, slot, bytes)?,
-            PolicyService::Flat => l.io.publish_improvement(l.updates, slot, bytes)?,
-        };
-    }
+    let version = publish_task_policies(l, service, weights)?;
     let mut episodes = Vec::with_capacity(per_task * weights.len());
     for (task, latent) in latents.iter().enumerate().take(weights.len()) {
         for _ in 0..per_task {

@@ -6,7 +6,7 @@ use burn::tensor::{Tensor, TensorData};
 use sisl_protocol::{PolicyKind, WorkOrder};
 
 use crate::buffer::{HlBuffer, HlLayout};
-use crate::final_eval::{PolicyService, TestOutcome, final_eval};
+use crate::final_eval::{PolicyService, TestOutcome, final_eval, publish_task_policies};
 use crate::imp_sac::{ImpBatch, ImpMetrics, ImpSac, ImpShape};
 use crate::improvement::{ImprovementMetrics, add, flat_sac};
 use crate::learner::Learner;
@@ -42,10 +42,8 @@ pub fn meta_test_flat(l: &mut Learner, n_tasks: usize) -> anyhow::Result<TestOut
     let mut final_return = 0.0;
     for it in 1..=mt.iterations {
         let _span = tracing::info_span!("meta_test_iteration", n = it).entered();
-        let mut version = 0;
-        for (task, sac) in agents.iter().enumerate() {
-            version = l.io.publish_improvement(l.updates, 1 + task as u32, &sisl_nets::weights::to_bytes(&sac.policy))?;
-        }
+        let weights: Vec<Vec<u8>> = agents.iter().map(|a| sisl_nets::weights::to_bytes(&a.policy)).collect();
+        let version = publish_task_policies(l, PolicyService::Flat, &weights)?;
         let episodes = (0..n_tasks)
             .map(|task| {
                 let mut o = l.order(1, task, latents[task].clone(), true, 1 + task as u32);

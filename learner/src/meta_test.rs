@@ -8,7 +8,7 @@ use sisl_nets::KlCoefficient;
 use sisl_protocol::{PolicyKind, WorkOrder};
 
 use crate::buffer::HlBuffer;
-use crate::final_eval::{PolicyService, TestOutcome, final_eval};
+use crate::final_eval::{PolicyService, TestOutcome, final_eval, publish_task_policies};
 use crate::learner::{Learner, fresh_sac};
 use crate::report::UpdateMetrics;
 use crate::sac::{SacBatch, SacSettings};
@@ -42,10 +42,8 @@ pub fn meta_test(l: &mut Learner, test_tasks: usize) -> anyhow::Result<TestOutco
     let mut final_return = 0.0;
     for it in 1..=mt.iterations {
         let _span = tracing::info_span!("meta_test_iteration", n = it).entered();
-        let mut version = 0;
-        for (task, sac) in learners.iter().enumerate() {
-            version = l.io.publish_policy(l.updates, 1 + task as u32, &sisl_nets::weights::to_bytes(&sac.policy))?;
-        }
+        let weights: Vec<Vec<u8>> = learners.iter().map(|s| sisl_nets::weights::to_bytes(&s.policy)).collect();
+        let version = publish_task_policies(l, PolicyService::High, &weights)?;
         let episodes = (0..n_tasks).map(|task| l.order(1, task, latents[task].clone(), true, 1 + task as u32)).collect();
         let order =
             WorkOrder { iteration: it as u32, policy_version: version, skill_version: l.skill_version, improvement_version: 0, episodes };
