@@ -4,6 +4,7 @@ mod dataset;
 mod experiment;
 mod meta_test;
 mod report;
+mod report_compare;
 mod resume;
 mod role;
 mod run;

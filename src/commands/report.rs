@@ -5,6 +5,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use super::experiment::NO_DATA;
+use super::report_compare::{Measured, write_comparison};
 use crate::failure::bad_input;
 use crate::plot::curves::metrics_png;
 
@@ -160,6 +161,16 @@ pub fn write_report(dir: &Path) -> anyhow::Result<()> {
     table.push_str("\n# Mean test return over all fine-tuning iterations (mean ± std over seeds, n runs)\n\n");
     table.push_str("Binary successes on a few test goals make the last iteration alone noisy; this is every iteration's.\n\n");
     write_table(&mut table, &datasets, &algos, &grid, |r| Some(mean_test(r)), false);
+    write_comparison(&mut table, &datasets, &algos, "sisl", |dataset, algo, (a, b)| {
+        let by_algo = &grid[dataset];
+        let runs = by_algo.get(algo).filter(|r| !r.is_empty())?;
+        let evaluated = |x: &str| by_algo.get(x).is_some_and(|runs| runs.iter().all(|r| r.eval_return.is_some()));
+        Some(if evaluated(a) && evaluated(b) {
+            Measured { label: "final evaluation", values: runs.iter().filter_map(|r| r.eval_return).collect() }
+        } else {
+            Measured { label: "final test return", values: runs.iter().map(|r| r.final_return).collect() }
+        })
+    });
     write_runs(&mut table, &datasets, &algos, &grid);
     std::fs::write(dir.join("table.md"), &table)?;
 
@@ -341,5 +352,36 @@ mod tests {
         assert!(runs.contains("| 1.5 | sisl | seed1 | 0.00 | 0.350 | 0.000 |\n"), "{runs}");
         assert!(runs.contains("| 1.5 | sisl | seed2 | 0.20 | — | 0.100 |\n"), "{runs}");
         assert_eq!(runs.lines().filter(|l| l.starts_with("| 1.5 |")).count(), 4, "{runs}");
+        // One SISL run has no evaluation, so SISL and SiMPL are compared on the final test return:
+        // SiMPL's 0.3 against SISL's 0.1, 0.0, 0.2; every one of the 4 splits is at least as good for SISL.
+        let (_, comparison) = table.split_once("# sisl against each method").expect("a comparison");
+        assert!(
+            comparison.contains("| 1.5 | simpl | final test return | 0.100 (3) | 0.300 (1) | -0.200 | 1.00 | 0.250 |\n"),
+            "{comparison}"
+        );
+    }
+
+    #[test]
+    fn sisl_is_compared_on_the_evaluation_when_every_run_has_one() {
+        let tmp = tempfile::tempdir().unwrap();
+        for (seed, eval) in [0.19, 0.01].iter().enumerate() {
+            fake_run_with(&tmp.path().join(format!("1.5/sisl/seed{seed}")), 0.1, &eval.to_string());
+        }
+        for (seed, eval) in [0.04, 0.12, 0.04].iter().enumerate() {
+            fake_run_with(&tmp.path().join(format!("1.5/simpl/seed{seed}")), 0.1, &eval.to_string());
+        }
+        // SAC was not evaluated: SISL against it on the final test return.
+        fake_run(&tmp.path().join("no-data/sac/seed0"), 0.0);
+        write_report(tmp.path()).unwrap();
+        let table = std::fs::read_to_string(tmp.path().join("table.md")).unwrap();
+        let (_, comparison) = table.split_once("# sisl against each method").expect("a comparison");
+        // 4 of the C(5, 2) = 10 splits give SISL's group a sum of at least 0.20 (see report_compare's test).
+        assert!(
+            comparison.contains("| 1.5 | simpl | final evaluation | 0.100 (2) | 0.067 (3) | +0.033 | 0.40 | 0.100 |\n"),
+            "{comparison}"
+        );
+        assert!(comparison.contains("| 1.5 | sac | final test return | 0.100 (2) | 0.000 (1) | +0.100 | 0.33 | 0.333 |\n"), "{comparison}");
+        // SAC comes first, as in Table 1's column order.
+        assert!(comparison.find("| sac |").unwrap() < comparison.find("| simpl |").unwrap(), "{comparison}");
     }
 }
