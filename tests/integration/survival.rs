@@ -12,15 +12,29 @@ const ITERATIONS: &str = "run.iterations=30";
 /// Freezes actor `id` of the run in `run_dir` (SIGSTOP), waits until the learner must be waiting for
 /// its episodes, then SIGKILLs it: a death in the middle of an iteration, every time. Returns when
 /// the kill was sent.
+///
+/// A frozen actor is alive, so the next work order gives it episodes and the learner then waits for
+/// them; that order comes within one iteration. So the freeze lasts twice the longest iteration so far
+/// (at least 1.5 s): on a loaded machine a fixed wait can end while the learner is still updating, and
+/// a kill before the next order leaves the dead actor out of it, with nothing to reassign.
 pub fn kill_actor_mid_iteration(run_dir: &Path, id: u32) -> Instant {
     let needle = format!("{} --id {id}", run_id(run_dir));
     let found: Vec<String> = processes_with(&needle).into_iter().filter(|c| c.contains("sisl-actor")).collect();
     assert_eq!(found.len(), 1, "actor {id}: {found:?}");
     let signal = |sig: &str| assert!(Command::new("pkill").args([sig, "-f", &needle]).status().unwrap().success(), "pkill {sig}");
     signal("-STOP");
-    std::thread::sleep(Duration::from_millis(1500));
+    std::thread::sleep(Duration::from_millis(1500).max(longest_iteration(run_dir) * 2));
     signal("-KILL");
     Instant::now()
+}
+
+/// The longest gap between consecutive meta-training rows of `metrics.csv` (its `wall_s` column).
+fn longest_iteration(run_dir: &Path) -> Duration {
+    let text = std::fs::read_to_string(run_dir.join("metrics.csv")).unwrap();
+    let wall = text.lines().next().unwrap().split(',').position(|h| h == "wall_s").expect("a wall_s column");
+    let walls: Vec<f64> =
+        text.lines().filter(|l| l.starts_with("train,")).map(|l| l.split(',').nth(wall).unwrap().parse().unwrap()).collect();
+    Duration::from_secs_f64(walls.windows(2).map(|w| w[1] - w[0]).fold(0.0, f64::max))
 }
 
 fn summary(run_dir: &Path) -> serde_json::Value {
