@@ -5,7 +5,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use super::experiment::NO_DATA;
-use super::report_compare::{Measured, write_comparison};
+use super::report_compare::{Pair, write_comparison};
 use crate::failure::bad_input;
 use crate::plot::curves::metrics_png;
 
@@ -86,7 +86,7 @@ fn read_run(dir: &Path) -> anyhow::Result<Option<RunResult>> {
     Ok(Some(RunResult { seed, final_return, eval_return, test, train, beta }))
 }
 
-fn mean_std(v: &[f64]) -> (f64, f64) {
+pub(super) fn mean_std(v: &[f64]) -> (f64, f64) {
     let n = v.len() as f64;
     let m = v.iter().sum::<f64>() / n;
     let s = if v.len() > 1 { (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt() } else { 0.0 };
@@ -161,15 +161,13 @@ pub fn write_report(dir: &Path) -> anyhow::Result<()> {
     table.push_str("\n# Mean test return over all fine-tuning iterations (mean ± std over seeds, n runs)\n\n");
     table.push_str("Binary successes on a few test goals make the last iteration alone noisy; this is every iteration's.\n\n");
     write_table(&mut table, &datasets, &algos, &grid, |r| Some(mean_test(r)), false);
-    write_comparison(&mut table, &datasets, &algos, "sisl", |dataset, algo, (a, b)| {
+    write_comparison(&mut table, &datasets, &algos, "sisl", |dataset, other| {
         let by_algo = &grid[dataset];
-        let runs = by_algo.get(algo).filter(|r| !r.is_empty())?;
-        let evaluated = |x: &str| by_algo.get(x).is_some_and(|runs| runs.iter().all(|r| r.eval_return.is_some()));
-        Some(if evaluated(a) && evaluated(b) {
-            Measured { label: "final evaluation", values: runs.iter().filter_map(|r| r.eval_return).collect() }
-        } else {
-            Measured { label: "final test return", values: runs.iter().map(|r| r.final_return).collect() }
-        })
+        let (ours, theirs) = (by_algo.get("sisl").filter(|r| !r.is_empty())?, by_algo.get(other).filter(|r| !r.is_empty())?);
+        let evaluated = ours.iter().chain(theirs).all(|r| r.eval_return.is_some());
+        let (label, value): (_, fn(&RunResult) -> f64) =
+            if evaluated { ("final evaluation", |r| r.eval_return.unwrap_or(f64::NAN)) } else { ("final test return", |r| r.final_return) };
+        Some(Pair { label, ours: ours.iter().map(value).collect(), theirs: theirs.iter().map(value).collect() })
     });
     write_runs(&mut table, &datasets, &algos, &grid);
     std::fs::write(dir.join("table.md"), &table)?;

@@ -1,7 +1,8 @@
 //! The report's method comparison: SISL's runs against each other method's on one dataset, with an exact one-sided permutation test, so "ahead" comes with how likely the gap is under no difference.
 
-use std::collections::BTreeMap;
 use std::fmt::Write as _;
+
+use super::report::mean_std;
 
 /// The most runs (both methods together) the exact test enumerates: C(20, 10) = 184,756 splits.
 const MAX_RUNS: usize = 20;
@@ -41,32 +42,29 @@ pub fn smallest_p(na: usize, nb: usize) -> f64 {
     1.0 / splits
 }
 
-/// One method's runs on one dataset: the final evaluation of each run where every run has one,
-/// else the final test return — and the name of the measure taken.
-pub struct Measured {
+/// SISL's and another method's runs on one dataset, on one measure both have.
+pub struct Pair {
+    /// The measure's name: the final evaluation where every run of both has one, else the final test return.
     pub label: &'static str,
-    pub values: Vec<f64>,
+    pub ours: Vec<f64>,
+    pub theirs: Vec<f64>,
 }
 
 /// Appends the comparison of `reference` (SISL) with every other method per dataset: both means,
 /// their difference, the exact one-sided p of "`reference` is ahead" and the smallest p these seed
-/// counts allow. `measure(dataset, algo, both)` gives a method's values; `both` names the two
-/// methods, so the measure can be one both have (the evaluation only if every run of both has it).
+/// counts allow. `pair(dataset, other)` gives both methods' values, `None` where one has no runs.
 pub fn write_comparison(
     table: &mut String,
     datasets: &[&String],
     algos: &[String],
     reference: &str,
-    measure: impl Fn(&str, &str, (&str, &str)) -> Option<Measured>,
+    pair: impl Fn(&str, &str) -> Option<Pair>,
 ) {
-    let mut rows = BTreeMap::new();
-    for (d, dataset) in datasets.iter().enumerate() {
-        for (k, other) in algos.iter().enumerate().filter(|(_, a)| *a != reference) {
-            let pair = (reference, other.as_str());
-            let (Some(ours), Some(theirs)) = (measure(dataset, reference, pair), measure(dataset, other, pair)) else { continue };
-            rows.insert((d, k), (dataset, other, ours, theirs));
-        }
-    }
+    let rows: Vec<(&String, &String, Pair)> = datasets
+        .iter()
+        .flat_map(|dataset| algos.iter().filter(|a| *a != reference).map(move |other| (*dataset, other)))
+        .filter_map(|(dataset, other)| Some((dataset, other, pair(dataset, other)?)))
+        .collect();
     if rows.is_empty() {
         return;
     }
@@ -81,18 +79,16 @@ pub fn write_comparison(
         "| dataset | {reference} vs | measure | {reference} | other | difference | p ({reference} ahead) | smallest possible p |"
     );
     table.push_str("|---|---|---|---|---|---|---|---|\n");
-    for (dataset, other, ours, theirs) in rows.values() {
-        let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
-        let (m_ours, m_theirs) = (mean(&ours.values), mean(&theirs.values));
-        let p = permutation_p(&ours.values, &theirs.values).map_or("—".into(), |p| format!("{p:.2}"));
+    for (dataset, other, Pair { label, ours, theirs }) in &rows {
+        let (m_ours, m_theirs) = (mean_std(ours).0, mean_std(theirs).0);
+        let p = permutation_p(ours, theirs).map_or("—".into(), |p| format!("{p:.2}"));
         let _ = writeln!(
             table,
-            "| {dataset} | {other} | {} | {m_ours:.3} ({}) | {m_theirs:.3} ({}) | {:+.3} | {p} | {:.3} |",
-            ours.label,
-            ours.values.len(),
-            theirs.values.len(),
+            "| {dataset} | {other} | {label} | {m_ours:.3} ({}) | {m_theirs:.3} ({}) | {:+.3} | {p} | {:.3} |",
+            ours.len(),
+            theirs.len(),
             m_ours - m_theirs,
-            smallest_p(ours.values.len(), theirs.values.len()),
+            smallest_p(ours.len(), theirs.len()),
         );
     }
 }

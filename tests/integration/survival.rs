@@ -30,11 +30,11 @@ pub fn kill_actor_mid_iteration(run_dir: &Path, id: u32) -> Instant {
 
 /// The longest gap between consecutive meta-training rows of `metrics.csv` (its `wall_s` column).
 fn longest_iteration(run_dir: &Path) -> Duration {
-    let text = std::fs::read_to_string(run_dir.join("metrics.csv")).unwrap();
-    let wall = text.lines().next().unwrap().split(',').position(|h| h == "wall_s").expect("a wall_s column");
-    let walls: Vec<f64> =
-        text.lines().filter(|l| l.starts_with("train,")).map(|l| l.split(',').nth(wall).unwrap().parse().unwrap()).collect();
-    Duration::from_secs_f64(walls.windows(2).map(|w| w[1] - w[0]).fold(0.0, f64::max))
+    let header = std::fs::read_to_string(run_dir.join("metrics.csv")).unwrap();
+    // metrics_rows drops the phase column.
+    let wall = header.lines().next().unwrap().split(',').skip(1).position(|h| h == "wall_s").expect("a wall_s column");
+    let rows = metrics_rows(run_dir, "metrics.csv", "train");
+    Duration::from_secs_f64(rows.windows(2).map(|w| w[1][wall] - w[0][wall]).fold(0.0, f64::max))
 }
 
 fn summary(run_dir: &Path) -> serde_json::Value {
