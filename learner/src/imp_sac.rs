@@ -294,6 +294,7 @@ mod tests {
         let mut s = sac(&device, settings);
         let x = Tensor::<2>::from_data(TensorData::new(with_task_one_hot(&[0.0; 64], 1, &[1; 64], 2), [64, 3]), &device);
         let bc = BcBatch { x, a: Tensor::<2>::ones([64, 1], &device).mul_scalar(0.6) };
+        let before = share_of_samples_near(&s, 1, 0.6, &device);
         let mut nll = Vec::new();
         for _ in 0..200 {
             let (rows, tasks) = bandit(64, &mut rng);
@@ -301,7 +302,20 @@ mod tests {
         }
         let a1 = mean_action(&s, 1, &device);
         assert!((a1 - 0.6).abs() < 0.15, "task 1 → {a1}");
-        assert!(nll.last().unwrap() < &nll[0], "{} → {}", nll[0], nll.last().unwrap());
+        // The sampled actions, not just the mode, gather at the cloned action. (The NLL of one step
+        // is no measure: the targets are a point mass, so log σ falls toward its −20 floor and the
+        // NLL swings with every small move of the mean.)
+        let after = share_of_samples_near(&s, 1, 0.6, &device);
+        assert!(before < 0.5 && after > 0.9, "share of samples within 0.15 of 0.6: {before} → {after}");
+        assert!(nll.iter().all(|v| v.is_finite()), "{nll:?}");
+    }
+
+    /// The share of 1,000 sampled actions for `task` within 0.15 of `target`.
+    fn share_of_samples_near(s: &ImpSac, task: usize, target: f32, device: &Device) -> f32 {
+        let x = with_task_one_hot(&[0.0; 1000], 1, &[task; 1000], 2);
+        let x = Tensor::<2>::from_data(TensorData::new(x, [1000, 3]), device);
+        let a = s.policy.forward(x).rsample().0.into_data().try_to_vec::<f32>().unwrap();
+        a.iter().filter(|v| (*v - target).abs() < 0.15).count() as f32 / a.len() as f32
     }
 
     #[test]
