@@ -261,10 +261,14 @@ mod tests {
         (rows, tasks)
     }
 
+    /// `n` copies of the bandit's one state with `task`'s one-hot.
+    fn task_inputs(task: usize, n: usize, device: &Device) -> Tensor<2> {
+        let x = with_task_one_hot(&vec![0.0; n], 1, &vec![task; n], 2);
+        Tensor::<2>::from_data(TensorData::new(x, [n, 3]), device)
+    }
+
     fn mean_action(s: &ImpSac, task: usize, device: &Device) -> f32 {
-        let x = with_task_one_hot(&[0.0], 1, &[task], 2);
-        let x = Tensor::<2>::from_data(TensorData::new(x, [1, 3]), device);
-        s.policy.forward(x).mode().into_scalar::<f32>()
+        s.policy.forward(task_inputs(task, 1, device)).mode().into_scalar::<f32>()
     }
 
     #[test]
@@ -292,8 +296,7 @@ mod tests {
         let mut rng = seeded(6, 0);
         let settings = ImpSettings { gamma: 0.99, tau: 0.05, lr: 3e-3, extrinsic: 0.0, intrinsic: 0.0, bc: 1.0 };
         let mut s = sac(&device, settings);
-        let x = Tensor::<2>::from_data(TensorData::new(with_task_one_hot(&[0.0; 64], 1, &[1; 64], 2), [64, 3]), &device);
-        let bc = BcBatch { x, a: Tensor::<2>::ones([64, 1], &device).mul_scalar(0.6) };
+        let bc = BcBatch { x: task_inputs(1, 64, &device), a: Tensor::<2>::ones([64, 1], &device).mul_scalar(0.6) };
         let before = share_of_samples_near(&s, 1, 0.6, &device);
         let mut nll = Vec::new();
         for _ in 0..200 {
@@ -312,9 +315,7 @@ mod tests {
 
     /// The share of 1,000 sampled actions for `task` within 0.15 of `target`.
     fn share_of_samples_near(s: &ImpSac, task: usize, target: f32, device: &Device) -> f32 {
-        let x = with_task_one_hot(&[0.0; 1000], 1, &[task; 1000], 2);
-        let x = Tensor::<2>::from_data(TensorData::new(x, [1000, 3]), device);
-        let a = s.policy.forward(x).rsample().0.into_data().try_to_vec::<f32>().unwrap();
+        let a = s.policy.forward(task_inputs(task, 1000, device)).rsample().0.into_data().try_to_vec::<f32>().unwrap();
         a.iter().filter(|v| (*v - target).abs() < 0.15).count() as f32 / a.len() as f32
     }
 

@@ -69,6 +69,13 @@ pub fn metrics_rows(run_dir: &Path, file: &str, phase: &str) -> Vec<Vec<f64>> {
         .collect()
 }
 
+/// The index of column `name` in the rows [`metrics_rows`] gives (the phase column dropped).
+pub fn metrics_column(run_dir: &Path, file: &str, name: &str) -> usize {
+    let text = std::fs::read_to_string(run_dir.join(file)).unwrap();
+    let header = text.lines().next().unwrap_or_default();
+    header.split(',').skip(1).position(|h| h == name).unwrap_or_else(|| panic!("no {name} column in {file}: {header}"))
+}
+
 /// The final evaluation of a smoke-preset meta-test (3 test tasks × `meta_test.eval_episodes` =
 /// 2): one `eval` row of 6 episodes after the fine-tuning, its mean return in the summary, its
 /// episodes in returns.csv.

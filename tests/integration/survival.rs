@@ -5,7 +5,7 @@ use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use crate::support::{config, metrics_rows, processes_with, run, run_id, sisl, stderr, wait_for_rows};
+use crate::support::{config, metrics_column, metrics_rows, processes_with, run, run_id, sisl, stderr, wait_for_rows};
 
 const ITERATIONS: &str = "run.iterations=30";
 
@@ -30,9 +30,7 @@ pub fn kill_actor_mid_iteration(run_dir: &Path, id: u32) -> Instant {
 
 /// The longest gap between consecutive meta-training rows of `metrics.csv` (its `wall_s` column).
 fn longest_iteration(run_dir: &Path) -> Duration {
-    let header = std::fs::read_to_string(run_dir.join("metrics.csv")).unwrap();
-    // metrics_rows drops the phase column.
-    let wall = header.lines().next().unwrap().split(',').skip(1).position(|h| h == "wall_s").expect("a wall_s column");
+    let wall = metrics_column(run_dir, "metrics.csv", "wall_s");
     let rows = metrics_rows(run_dir, "metrics.csv", "train");
     Duration::from_secs_f64(rows.windows(2).map(|w| w[1][wall] - w[0][wall]).fold(0.0, f64::max))
 }
