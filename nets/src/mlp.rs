@@ -1,8 +1,20 @@
 //! A multi-layer perceptron with LeakyReLU(0.2) between layers, the body of π_l, p and later π_h, Q and R̂.
 
 use burn::module::Module;
-use burn::nn::{LeakyRelu, LeakyReluConfig, Linear, LinearConfig};
+use burn::nn::{Linear, LinearConfig};
+use burn::tensor::activation::relu;
 use burn::tensor::{Device, Tensor};
+
+/// The negative slope of every hidden activation.
+const NEGATIVE_SLOPE: f64 = 0.2;
+
+/// LeakyReLU as `x + (1 − slope)·relu(−x)`, exact for x ≥ 0. burn-autodiff 0.22 has no LeakyReLU
+/// of its own: its default builds one from a bool mask and `mask_where`, which flex runs one
+/// element at a time forward and twice more (with zero-filled tensors) backward — 13 % of a skill
+/// update on an AVX2 machine. `relu` is a single vectorised pass each way.
+fn leaky_relu<const D: usize>(x: Tensor<D>) -> Tensor<D> {
+    x.clone() + relu(x.neg()).mul_scalar(1.0 - NEGATIVE_SLOPE)
+}
 
 /// Hidden sizes as `256-256-256`: the part of a layout string (a service attribute) that names an MLP.
 pub fn layers_label(hidden: &[usize]) -> String {
@@ -13,14 +25,13 @@ pub fn layers_label(hidden: &[usize]) -> String {
 #[derive(Module, Debug)]
 pub struct Mlp {
     layers: Vec<Linear>,
-    act: LeakyRelu,
 }
 
 impl Mlp {
     pub fn new(input: usize, hidden: &[usize], output: usize, device: &Device) -> Self {
         let dims: Vec<usize> = std::iter::once(input).chain(hidden.iter().copied()).chain(std::iter::once(output)).collect();
         let layers = dims.windows(2).map(|w| LinearConfig::new(w[0], w[1]).init(device)).collect();
-        Mlp { layers, act: LeakyReluConfig::new().with_negative_slope(0.2).init() }
+        Mlp { layers }
     }
 
     /// # Shapes
@@ -30,9 +41,35 @@ impl Mlp {
         for (i, layer) in self.layers.iter().enumerate() {
             x = layer.forward(x);
             if i < last {
-                x = self.act.forward(x);
+                x = leaky_relu(x);
             }
         }
         x
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use burn::tensor::TensorData;
+
+    #[test]
+    fn leaky_relu_has_the_values_and_slopes_of_leaky_relu() {
+        let device = Device::flex().autodiff();
+        let xs = vec![-3.0f32, -0.5, -1e-3, 0.0, 1e-3, 0.5, 7.25];
+        let x = Tensor::<1>::from_data(TensorData::new(xs.clone(), [xs.len()]), &device).require_grad();
+        let y = leaky_relu(x.clone());
+        let grads = y.clone().sum().backward();
+        let got: Vec<f32> = y.into_data().try_to_vec().unwrap();
+        let slopes: Vec<f32> = x.grad(&grads).unwrap().into_data().try_to_vec().unwrap();
+        for ((&x, y), g) in xs.iter().zip(got).zip(slopes) {
+            // At 0 the slope is 1, as in burn's own LeakyReLU (which takes the slope only where x < 0).
+            let (want, slope) = if x >= 0.0 { (x, 1.0) } else { (0.2 * x, 0.2) };
+            assert!((y - want).abs() <= 1e-7 * x.abs().max(1.0), "leaky_relu({x}) = {y}, want {want}");
+            assert!((g - slope).abs() < 1e-6, "slope at {x}: {g}, want {slope}");
+            if x >= 0.0 {
+                assert_eq!(y, x, "exact for x ≥ 0");
+            }
+        }
     }
 }
