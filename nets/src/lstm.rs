@@ -1,8 +1,12 @@
-//! A single-layer LSTM that returns its last hidden state, with the input projection of all steps done in one matmul.
+//! A single-layer LSTM over a sequence given step by step, returning its last hidden state.
 //!
 //! burn's `Lstm` runs eight matmuls and writes the whole output sequence each step; the skill
-//! encoder needs only the last state, so this one does one recurrent matmul per step, with the
-//! gate nonlinearities built on `exp` (burn's CPU tanh is ~15 ns an element). Gate order and equations are the standard ones:
+//! encoder needs only the last state, so this one does one input and one recurrent matmul per
+//! step, with the gate nonlinearities built on `exp` (burn's CPU tanh is ~15 ns an element). The
+//! steps come as separate `[batch, input]` tensors rather than slices of one `[batch, steps, ·]`
+//! tensor: burn-autodiff's slice backward zero-fills the whole parent for every slice, which for
+//! the input projection of 10 steps was 10 zeroed and re-added `[128, 10, 512]` tensors per update.
+//! Gate order and equations are the standard ones:
 //! i, f, g, o = σ, σ, tanh, σ of (W_ih x + b + W_hh h); c' = f·c + i·g; h' = o·tanh(c').
 
 use burn::module::Module;
@@ -38,24 +42,27 @@ impl LastStateLstm {
     }
 
     /// # Shapes
-    /// `[batch, steps, input] → [batch, hidden]`
-    pub fn forward(&self, x: Tensor<3>) -> Tensor<2> {
-        let [b, steps, d] = x.dims();
+    /// each step `[batch, input]` → `[batch, hidden]`; h₀ = c₀ = 0. Panics on an empty sequence.
+    pub fn forward(&self, steps: impl IntoIterator<Item = Tensor<2>>) -> Tensor<2> {
         let n = self.hidden;
-        let projected = self.input.forward(x.reshape([b * steps, d])).reshape([b, steps, 4 * n]);
-        let device = projected.device();
-        let mut h = Tensor::<2>::zeros([b, n], &device);
-        let mut c = Tensor::<2>::zeros([b, n], &device);
-        for t in 0..steps {
-            let gates = projected.clone().narrow(1, t, 1).reshape([b, 4 * n]) + self.recurrent.forward(h);
+        let mut state: Option<(Tensor<2>, Tensor<2>)> = None;
+        for x in steps {
+            let projected = self.input.forward(x);
+            // With h = c = 0 the recurrent term and f·c vanish: the first step skips them.
+            let gates = match &state {
+                Some((h, _)) => projected + self.recurrent.forward(h.clone()),
+                None => projected,
+            };
             let i = sigmoid(gates.clone().narrow(1, 0, n));
-            let f = sigmoid(gates.clone().narrow(1, n, n));
             let g = tanh(gates.clone().narrow(1, 2 * n, n));
-            let o = sigmoid(gates.narrow(1, 3 * n, n));
-            c = f * c + i * g;
-            h = o * tanh(c.clone());
+            let o = sigmoid(gates.clone().narrow(1, 3 * n, n));
+            let c = match state {
+                Some((_, c)) => sigmoid(gates.narrow(1, n, n)) * c + i * g,
+                None => i * g,
+            };
+            state = Some((o * tanh(c.clone()), c));
         }
-        h
+        state.expect("an LSTM sequence has at least one step").0
     }
 }
 
@@ -69,7 +76,7 @@ mod tests {
         let device = Device::flex();
         let lstm = LastStateLstm::new(2, 1, &device);
         let x = Tensor::<3>::from_data(TensorData::new(vec![0.5f32, -1.0], [1, 1, 2]), &device);
-        let h = lstm.forward(x.clone()).into_scalar::<f32>() as f64;
+        let h = lstm.forward([x.clone().reshape([1, 2])]).into_scalar::<f32>() as f64;
         // With h0 = c0 = 0 the recurrent term vanishes: gates = W_ih x + b.
         let pre: Vec<f32> = lstm.input.forward(x.clone().reshape([1, 2])).into_data().try_to_vec().unwrap();
         let s = |v: f32| 1.0 / (1.0 + (-(v as f64)).exp());
@@ -78,5 +85,38 @@ mod tests {
         let c = s(pre[0]) * (pre[2] as f64).tanh();
         let want = s(pre[3]) * c.tanh();
         assert!((h - want).abs() < 1e-6, "{h} vs {want}");
+    }
+
+    #[test]
+    fn three_steps_match_a_scalar_reference() {
+        let device = Device::flex();
+        let (d, n, b) = (3, 2, 2);
+        let lstm = LastStateLstm::new(d, n, &device);
+        let xs: Vec<Vec<f32>> = (0..3).map(|t| (0..b * d).map(|k| ((t * 7 + k * 3) % 11) as f32 / 5.0 - 1.0).collect()).collect();
+        let steps = xs.iter().map(|x| Tensor::<2>::from_data(TensorData::new(x.clone(), [b, d]), &device));
+        let got: Vec<f32> = lstm.forward(steps).into_data().try_to_vec().unwrap();
+        // burn's Linear weight is [in, out]: out_j = Σ_i x_i w[i][j] + bias_j.
+        let w_ih: Vec<f32> = lstm.input.weight.val().into_data().try_to_vec().unwrap();
+        let bias: Vec<f32> = lstm.input.bias.as_ref().unwrap().val().into_data().try_to_vec().unwrap();
+        let w_hh: Vec<f32> = lstm.recurrent.weight.val().into_data().try_to_vec().unwrap();
+        let s = |v: f64| 1.0 / (1.0 + (-v).exp());
+        for row in 0..b {
+            let (mut h, mut c) = (vec![0.0f64; n], vec![0.0f64; n]);
+            for x in &xs {
+                let gate = |j: usize| {
+                    let input: f64 = (0..d).map(|i| x[row * d + i] as f64 * w_ih[i * 4 * n + j] as f64).sum();
+                    let recurrent: f64 = (0..n).map(|k| h[k] * w_hh[k * 4 * n + j] as f64).sum();
+                    input + bias[j] as f64 + recurrent
+                };
+                let pre: Vec<f64> = (0..4 * n).map(gate).collect();
+                for k in 0..n {
+                    c[k] = s(pre[n + k]) * c[k] + s(pre[k]) * pre[2 * n + k].tanh();
+                }
+                h = (0..n).map(|k| s(pre[3 * n + k]) * c[k].tanh()).collect();
+            }
+            for k in 0..n {
+                assert!((got[row * n + k] as f64 - h[k]).abs() < 1e-5, "row {row} unit {k}: {} vs {}", got[row * n + k], h[k]);
+            }
+        }
     }
 }

@@ -150,8 +150,10 @@ impl SkillModel {
         let [b, h, _] = states.dims();
         let x = Tensor::cat(vec![states, actions], 2);
         let d = x.dims()[2];
-        let e = self.embed.forward(x.reshape([b * h, d])).reshape([b, h, self.config.encoder_hidden]);
-        split_gaussian(self.head.forward(self.lstm.forward(e)), self.config.z_dim, &self.config)
+        // Embedded step by step: the LSTM takes separate steps (see `lstm`), and slicing the data
+        // here costs nothing in the backward pass, where slicing an embedding would.
+        let steps = (0..h).map(|t| self.embed.forward(x.clone().narrow(1, t, 1).reshape([b, d])));
+        split_gaussian(self.head.forward(self.lstm.forward(steps)), self.config.z_dim, &self.config)
     }
 
     /// π_l's mean action for states `[n, state_dim]` and skills `[n, z_dim]`.
