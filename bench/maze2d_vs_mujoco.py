@@ -85,7 +85,7 @@ def speed(model, steps, rng):
 
 def sisl_step_rate():
     """Runs the criterion benchmark and reads its mean time per env step."""
-    subprocess.run(["cargo", "bench", "-q", "-p", "sisl-envs", "--bench", "maze2d", "--", "maze2d/env_step",
+    subprocess.run(["cargo", "bench", "-q", "--bench", "maze2d", "--", "maze2d/env_step",
                     "--warm-up-time", "1", "--measurement-time", "4"], cwd=ROOT, check=True,
                    stdout=subprocess.DEVNULL)
     est = json.loads((ROOT / "target/criterion/maze2d/env_step/new/estimates.json").read_text())

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """One flat SAC update at Maze2D's paper sizes ([256]x4 policy and twin Q, batch 1024) in PyTorch CPU
-beside sisl's burn update (`cargo bench -p sisl-learner --bench sac_update`), at 1 and 2 threads, as
+beside sisl's burn update (`cargo bench --bench sac_update`), at 1 and 2 threads, as
 ratios; plus the achieved FLOP rate of each as a fraction of this CPU's measured sgemm peak.
 
     python3 -m venv .venv-torch && .venv-torch/bin/pip install numpy torch   # ~5 GB: the PyPI wheel pulls CUDA
@@ -139,7 +139,7 @@ def torch_layer(threads):
 def burn_rates(threads, quick):
     """Updates/s and the layer product's GFLOP/s of the criterion benchmark."""
     env = dict(os.environ, RAYON_NUM_THREADS=str(threads))
-    args = ["cargo", "bench", "-q", "-p", "sisl-learner", "--bench", "sac_update", "--", "--warm-up-time", "2",
+    args = ["cargo", "bench", "-q", "--bench", "sac_update", "--", "--warm-up-time", "2",
             "--measurement-time", "5" if quick else "15"]
     subprocess.run(args, cwd=ROOT, env=env, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """One SPiRL skill-model update (SPEC §1, paper sizes, batch 128) in PyTorch CPU beside sisl's burn
-update (`cargo bench -p sisl-skill-trainer --bench skill_update`), at 1 and 2 threads, as ratios.
+update (`cargo bench --bench skill_update`), at 1 and 2 threads, as ratios.
 
     python3 -m venv .venv-torch && .venv-torch/bin/pip install numpy torch   # ~5 GB: the PyPI wheel pulls CUDA
     .venv-torch/bin/python bench/skill_update_vs_pytorch.py [--quick]
@@ -68,7 +68,7 @@ def torch_rate(threads, steps):
 
 def burn_rate(threads, quick):
     env = dict(os.environ, RAYON_NUM_THREADS=str(threads))
-    args = ["cargo", "bench", "-q", "-p", "sisl-skill-trainer", "--bench", "skill_update", "--", "skill_update/paper_sizes",
+    args = ["cargo", "bench", "-q", "--bench", "skill_update", "--", "skill_update/paper_sizes",
             "--warm-up-time", "2", "--measurement-time", "5" if quick else "15"]
     subprocess.run(args, cwd=ROOT, env=env, check=True, stdout=subprocess.DEVNULL)
     est = json.loads((ROOT / "target/criterion/skill_update/paper_sizes/new/estimates.json").read_text())
