@@ -1,6 +1,6 @@
 //! The paper's baselines on the same role binaries (smoke preset): SPiRL trains a fresh π_h per test task with no meta-training; SAC and SAC+RND train a flat policy per test task with no skills and no offline data.
 
-use crate::support::{assert_final_eval, assert_nothing_left, config, metrics_rows, prepare_smoke, run, stderr};
+use crate::support::{MetricsRow, assert_final_eval, assert_nothing_left, config, metrics_rows, prepare_smoke, run, stderr};
 
 #[test]
 fn spirl_skips_meta_training_and_trains_a_high_level_policy_per_test_task() {
@@ -16,8 +16,8 @@ fn spirl_skips_meta_training_and_trains_a_high_level_policy_per_test_task() {
     let test = metrics_rows(&run_dir, "metrics.csv", "test");
     assert_eq!(test.len(), 3, "3 fine-tuning iterations");
     for r in &test {
-        assert_eq!(r[1], 3.0, "one episode per test task");
-        assert!(r[..18].iter().all(|v| v.is_finite()) && r[11] >= 1.0, "π_h updated every iteration: {r:?}");
+        assert_eq!(r["episodes"], 3.0, "one episode per test task");
+        assert!(r.through("wall_s").iter().all(|v| v.is_finite()) && r["updates"] >= 1.0, "π_h updated every iteration: {r:?}");
     }
     let summary: serde_json::Value = serde_json::from_slice(&std::fs::read(run_dir.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["iterations"], 0);
@@ -48,7 +48,7 @@ fn run_without_data(algo: &str, tmp: &std::path::Path) -> std::path::PathBuf {
 }
 
 /// Runs SAC or SAC+RND; returns the run directory's test rows.
-fn flat_baseline(algo: &str, tmp: &std::path::Path) -> Vec<Vec<f64>> {
+fn flat_baseline(algo: &str, tmp: &std::path::Path) -> Vec<MetricsRow> {
     let run_dir = run_without_data(algo, tmp);
     let log = std::fs::read_to_string(run_dir.join("run.log")).unwrap_or_default();
     assert!(!log.contains("[skill-trainer]"), "no skill-trainer runs for {algo}: {log}");
@@ -63,11 +63,11 @@ fn flat_baseline(algo: &str, tmp: &std::path::Path) -> Vec<Vec<f64>> {
     let rows = metrics_rows(&run_dir, "metrics.csv", "test");
     assert_eq!(rows.len(), 3, "3 fine-tuning iterations");
     for r in &rows {
-        assert_eq!(r[1], 3.0, "one episode per test task: {r:?}");
-        assert!(r[2].is_finite() && r[4].is_finite() && r[6].is_finite(), "return, critic loss and Q: {r:?}");
+        assert_eq!(r["episodes"], 3.0, "one episode per test task: {r:?}");
+        assert!(r["return"].is_finite() && r["critic_loss"].is_finite() && r["q_mean"].is_finite(), "return, critic loss and Q: {r:?}");
         // Episodes of at most 200 steps, 0.5 updates per 10 steps: 1 to 10 updates per task and iteration.
-        assert!((3.0..=30.0).contains(&r[11]), "updates: {r:?}");
-        assert_eq!(r[11], r[19], "imp_updates equals updates: {r:?}");
+        assert!((3.0..=30.0).contains(&r["updates"]), "updates: {r:?}");
+        assert_eq!(r["updates"], r["imp_updates"], "imp_updates equals updates: {r:?}");
     }
     rows
 }
@@ -77,14 +77,14 @@ fn sac_trains_a_flat_policy_per_test_task_without_skills_or_data() {
     let tmp = tempfile::tempdir().unwrap();
     let rows = flat_baseline("sac", tmp.path());
     // No RND: its loss and the intrinsic reward stay zero.
-    assert!(rows.iter().all(|r| r[24] == 0.0 && r[25] == 0.0), "{rows:?}");
+    assert!(rows.iter().all(|r| r["rnd_loss"] == 0.0 && r["intrinsic_reward"] == 0.0), "{rows:?}");
 }
 
 #[test]
 fn sac_rnd_adds_the_exploration_bonus() {
     let tmp = tempfile::tempdir().unwrap();
     let rows = flat_baseline("sac-rnd", tmp.path());
-    assert!(rows.iter().all(|r| r[24] > 0.0 && r[25] > 0.0), "RND trains and pays a bonus: {rows:?}");
+    assert!(rows.iter().all(|r| r["rnd_loss"] > 0.0 && r["intrinsic_reward"] > 0.0), "RND trains and pays a bonus: {rows:?}");
     // `sisl meta-test` reruns it from scratch.
     let run_dir = tmp.path().join("run");
     let out = run(&["meta-test", run_dir.to_str().unwrap()]);
@@ -105,7 +105,7 @@ fn a_prepared_sac_run_needs_no_skill_trainer_container() {
 }
 
 /// Runs a PEARL variant on the smoke preset: meta-training rows, context rows and test rows.
-fn pearl(algo: &str, tmp: &std::path::Path) -> (Vec<Vec<f64>>, Vec<Vec<f64>>) {
+fn pearl(algo: &str, tmp: &std::path::Path) -> (Vec<MetricsRow>, Vec<MetricsRow>) {
     let run_dir = run_without_data(algo, tmp);
     let returns = std::fs::read_to_string(run_dir.join("returns.csv")).unwrap();
     assert!(returns.lines().skip(1).all(|l| l.ends_with(",imp")), "flat-policy episodes only: {returns}");
@@ -115,15 +115,18 @@ fn pearl(algo: &str, tmp: &std::path::Path) -> (Vec<Vec<f64>>, Vec<Vec<f64>>) {
     let train = metrics_rows(&run_dir, "metrics.csv", "train");
     assert_eq!(train.len(), 4, "4 meta-training iterations");
     for r in &train {
-        assert_eq!(r[1], 8.0, "two episodes per sampled task: {r:?}");
+        assert_eq!(r["episodes"], 8.0, "two episodes per sampled task: {r:?}");
         // 8 episodes × 200 steps = 160 H_s-blocks: 64 · 160 / (4 · 64) = 40 updates, as SiMPL's π_h gets.
-        assert!(r[11] >= 1.0 && r[11] <= 40.0 && r[10].is_finite() && r[4].is_finite(), "updates, encoder KL, critic: {r:?}");
+        assert!(
+            r["updates"] >= 1.0 && r["updates"] <= 40.0 && r["encoder_kl"].is_finite() && r["critic_loss"].is_finite(),
+            "updates, encoder KL, critic: {r:?}"
+        );
     }
-    assert!(train.last().unwrap()[10] != train[0][10], "the task encoder trains");
+    assert!(train.last().unwrap()["encoder_kl"] != train[0]["encoder_kl"], "the task encoder trains");
     assert_eq!(metrics_rows(&run_dir, "metrics.csv", "context").len(), 1);
     let test = metrics_rows(&run_dir, "metrics.csv", "test");
     assert_eq!(test.len(), 3);
-    assert!(test.iter().all(|r| r[1] == 3.0 && r[11] >= 3.0), "{test:?}");
+    assert!(test.iter().all(|r| r["episodes"] == 3.0 && r["updates"] >= 3.0), "{test:?}");
     assert_final_eval(&run_dir, "metrics.csv", "summary.json");
     assert_nothing_left(&run_dir);
     (train, test)
@@ -133,7 +136,7 @@ fn pearl(algo: &str, tmp: &std::path::Path) -> (Vec<Vec<f64>>, Vec<Vec<f64>>) {
 fn pearl_meta_trains_a_flat_policy_on_task_latents_and_fine_tunes_it() {
     let tmp = tempfile::tempdir().unwrap();
     let (train, _) = pearl("pearl", tmp.path());
-    assert!(train.iter().all(|r| r[24] == 0.0), "no RND: {train:?}");
+    assert!(train.iter().all(|r| r["rnd_loss"] == 0.0), "no RND: {train:?}");
     // `sisl meta-test` reruns meta-test from the checkpoint of the flat policy and the encoder.
     let run_dir = tmp.path().join("run");
     assert!(run_dir.join("checkpoints/learner/state.json").exists());
@@ -146,5 +149,8 @@ fn pearl_meta_trains_a_flat_policy_on_task_latents_and_fine_tunes_it() {
 fn pearl_rnd_trains_its_exploration_bonus_in_meta_training_and_at_test() {
     let tmp = tempfile::tempdir().unwrap();
     let (train, test) = pearl("pearl-rnd", tmp.path());
-    assert!(train.iter().chain(&test).all(|r| r[24] > 0.0 && r[25] > 0.0), "RND trains and pays a bonus: {train:?} {test:?}");
+    assert!(
+        train.iter().chain(&test).all(|r| r["rnd_loss"] > 0.0 && r["intrinsic_reward"] > 0.0),
+        "RND trains and pays a bonus: {train:?} {test:?}"
+    );
 }

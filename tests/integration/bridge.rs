@@ -164,7 +164,7 @@ fn a_remote_actor_killed_mid_iteration_has_its_episodes_reassigned_through_the_p
     assert!(learner_log.contains(&format!("warning: learner: actor {{{id}}} is gone;")), "{learner_log}");
     let train = metrics_rows(&run_dir, "metrics.csv", "train");
     assert_eq!(train.len(), 12);
-    assert!(train.iter().all(|r| r[1] == 8.0), "every iteration counted its 8 episodes once");
+    assert!(train.iter().all(|r| r["episodes"] == 8.0), "every iteration counted its 8 episodes once");
     assert!(summary(&run_dir)["reassigned_episodes"].as_u64().unwrap() > 0);
     hosts.finish(&run_dir);
 }

@@ -3,7 +3,7 @@
 use std::path::Path;
 use std::process::{Command, Stdio};
 
-use crate::support::{assert_nothing_left, config, metrics_rows, processes_with, run, run_id, sisl, stderr, wait_for_rows};
+use crate::support::{MetricsRow, assert_nothing_left, config, metrics_rows, processes_with, run, run_id, sisl, stderr, wait_for_rows};
 
 /// Starts an 8-iteration smoke run (`extra` flags added) checkpointing every 2 iterations,
 /// SIGKILLs its learner once 5 iterations are logged, checks that the run failed with the resume
@@ -45,9 +45,9 @@ fn a_killed_learner_resumes_from_its_checkpoint_and_the_run_completes() {
     assert!(log.contains(&format!("learner: resuming after iteration {at}")), "{log}");
     // Every iteration once, in order: those up to the checkpoint from the first run, the rest resumed.
     let train = metrics_rows(&run_dir, "metrics.csv", "train");
-    let iterations: Vec<u64> = train.iter().map(|r| r[0] as u64).collect();
+    let iterations: Vec<u64> = train.iter().map(|r| r["iteration"] as u64).collect();
     assert_eq!(iterations, (1..=8).collect::<Vec<_>>(), "{train:?}");
-    assert!(train.iter().all(|r| r[11] >= 1.0), "every iteration updated: {train:?}");
+    assert!(train.iter().all(|r| r["updates"] >= 1.0), "every iteration updated: {train:?}");
     assert_eq!(metrics_rows(&run_dir, "metrics.csv", "test").len(), 3);
     let summary: serde_json::Value = serde_json::from_slice(&std::fs::read(run_dir.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["iterations"], 8);
@@ -64,11 +64,15 @@ fn a_killed_learner_resumes_from_its_checkpoint_and_the_run_completes() {
 /// iteration once, skill versions that went on across the resume, every iteration's refinement
 /// steps once with the step count carried over, and the two copies of `B_on` equal. Returns the
 /// training rows of metrics.csv.
-fn assert_a_whole_resumed_sisl_run(run_dir: &Path) -> Vec<Vec<f64>> {
+fn assert_a_whole_resumed_sisl_run(run_dir: &Path) -> Vec<MetricsRow> {
     let train = metrics_rows(run_dir, "metrics.csv", "train");
-    assert_eq!(train.iter().map(|r| r[0] as u64).collect::<Vec<_>>(), (1..=8).collect::<Vec<_>>(), "{train:?}");
+    assert_eq!(train.iter().map(|r| r["iteration"] as u64).collect::<Vec<_>>(), (1..=8).collect::<Vec<_>>(), "{train:?}");
     // v2 from the refresh after 3, v3 after 6.
-    assert_eq!(train.iter().map(|r| r[29]).collect::<Vec<_>>(), vec![1.0, 1.0, 1.0, 2.0, 2.0, 2.0, 3.0, 3.0], "skill versions");
+    assert_eq!(
+        train.iter().map(|r| r["skill_version"]).collect::<Vec<_>>(),
+        vec![1.0, 1.0, 1.0, 2.0, 2.0, 2.0, 3.0, 3.0],
+        "skill versions"
+    );
     let refine = std::fs::read_to_string(run_dir.join("skills-online.csv")).unwrap();
     let rows: Vec<(f64, f64)> = refine
         .lines()
@@ -112,7 +116,7 @@ fn a_killed_sisl_learner_resumes_with_pi_imp_b_on_and_the_refinement_and_refresh
         "{log}"
     );
     let train = assert_a_whole_resumed_sisl_run(&run_dir);
-    assert!(train.iter().all(|r| r[19] >= 1.0 && r[26].is_finite()), "π_imp and R̂ updated every iteration: {train:?}");
+    assert!(train.iter().all(|r| r["imp_updates"] >= 1.0 && r["reward_mse"].is_finite()), "π_imp and R̂ updated every iteration: {train:?}");
     let summary: serde_json::Value = serde_json::from_slice(&std::fs::read(run_dir.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["iterations"], 8);
     assert_nothing_left(&run_dir);

@@ -18,17 +18,17 @@ fn simpl_runs_meta_train_and_meta_test_across_processes_and_leaves_nothing_behin
     assert!(String::from_utf8_lossy(&out.stdout).contains("run complete: final test return"));
     let train = metrics_rows(&run_dir, "metrics.csv", "train");
     let test = metrics_rows(&run_dir, "metrics.csv", "test");
-    assert_eq!(train.iter().map(|r| r[0]).collect::<Vec<_>>(), vec![1.0, 2.0, 3.0, 4.0], "iterations 1..4");
+    assert_eq!(train.iter().map(|r| r["iteration"]).collect::<Vec<_>>(), vec![1.0, 2.0, 3.0, 4.0], "iterations 1..4");
     assert_eq!(test.len(), 3, "3 meta-test iterations");
     for r in train.iter().chain(&test) {
         // The first 18 columns are SiMPL's; the SISL ones are NaN here.
-        assert!(r[..18].iter().all(|v| v.is_finite()), "finite metrics: {r:?}");
-        assert!(r[18].is_nan(), "no π_imp in a SiMPL run");
-        assert!((0.0..=1.0).contains(&r[2]), "a Maze2D return is in [0, 1]: {}", r[2]);
+        assert!(r.through("wall_s").iter().all(|v| v.is_finite()), "finite metrics: {r:?}");
+        assert!(r["return_imp"].is_nan(), "no π_imp in a SiMPL run");
+        assert!((0.0..=1.0).contains(&r["return"]), "a Maze2D return is in [0, 1]: {}", r["return"]);
     }
     // Every ordered episode came back once: 4 tasks × (prior + posterior) per iteration, 3 test tasks per test iteration.
-    assert!(train.iter().all(|r| r[1] == 8.0) && test.iter().all(|r| r[1] == 3.0));
-    assert!(train.iter().all(|r| r[11] >= 1.0), "updates every iteration");
+    assert!(train.iter().all(|r| r["episodes"] == 8.0) && test.iter().all(|r| r["episodes"] == 3.0));
+    assert!(train.iter().all(|r| r["updates"] >= 1.0), "updates every iteration");
     assert_final_eval(&run_dir, "metrics.csv", "summary.json");
     for f in [
         "config.toml",
@@ -90,13 +90,13 @@ fn sisl_runs_pi_imp_refines_and_refreshes_the_skills_with_agreeing_online_buffer
     assert_eq!(train.len(), 4);
     for r in &train {
         // Fairness rule: of 4 tasks, 2 run π_h (prior + posterior episode each), 2 run π_imp.
-        assert_eq!(r[1], 4.0, "π_h episodes per iteration");
-        assert!((0.0..=1.0).contains(&r[18]), "π_imp return {}", r[18]);
-        assert!(r[19] >= 1.0 && r[20].is_finite() && r[24] > 0.0, "π_imp and RND updated: {r:?}");
-        assert!(r[26].is_finite(), "reward model trained");
+        assert_eq!(r["episodes"], 4.0, "π_h episodes per iteration");
+        assert!((0.0..=1.0).contains(&r["return_imp"]), "π_imp return {}", r["return_imp"]);
+        assert!(r["imp_updates"] >= 1.0 && r["imp_critic_loss"].is_finite() && r["rnd_loss"] > 0.0, "π_imp and RND updated: {r:?}");
+        assert!(r["reward_mse"].is_finite(), "reward model trained");
     }
     // K_iter = 2: the skills refreshed after iteration 2 and iteration 4 is the last, so v2 acts in 3 and 4.
-    assert_eq!(train.iter().map(|r| r[29]).collect::<Vec<_>>(), vec![1.0, 1.0, 2.0, 2.0], "skill versions");
+    assert_eq!(train.iter().map(|r| r["skill_version"]).collect::<Vec<_>>(), vec![1.0, 1.0, 2.0, 2.0], "skill versions");
     let returns = std::fs::read_to_string(run_dir.join("returns.csv")).unwrap();
     assert_eq!(returns.lines().filter(|l| l.starts_with("train,") && l.ends_with(",imp")).count(), 8, "2 π_imp episodes × 4 iterations");
     // The learner and the skill-trainer built the same B_on from the one trajectory stream.
@@ -135,7 +135,7 @@ fn sisl_runs_pi_imp_refines_and_refreshes_the_skills_with_agreeing_online_buffer
     let out = run(&args);
     assert!(out.status.success(), "{}", stderr(&out));
     let train = metrics_rows(&ablated, "metrics.csv", "train");
-    assert!(train.iter().all(|r| r[1] == 8.0 && r[18].is_nan()), "no_imp: every task runs π_h");
+    assert!(train.iter().all(|r| r["episodes"] == 8.0 && r["return_imp"].is_nan()), "no_imp: every task runs π_h");
     assert_nothing_left(&ablated);
 }
 

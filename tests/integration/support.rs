@@ -58,22 +58,49 @@ pub fn assert_nothing_left(run_dir: &Path) {
     assert!(services.is_empty(), "iceoryx2 services of run {id} remain: {services:?}");
 }
 
-/// The rows of `phase` in a metrics file, without the phase column.
-pub fn metrics_rows(run_dir: &Path, file: &str, phase: &str) -> Vec<Vec<f64>> {
-    let text = std::fs::read_to_string(run_dir.join(file)).unwrap();
-    text.lines()
-        .skip(1)
-        .filter_map(|l| l.split_once(','))
-        .filter(|(p, _)| *p == phase)
-        .map(|(_, rest)| rest.split(',').map(|c| c.parse::<f64>().unwrap()).collect())
-        .collect()
+/// One row of a metrics file, its cells named by the file's header: `row["updates"]`.
+pub struct MetricsRow {
+    header: std::rc::Rc<[String]>,
+    values: Vec<f64>,
 }
 
-/// The index of column `name` in the rows [`metrics_rows`] gives (the phase column dropped).
-pub fn metrics_column(run_dir: &Path, file: &str, name: &str) -> usize {
+impl MetricsRow {
+    /// The cells from the first column through `last` (the phase column is not among them).
+    pub fn through(&self, last: &str) -> &[f64] {
+        &self.values[..=self.position(last)]
+    }
+
+    fn position(&self, name: &str) -> usize {
+        self.header.iter().position(|h| h == name).unwrap_or_else(|| panic!("no {name} column in {:?}", self.header))
+    }
+}
+
+impl std::ops::Index<&str> for MetricsRow {
+    type Output = f64;
+
+    fn index(&self, name: &str) -> &f64 {
+        &self.values[self.position(name)]
+    }
+}
+
+/// `name=value` pairs, so a failed assertion shows which cell is which.
+impl std::fmt::Debug for MetricsRow {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let cells: Vec<String> = self.header.iter().zip(&self.values).map(|(h, v)| format!("{h}={v}")).collect();
+        write!(f, "{{{}}}", cells.join(" "))
+    }
+}
+
+/// The rows of `phase` in a metrics file (every cell but the phase column).
+pub fn metrics_rows(run_dir: &Path, file: &str, phase: &str) -> Vec<MetricsRow> {
     let text = std::fs::read_to_string(run_dir.join(file)).unwrap();
-    let header = text.lines().next().unwrap_or_default();
-    header.split(',').skip(1).position(|h| h == name).unwrap_or_else(|| panic!("no {name} column in {file}: {header}"))
+    let mut lines = text.lines();
+    let header: std::rc::Rc<[String]> = lines.next().unwrap_or_default().split(',').skip(1).map(str::to_string).collect();
+    lines
+        .filter_map(|l| l.split_once(','))
+        .filter(|(p, _)| *p == phase)
+        .map(|(_, rest)| MetricsRow { header: header.clone(), values: rest.split(',').map(|c| c.parse::<f64>().unwrap()).collect() })
+        .collect()
 }
 
 /// The final evaluation of a smoke-preset meta-test (3 test tasks × `meta_test.eval_episodes` =
@@ -82,7 +109,7 @@ pub fn metrics_column(run_dir: &Path, file: &str, name: &str) -> usize {
 pub fn assert_final_eval(run_dir: &Path, metrics: &str, summary: &str) {
     let eval = metrics_rows(run_dir, metrics, "eval");
     assert_eq!(eval.len(), 1, "one evaluation row in {metrics}");
-    let (iteration, episodes, ret) = (eval[0][0], eval[0][1], eval[0][2]);
+    let (iteration, episodes, ret) = (eval[0]["iteration"], eval[0]["episodes"], eval[0]["return"]);
     assert_eq!((iteration, episodes), (3.0, 6.0), "after fine-tuning iteration 3, 2 episodes for each of 3 tasks");
     let summary: serde_json::Value = serde_json::from_slice(&std::fs::read(run_dir.join(summary)).unwrap()).unwrap();
     assert_eq!(summary["final_eval_episodes"], 6);

@@ -5,7 +5,7 @@ use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use crate::support::{config, metrics_column, metrics_rows, processes_with, run, run_id, sisl, stderr, wait_for_rows};
+use crate::support::{config, metrics_rows, processes_with, run, run_id, sisl, stderr, wait_for_rows};
 
 const ITERATIONS: &str = "run.iterations=30";
 
@@ -30,9 +30,8 @@ pub fn kill_actor_mid_iteration(run_dir: &Path, id: u32) -> Instant {
 
 /// The longest gap between consecutive meta-training rows of `metrics.csv` (its `wall_s` column).
 fn longest_iteration(run_dir: &Path) -> Duration {
-    let wall = metrics_column(run_dir, "metrics.csv", "wall_s");
     let rows = metrics_rows(run_dir, "metrics.csv", "train");
-    Duration::from_secs_f64(rows.windows(2).map(|w| w[1][wall] - w[0][wall]).fold(0.0, f64::max))
+    Duration::from_secs_f64(rows.windows(2).map(|w| w[1]["wall_s"] - w[0]["wall_s"]).fold(0.0, f64::max))
 }
 
 fn summary(run_dir: &Path) -> serde_json::Value {
@@ -46,7 +45,7 @@ fn returns(run_dir: &Path) -> String {
 fn assert_complete(run_dir: &Path) {
     let train = metrics_rows(run_dir, "metrics.csv", "train");
     assert_eq!(train.len(), 30);
-    assert!(train.iter().all(|r| r[1] == 8.0), "every iteration counted its 8 episodes once");
+    assert!(train.iter().all(|r| r["episodes"] == 8.0), "every iteration counted its 8 episodes once");
     assert_eq!(summary(run_dir)["iterations"], 30);
 }
 
