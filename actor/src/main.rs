@@ -36,6 +36,7 @@ fn main() -> ExitCode {
         Ok(a) => a,
         Err(code) => return code,
     };
+    sisl_nets::allocator::keep_tensor_memory();
     shutdown::install();
     let _trace = sisl_config::trace::init(args.trace.as_deref());
     match run(&args) {

@@ -1,5 +1,6 @@
 //! The burn modules every role shares: the SPiRL skill model, the high-level policy π_h and its twin Q, the Set Transformer task encoder, SISL's π_imp, RND and reward model, SAC pieces, Gaussians and weights ↔ bytes.
 
+pub mod allocator;
 pub mod critic;
 pub mod device;
 pub mod error;

@@ -62,6 +62,7 @@ struct Args {
 }
 
 fn main() -> ExitCode {
+    sisl_nets::allocator::keep_tensor_memory();
     let args = match sisl_config::cli::parse_or_exit::<Cli>() {
         Ok(a) => a,
         Err(code) => return code,
