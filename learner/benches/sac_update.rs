@@ -11,6 +11,7 @@ const SHAPE: ImpShape = ImpShape { state: 4, action: 2, tasks: 1 };
 const BATCH: usize = 1024;
 
 fn update(c: &mut Criterion) {
+    sisl_nets::allocator::keep_tensor_memory();
     let device = Device::flex().autodiff();
     device.seed(0);
     let net = ImpNetConfig::default();

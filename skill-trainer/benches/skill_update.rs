@@ -8,6 +8,7 @@ use sisl_nets::SkillBatch;
 use sisl_skill_trainer::SkillTrainer;
 
 fn update(c: &mut Criterion) {
+    sisl_nets::allocator::keep_tensor_memory();
     let cfg = SkillTrainConfig::default();
     let mut trainer = SkillTrainer::new(&cfg, 4, 2);
     let mut rng = seeded(0, 0);
