@@ -9,7 +9,6 @@
     scripts/python-env.sh mujoco >/dev/null && .venv/bin/python bench/maze2d_vs_mujoco.py [--quick]
 """
 import argparse
-import json
 import os
 import subprocess
 import sys
@@ -17,6 +16,7 @@ import tempfile
 import time
 from pathlib import Path
 
+import criterion_bench
 import mujoco
 import mujoco.rollout
 import numpy as np
@@ -85,11 +85,8 @@ def speed(model, steps, rng):
 
 def sisl_step_rate():
     """Runs the criterion benchmark and reads its mean time per env step."""
-    subprocess.run(["cargo", "bench", "-q", "--bench", "maze2d", "--", "maze2d/env_step",
-                    "--warm-up-time", "1", "--measurement-time", "4"], cwd=ROOT, check=True,
-                   stdout=subprocess.DEVNULL)
-    est = json.loads((ROOT / "target/criterion/maze2d/env_step/new/estimates.json").read_text())
-    return 1e9 / est["mean"]["point_estimate"]
+    criterion_bench.run("maze2d", 4, warm_up_s=1, only="maze2d/env_step")
+    return 1e9 / criterion_bench.mean_ns("maze2d", "env_step")
 
 
 def fidelity(model, dataset, limit):

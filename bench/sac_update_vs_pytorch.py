@@ -11,18 +11,14 @@ behaviour cloning: target from the policy's next action and the target twin Q, c
 Polyak averaging, policy step on alpha*log pi - min Q, then alpha's step toward the target entropy.
 """
 import argparse
-import json
-import os
-import subprocess
 import time
-from pathlib import Path
 
 import torch
 from torch import nn
 
+import criterion_bench
 import torch_nets
 
-ROOT = Path(__file__).resolve().parent.parent
 S, T, A, HIDDEN, B = 4, 1, 2, [256] * 4, 1024
 GAMMA, TAU, LR = 0.99, 0.005, 3e-4
 LOG_STD_MIN, LOG_STD_MAX, EDGE = -20.0, 2.0, 1e-6
@@ -138,14 +134,8 @@ def torch_layer(threads):
 
 def burn_rates(threads, quick):
     """Updates/s and the layer product's GFLOP/s of the criterion benchmark."""
-    env = dict(os.environ, RAYON_NUM_THREADS=str(threads))
-    args = ["cargo", "bench", "-q", "--bench", "sac_update", "--", "--warm-up-time", "2",
-            "--measurement-time", "5" if quick else "15"]
-    subprocess.run(args, cwd=ROOT, env=env, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-
-    def ns(name):
-        return json.loads((ROOT / f"target/criterion/sac_update/{name}/new/estimates.json").read_text())["mean"]["point_estimate"]
-
+    criterion_bench.run("sac_update", 5 if quick else 15, threads)
+    ns = lambda name: criterion_bench.mean_ns("sac_update", name)
     return 1e9 / ns("maze2d_paper_sizes"), LAYER_FLOPS / ns("layer_matmul_1024x256x256")
 
 

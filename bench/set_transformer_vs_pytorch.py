@@ -7,20 +7,16 @@ and 2 threads, as ratios.
     .venv-torch/bin/python bench/set_transformer_vs_pytorch.py [--quick]
 """
 import argparse
-import json
 import math
-import os
-import subprocess
 import time
-from pathlib import Path
 
 import torch
 import torch.nn.functional as F
 from torch import nn
 
+import criterion_bench
 from torch_nets import mlp
 
-ROOT = Path(__file__).resolve().parent.parent
 CONTEXT, WIDTH, E_DIM, HIDDEN, POINTS, HEADS = 8192, 20, 6, 128, 32, 4
 
 
@@ -95,11 +91,8 @@ def torch_rates(threads, steps):
 
 
 def burn_rates(threads, quick):
-    env = dict(os.environ, RAYON_NUM_THREADS=str(threads))
-    args = ["cargo", "bench", "-q", "--bench", "task_encoder", "--", "--warm-up-time", "2",
-            "--measurement-time", "5" if quick else "15"]
-    subprocess.run(args, cwd=ROOT, env=env, check=True, stdout=subprocess.DEVNULL)
-    rate = lambda name: 1e9 / json.loads((ROOT / f"target/criterion/task_encoder/{name}/new/estimates.json").read_text())["mean"]["point_estimate"]
+    criterion_bench.run("task_encoder", 5 if quick else 15, threads)
+    rate = lambda name: 1e9 / criterion_bench.mean_ns("task_encoder", name)
     return rate("encode_8192"), rate("encode_backward_8192")
 
 

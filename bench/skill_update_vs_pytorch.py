@@ -6,19 +6,15 @@ update (`cargo bench --bench skill_update`), at 1 and 2 threads, as ratios.
     .venv-torch/bin/python bench/skill_update_vs_pytorch.py [--quick]
 """
 import argparse
-import json
 import math
-import os
-import subprocess
 import time
-from pathlib import Path
 
 import torch
 from torch import nn
 
+import criterion_bench
 from torch_nets import mlp
 
-ROOT = Path(__file__).resolve().parent.parent
 S, A, Z, H, B = 4, 2, 10, 10, 128
 
 
@@ -67,12 +63,8 @@ def torch_rate(threads, steps):
 
 
 def burn_rate(threads, quick):
-    env = dict(os.environ, RAYON_NUM_THREADS=str(threads))
-    args = ["cargo", "bench", "-q", "--bench", "skill_update", "--", "skill_update/paper_sizes",
-            "--warm-up-time", "2", "--measurement-time", "5" if quick else "15"]
-    subprocess.run(args, cwd=ROOT, env=env, check=True, stdout=subprocess.DEVNULL)
-    est = json.loads((ROOT / "target/criterion/skill_update/paper_sizes/new/estimates.json").read_text())
-    return 1e9 / est["mean"]["point_estimate"]
+    criterion_bench.run("skill_update", 5 if quick else 15, threads, only="skill_update/paper_sizes")
+    return 1e9 / criterion_bench.mean_ns("skill_update", "paper_sizes")
 
 
 def main():
