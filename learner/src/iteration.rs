@@ -174,13 +174,15 @@ impl Learner {
         let (skills, version) = self.io.wait_for_skills(self.skills.clone(), self.timeout())?;
         self.skills = skills.no_grad();
         self.skill_version = version;
-        if !self.config.sisl.has(Ablation::NoReinit) {
+        let keep = self.config.sisl.has(Ablation::NoReinit);
+        if !keep {
             self.sac = fresh_sac(&self.config, self.dims, &self.device);
             let hl = &self.config.high_level;
             self.rl = (0..self.rl.len()).map(|_| HlBuffer::new(self.layout, hl.buffer_size)).collect();
         }
         self.refresh_due = false;
-        eprintln!("learner: skills v{version} after iteration {}", self.iteration);
+        let pi_h = if keep { "kept (no_reinit)" } else { "re-initialised" };
+        eprintln!("learner: skills v{version} after iteration {}; π_h, Q_h, λ and their buffers {pi_h}", self.iteration);
         Ok(())
     }
 }

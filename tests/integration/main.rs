@@ -1,5 +1,6 @@
 //! Integration tests: the real `sisl` binary run on the shipped configs, one test binary for all of them.
 
+mod ablations;
 mod bad_input;
 mod baselines;
 mod bridge;

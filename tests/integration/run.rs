@@ -4,7 +4,7 @@ use std::path::Path;
 use std::process::Stdio;
 use std::time::{Duration, Instant};
 
-use crate::support::{assert_final_eval, assert_nothing_left, config, metrics_rows, run, sisl, stderr};
+use crate::support::{assert_final_eval, assert_nothing_left, config, csv_rows, metrics_rows, run, sisl, stderr};
 
 #[test]
 fn simpl_runs_meta_train_and_meta_test_across_processes_and_leaves_nothing_behind() {
@@ -97,6 +97,8 @@ fn sisl_runs_pi_imp_refines_and_refreshes_the_skills_with_agreeing_online_buffer
     }
     // K_iter = 2: the skills refreshed after iteration 2 and iteration 4 is the last, so v2 acts in 3 and 4.
     assert_eq!(train.iter().map(|r| r["skill_version"]).collect::<Vec<_>>(), vec![1.0, 1.0, 2.0, 2.0], "skill versions");
+    let log = stderr(&out);
+    assert!(log.contains("learner: skills v2 after iteration 2; π_h, Q_h, λ and their buffers re-initialised"), "{log}");
     let returns = std::fs::read_to_string(run_dir.join("returns.csv")).unwrap();
     assert_eq!(returns.lines().filter(|l| l.starts_with("train,") && l.ends_with(",imp")).count(), 8, "2 π_imp episodes × 4 iterations");
     // The learner and the skill-trainer built the same B_on from the one trajectory stream.
@@ -110,6 +112,8 @@ fn sisl_runs_pi_imp_refines_and_refreshes_the_skills_with_agreeing_online_buffer
     let refine = std::fs::read_to_string(run_dir.join("skills-online.csv")).unwrap();
     let steps: Vec<f64> = refine.lines().skip(1).map(|l| l.split(',').nth(1).unwrap().parse().unwrap()).collect();
     assert_eq!(steps, vec![20.0, 40.0, 60.0, 80.0]);
+    let g_off: Vec<f64> = csv_rows(&run_dir, "skills-online.csv").iter().map(|r| r["offline_return"]).collect();
+    assert!(g_off[0] == 1.0 && g_off.iter().any(|&g| g != 1.0), "relabelling moves Ḡ_off from the starting priority 1: {g_off:?}");
     let published = std::fs::read_to_string(run_dir.join("published.jsonl")).unwrap();
     assert_eq!(published.lines().count(), 2, "v1 (pre-trained) and v2 (refined)");
     assert!(run_dir.join("skills/checkpoints/model.bpk").exists());

@@ -93,13 +93,24 @@ impl std::fmt::Debug for MetricsRow {
 
 /// The rows of `phase` in a metrics file (every cell but the phase column).
 pub fn metrics_rows(run_dir: &Path, file: &str, phase: &str) -> Vec<MetricsRow> {
-    let text = std::fs::read_to_string(run_dir.join(file)).unwrap();
+    numeric_rows(run_dir, file, Some(phase))
+}
+
+/// Every row of a CSV file of numbers (e.g. `skills-online.csv`), every cell.
+pub fn csv_rows(run_dir: &Path, file: &str) -> Vec<MetricsRow> {
+    numeric_rows(run_dir, file, None)
+}
+
+/// With `phase`, the rows whose first cell is it, that cell dropped; without, every row whole.
+fn numeric_rows(run_dir: &Path, file: &str, phase: Option<&str>) -> Vec<MetricsRow> {
+    let text = std::fs::read_to_string(run_dir.join(file)).unwrap_or_else(|e| panic!("{file}: {e}"));
+    let skip = usize::from(phase.is_some());
     let mut lines = text.lines();
-    let header: std::rc::Rc<[String]> = lines.next().unwrap_or_default().split(',').skip(1).map(str::to_string).collect();
+    let header: std::rc::Rc<[String]> = lines.next().unwrap_or_default().split(',').skip(skip).map(str::to_string).collect();
     lines
-        .filter_map(|l| l.split_once(','))
-        .filter(|(p, _)| *p == phase)
-        .map(|(_, rest)| MetricsRow { header: header.clone(), values: rest.split(',').map(|c| c.parse::<f64>().unwrap()).collect() })
+        .map(|l| l.split(',').collect::<Vec<_>>())
+        .filter(|cells| phase.is_none_or(|p| cells[0] == p))
+        .map(|cells| MetricsRow { header: header.clone(), values: cells[skip..].iter().map(|c| c.parse::<f64>().unwrap()).collect() })
         .collect()
 }
 
