@@ -1,32 +1,8 @@
 //! Each SISL ablation flag changes what it names, on the smoke preset (`no_imp` is checked beside the full SISL run in run.rs).
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-use crate::support::{MetricsRow, assert_nothing_left, config, csv_rows, metrics_rows, run, stderr};
-
-/// A smoke-preset SISL run with `--set ablation=ABLATION`: its run directory and its log.
-fn ablated(tmp: &Path, ablation: &str) -> (PathBuf, String) {
-    let run_dir = tmp.join(ablation);
-    let cfg = config("maze2d-smoke.toml");
-    let cache = tmp.join("cache");
-    let ablation_arg = format!("ablation={ablation}");
-    let args = [
-        "run",
-        cfg.to_str().unwrap(),
-        "--algo",
-        "sisl",
-        "--set",
-        &ablation_arg,
-        "--out",
-        run_dir.to_str().unwrap(),
-        "--cache",
-        cache.to_str().unwrap(),
-    ];
-    let out = run(&args);
-    assert!(out.status.success(), "{ablation}: {}", stderr(&out));
-    assert_nothing_left(&run_dir);
-    (run_dir, stderr(&out))
-}
+use crate::support::{MetricsRow, csv_rows, metrics_rows, sisl_smoke_ablated as ablated};
 
 /// The skill-trainer's refinement rows: β, Ḡ_on, Ḡ_off and the windows taken from B_on per iteration.
 fn refinement(run_dir: &Path) -> Vec<MetricsRow> {

@@ -4,7 +4,7 @@ use std::path::Path;
 use std::process::Stdio;
 use std::time::{Duration, Instant};
 
-use crate::support::{assert_final_eval, assert_nothing_left, config, csv_rows, metrics_rows, run, sisl, stderr};
+use crate::support::{assert_final_eval, assert_nothing_left, config, csv_rows, metrics_rows, run, sisl, sisl_smoke_ablated, stderr};
 
 #[test]
 fn simpl_runs_meta_train_and_meta_test_across_processes_and_leaves_nothing_behind() {
@@ -123,24 +123,9 @@ fn sisl_runs_pi_imp_refines_and_refreshes_the_skills_with_agreeing_online_buffer
     let out = run(&["meta-test", run_dir.to_str().unwrap()]);
     assert!(out.status.success(), "{}", stderr(&out));
     assert!(stderr(&out).contains("step 440"), "the refined skills (400 pre-training + 40 refinement steps) are served: {}", stderr(&out));
-    let ablated = tmp.path().join("no-imp");
-    let args = [
-        "run",
-        cfg.to_str().unwrap(),
-        "--algo",
-        "sisl",
-        "--set",
-        "ablation=no_imp",
-        "--out",
-        ablated.to_str().unwrap(),
-        "--cache",
-        cache.to_str().unwrap(),
-    ];
-    let out = run(&args);
-    assert!(out.status.success(), "{}", stderr(&out));
+    let (ablated, _) = sisl_smoke_ablated(tmp.path(), "no_imp");
     let train = metrics_rows(&ablated, "metrics.csv", "train");
     assert!(train.iter().all(|r| r["episodes"] == 8.0 && r["return_imp"].is_nan()), "no_imp: every task runs π_h");
-    assert_nothing_left(&ablated);
 }
 
 #[test]

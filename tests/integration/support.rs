@@ -148,3 +148,27 @@ pub fn prepare_smoke(dir: &Path, algo: &str, extra: &[&str]) -> (PathBuf, PathBu
     assert!(o.status.success(), "{}", stderr(&o));
     (pointer, run_dir)
 }
+
+/// A smoke-preset SISL run in `dir/ABLATION` with `--set ablation=ABLATION` (the cache in
+/// `dir/cache`), checked to succeed and leave nothing behind: its run directory and its log.
+pub fn sisl_smoke_ablated(dir: &Path, ablation: &str) -> (PathBuf, String) {
+    let (run_dir, cache) = (dir.join(ablation), dir.join("cache"));
+    let cfg = config("maze2d-smoke.toml");
+    let ablation_arg = format!("ablation={ablation}");
+    let args = [
+        "run",
+        cfg.to_str().unwrap(),
+        "--algo",
+        "sisl",
+        "--set",
+        &ablation_arg,
+        "--out",
+        run_dir.to_str().unwrap(),
+        "--cache",
+        cache.to_str().unwrap(),
+    ];
+    let out = run(&args);
+    assert!(out.status.success(), "{ablation}: {}", stderr(&out));
+    assert_nothing_left(&run_dir);
+    (run_dir, stderr(&out))
+}
