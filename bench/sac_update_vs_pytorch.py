@@ -9,6 +9,9 @@ ratios; plus the achieved FLOP rate of each as a fraction of this CPU's measured
 The PyTorch update is the same computation as sisl_learner::imp_sac::ImpSac::update without RND and
 behaviour cloning: target from the policy's next action and the target twin Q, critic MSE step,
 Polyak averaging, policy step on alpha*log pi - min Q, then alpha's step toward the target entropy.
+Both leave the critic's weight gradients out of the policy step (sisl through a copy of the critic
+without autodiff, PyTorch by freezing the critic's parameters for that step, as Spinning Up's SAC
+does): only the action's gradient through Q is needed.
 """
 import argparse
 import time
@@ -38,9 +41,10 @@ def update_flops():
     """An estimate of one update's FLOPs: forward passes, plus 2x forward for each backward pass.
 
     target: policy + 2 target Q forward; critic: 2 Q forward + backward; policy step: policy + 2 Q
-    forward, backward through both (input and weight gradients)."""
+    forward, backward through the policy (input and weight gradients) and through the Qs (input
+    gradients only: 1x forward)."""
     pol, q = linear_flops(S + T, 2 * A), linear_flops(S + T + A, 1)
-    return (pol + 2 * q) + 3 * (2 * q) + 3 * (pol + 2 * q)
+    return (pol + 2 * q) + 3 * (2 * q) + 3 * pol + 2 * (2 * q)
 
 
 class Sac:
@@ -79,12 +83,16 @@ class Sac:
         with torch.no_grad():
             for p, tp in zip(self.critic.parameters(), self.target.parameters()):
                 tp.mul_(1 - TAU).add_(TAU * p)
+        for p in self.critic.parameters():
+            p.requires_grad_(False)
         a_new, logp = self.sample(x)
         xa_new = torch.cat([x, a_new], -1)
         loss_pi = (alpha * logp - torch.min(self.critic[0](xa_new), self.critic[1](xa_new))).mean()
         self.opt_pi.zero_grad(set_to_none=True)
         loss_pi.backward()
         self.opt_pi.step()
+        for p in self.critic.parameters():
+            p.requires_grad_(True)
         loss_alpha = -(self.log_alpha * (logp.detach().mean() - A)).mean()
         self.opt_alpha.zero_grad(set_to_none=True)
         loss_alpha.backward()
@@ -133,10 +141,11 @@ def torch_layer(threads):
 
 
 def burn_rates(threads, quick):
-    """Updates/s and the layer product's GFLOP/s of the criterion benchmark."""
+    """Updates/s with one gradient shard per thread (sisl's setting) and with the whole batch at once,
+    and the layer product's GFLOP/s, of the criterion benchmark."""
     criterion_bench.run("sac_update", 5 if quick else 15, threads)
     ns = lambda name: criterion_bench.mean_ns("sac_update", name)
-    return 1e9 / ns("maze2d_paper_sizes"), LAYER_FLOPS / ns("layer_matmul_1024x256x256")
+    return 1e9 / ns("maze2d_paper_sizes"), 1e9 / ns("maze2d_paper_sizes_unsharded"), LAYER_FLOPS / ns("layer_matmul_1024x256x256")
 
 
 def main():
@@ -149,12 +158,13 @@ def main():
           f"~{flops / 1e9:.2f} GFLOP per update (estimate)")
     for threads in (1, 2):
         t = torch_rate(threads, steps)
-        b, b_layer = burn_rates(threads, args.quick)
+        b, whole, b_layer = burn_rates(threads, args.quick)
         peak = sgemm_peak(threads)
         t_layer = torch_layer(threads)
         print(f"  {threads} thread(s): burn {b:6.1f} updates/s ({b * flops / 1e9:5.1f} GFLOP/s, {b * flops / 1e9 / peak:5.1%} of peak)"
               f"   PyTorch {t:6.1f} updates/s ({t * flops / 1e9:5.1f} GFLOP/s)   sgemm peak {peak:6.1f} GFLOP/s"
               f"   ratio burn/PyTorch {b / t:.2f}x")
+        print(f"      burn without gradient shards: {whole:6.1f} updates/s, ratio {whole / t:.2f}x")
         print(f"      layer product [1024,256]x[256,256]: burn {b_layer:6.1f} GFLOP/s   PyTorch {t_layer:6.1f} GFLOP/s   ratio {b_layer / t_layer:.2f}x")
 
 

@@ -62,9 +62,10 @@ def torch_rate(threads, steps):
     return steps / (time.perf_counter() - t)
 
 
-def burn_rate(threads, quick):
+def burn_rates(threads, quick):
+    """Updates/s with one gradient shard per thread (sisl's setting) and with the whole batch at once."""
     criterion_bench.run("skill_update", 5 if quick else 15, threads, only="skill_update/paper_sizes")
-    return 1e9 / criterion_bench.mean_ns("skill_update", "paper_sizes")
+    return [1e9 / criterion_bench.mean_ns("skill_update", name) for name in ("paper_sizes", "paper_sizes_unsharded")]
 
 
 def main():
@@ -75,8 +76,9 @@ def main():
     print(f"PyTorch {torch.__version__} (MKL {torch.backends.mkl.is_available()}, {torch.backends.cpu.get_cpu_capability()}), batch {B}, paper sizes")
     for threads in (1, 2):
         t = torch_rate(threads, steps)
-        b = burn_rate(threads, args.quick)
-        print(f"  {threads} thread(s): burn {b:6.1f} updates/s   PyTorch {t:6.1f} updates/s   ratio burn/PyTorch {b / t:.2f}x")
+        b, whole = burn_rates(threads, args.quick)
+        print(f"  {threads} thread(s): burn {b:6.1f} updates/s   PyTorch {t:6.1f} updates/s   ratio burn/PyTorch {b / t:.2f}x"
+              f"   (burn without gradient shards {whole:6.1f}/s, {whole / t:.2f}x)")
 
 
 if __name__ == "__main__":

@@ -98,7 +98,9 @@ pub struct RunConfig {
     pub checkpoint_every: usize,
     /// The learner's compute device.
     pub device: DeviceKind,
-    /// The learner's tensor threads.
+    /// The learner's tensor threads, and the shards of the flat SAC's gradients (π_imp, `sac`,
+    /// PEARL's fine-tuning; one thread each, `sisl_nets::GradShards`): the numbers depend on this
+    /// setting, not on the machine's cores.
     pub threads: usize,
     /// Seconds the learner waits for the episodes of one work order before it gives up.
     pub episode_timeout_s: f64,

@@ -27,8 +27,10 @@ pub struct SkillTrainConfig {
     pub seed: u64,
     /// Compute device.
     pub device: DeviceKind,
-    /// CPU threads for tensor work (burn's flex backend runs on rayon). Measured here, one update
-    /// at batch 128 ran faster on 1 thread (20.7/s) than on 2 (17.9/s): the ops are too small.
+    /// CPU threads for tensor work, and the shards each batch's gradient is cut into (one thread
+    /// each, summed in shard order; `sisl_nets::GradShards`): the numbers depend on this setting,
+    /// not on the machine's cores. Kept at 1 because in meta-training the skill-trainer shares the
+    /// cores with the learner and the actors; a pre-training on its own runs ~1.5× faster on 2.
     pub threads: usize,
 }
 

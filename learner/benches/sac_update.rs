@@ -12,31 +12,36 @@ const BATCH: usize = 1024;
 
 fn update(c: &mut Criterion) {
     sisl_nets::allocator::keep_tensor_memory();
-    let device = Device::flex().autodiff();
-    device.seed(0);
-    let net = ImpNetConfig::default();
-    let input = SHAPE.state + SHAPE.tasks + SHAPE.action;
-    let settings = ImpSettings { gamma: 0.99, tau: 0.005, lr: 3e-4, extrinsic: 1.0, intrinsic: 0.0, bc: 0.0 };
-    let mut sac = ImpSac::new(
-        net.init_policy(SHAPE.state, SHAPE.tasks, SHAPE.action, &device),
-        TwinQ::new(input, &net.hidden, &device),
-        TwinQ::new(input, &net.hidden, &device),
-        RndConfig::default().init(SHAPE.state, &device),
-        KlCoefficient::entropy(0.1, -(SHAPE.action as f64), 3e-4),
-        settings,
-    );
-    let mut rng = seeded(0, 0);
-    let width = 2 * SHAPE.state + SHAPE.action + 2;
-    let rows: Vec<f32> = (0..BATCH * width).map(|_| rng.random_range(-1.0..1.0)).collect();
-    let tasks = vec![0; BATCH];
     let mut g = c.benchmark_group("sac_update");
     g.sample_size(20);
-    g.bench_function("maze2d_paper_sizes", |b| {
-        b.iter(|| {
-            let batch = ImpBatch::from_rows(&rows, &tasks, SHAPE, &device);
-            sac.update(&batch, None)
-        })
-    });
+    // One gradient shard per thread (as `run.threads` sets it) and the whole batch at once.
+    let threads = rayon::current_num_threads();
+    for (name, grad_shards) in [("maze2d_paper_sizes", threads), ("maze2d_paper_sizes_unsharded", 1)] {
+        let device = Device::flex().autodiff();
+        device.seed(0);
+        let net = ImpNetConfig::default();
+        let input = SHAPE.state + SHAPE.tasks + SHAPE.action;
+        let settings =
+            ImpSettings { gamma: 0.99, tau: 0.005, lr: 3e-4, extrinsic: 1.0, intrinsic: 0.0, bc: 0.0, grad_shards, noise_seed: 0 };
+        let mut sac = ImpSac::new(
+            net.init_policy(SHAPE.state, SHAPE.tasks, SHAPE.action, &device),
+            TwinQ::new(input, &net.hidden, &device),
+            TwinQ::new(input, &net.hidden, &device),
+            RndConfig::default().init(SHAPE.state, &device),
+            KlCoefficient::entropy(0.1, -(SHAPE.action as f64), 3e-4),
+            settings,
+        );
+        let mut rng = seeded(0, 0);
+        let width = 2 * SHAPE.state + SHAPE.action + 2;
+        let rows: Vec<f32> = (0..BATCH * width).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let tasks = vec![0; BATCH];
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                let batch = ImpBatch::from_rows(&rows, &tasks, SHAPE, &device);
+                sac.update(&batch, None)
+            })
+        });
+    }
     g.finish();
 }
 

@@ -1,9 +1,13 @@
 //! SAC for the skill-improvement policy π_imp (SISL, SPEC §1 and Eq. B.3): twin Q_imp with Polyak targets, auto entropy, reward δ_ext·r + δ_int·r_RND, and the behaviour-cloning pull toward the best online trajectories.
 
+use burn::module::Module;
 use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
 use burn::tensor::{Device, Gradients, Tensor, TensorData};
+use rand::RngExt;
+use rand_distr::StandardNormal;
+use sisl_envs::rng::{SislRng, seeded};
 use sisl_nets::imp_policy::with_task_one_hot;
-use sisl_nets::{ImpPolicy, KlCoefficient, Rnd, TwinQ, polyak};
+use sisl_nets::{GradShards, ImpPolicy, KlCoefficient, Rnd, Shard, TwinQ, polyak};
 
 /// Hyper-parameters of π_imp's SAC (SPEC §2 per world).
 #[derive(Debug, Clone, Copy)]
@@ -16,7 +20,14 @@ pub struct ImpSettings {
     pub intrinsic: f64,
     /// λ_kld_imp: weight of −log π_imp(a|s,i) on `(s, a)` from `B_on^i`.
     pub bc: f64,
+    /// Shards of each update's gradients ([`GradShards`]; 1: the whole batch at once).
+    pub grad_shards: usize,
+    /// Seed of the reparameterisation noise.
+    pub noise_seed: u64,
 }
+
+/// The stream of [`sisl_envs::rng::seeded`] the SAC noise draws from.
+const NOISE_STREAM: u64 = 0x5AC;
 
 /// A batch of low-level transitions of several tasks, the task one-hot already appended to the
 /// states.
@@ -124,6 +135,10 @@ pub struct ImpSac {
     policy_optim: ModuleOptimizer,
     critic_optim: ModuleOptimizer,
     rnd_optim: ModuleOptimizer,
+    shards: GradShards,
+    /// The reparameterisation noise's own generator: its draws do not depend on what else in the
+    /// process draws from the device's generator, or when.
+    noise: SislRng,
 }
 
 fn scalar(t: Tensor<1>) -> f64 {
@@ -144,6 +159,8 @@ impl ImpSac {
             policy_optim: AdamConfig::new().init(),
             critic_optim: AdamConfig::new().init(),
             rnd_optim: AdamConfig::new().init(),
+            shards: GradShards::new(settings.grad_shards),
+            noise: seeded(settings.noise_seed, NOISE_STREAM),
         }
     }
 
@@ -160,61 +177,140 @@ impl ImpSac {
             policy_optim: AdamConfig::new().init(),
             critic_optim: AdamConfig::new().init(),
             rnd_optim: AdamConfig::new().init(),
+            shards: GradShards::new(self.settings.grad_shards),
+            noise: self.noise.clone(),
         }
     }
 
-    /// One update of critic, target, policy, α and the RND predictor.
+    /// One update of critic, target, policy, α and the RND predictor. A batch without a graph
+    /// (every caller but PEARL's meta-training) has its critic and policy gradients computed in
+    /// `grad_shards` shards, one thread each ([`GradShards`]).
     pub fn update(&mut self, b: &ImpBatch, bc: Option<&BcBatch>) -> ImpMetrics {
-        self.update_with(b, bc, None).0
+        if b.x.is_tracked() || self.shards.count() == 1 {
+            return self.update_with(b, bc, None).0;
+        }
+        let st = self.settings;
+        let n = b.x.dims()[0];
+        let mut m = ImpMetrics::default();
+        let r_int = self.intrinsic_reward(b);
+        m.intrinsic = scalar(r_int.clone().mean());
+        let eps2 = self.noise(b);
+        let (policy, target) = (self.policy.valid(), self.target.valid());
+        let (params, parts) = self.shards.grads(&self.critic, n, |critic: &TwinQ, s| {
+            let part = CriticInputs { b: b.shard(s), r_int: s.take(&r_int), eps: s.take(&eps2) };
+            let (loss, q_mean) = self.critic_loss(critic, &policy, &target, part);
+            let w = s.weight(n);
+            let terms = [scalar(loss.clone().detach()) * w, q_mean * w];
+            (loss.mul_scalar(w), terms)
+        });
+        [m.critic_loss, m.q_mean] = sum_parts(&parts);
+        self.step_critic(params);
+        let eps = self.noise(b);
+        let critic = self.critic.valid();
+        let (params, parts) = self.shards.grads(&self.policy, n, |policy: &ImpPolicy, s| {
+            let bc = bc.filter(|_| st.bc != 0.0).and_then(|bc| bc.shard(s));
+            let bc_w = bc.as_ref().map_or(0.0, |(_, w)| *w);
+            let terms = self.policy_loss(policy, &critic, s.take(&b.x), s.take(&eps), bc.as_ref().map(|(bc, _)| bc));
+            let w = s.weight(n);
+            let total = terms.rl.mul_scalar(w) + terms.bc.map_or_else(|| Tensor::zeros([1], &b.x.device()), |t| t.mul_scalar(st.bc * bc_w));
+            let parts = [scalar(total.clone().detach()), terms.log_pi * w, terms.bc_nll * bc_w];
+            (total, parts)
+        });
+        [m.policy_loss, m.log_pi, m.bc_nll] = sum_parts(&parts);
+        self.policy = self.policy_optim.step(st.lr, self.policy.clone(), params);
+        self.finish_update(b, &mut m);
+        m
     }
 
-    /// [`Self::update`] where `extra` (PEARL: the task encoder's KL term) joins the critic's loss;
-    /// returns the critic step's gradients too, for whatever else is in its graph (PEARL: the
-    /// encoder that made the latent half of `b.x`). The policy sees `b.x` detached.
+    /// [`Self::update`] on the whole batch at once where `extra` (PEARL: the task encoder's KL
+    /// term) joins the critic's loss; returns the critic step's gradients too, for whatever else is
+    /// in its graph (PEARL: the encoder that made the latent half of `b.x`). The policy sees `b.x`
+    /// detached.
     pub fn update_with(&mut self, b: &ImpBatch, bc: Option<&BcBatch>, extra: Option<Tensor<1>>) -> (ImpMetrics, Gradients) {
         let st = self.settings;
         let mut m = ImpMetrics::default();
-        // Critic.
-        let r_int = if st.intrinsic != 0.0 { self.rnd.intrinsic_reward(b.s2.clone()) } else { b.r.zeros_like() };
+        let r_int = self.intrinsic_reward(b);
         m.intrinsic = scalar(r_int.clone().mean());
-        let target = {
-            let pi2 = self.policy.forward(b.x2.clone());
-            let (a2, logp2) = pi2.rsample();
-            let q2 = self.target.min(Tensor::cat(vec![b.x2.clone(), a2.detach()], 1));
-            let v = q2 - logp2.detach().mul_scalar(self.alpha.value());
-            let r = b.r.clone().mul_scalar(st.extrinsic) + r_int.mul_scalar(st.intrinsic);
-            (r + b.done.clone().neg().add_scalar(1.0).mul(v).mul_scalar(st.gamma)).detach()
-        };
-        let (q1, q2) = self.critic.forward(Tensor::cat(vec![b.x.clone(), b.a.clone()], 1));
-        m.q_mean = scalar(q1.clone().mean().detach());
-        let loss = ((q1 - target.clone()).square().mean() + (q2 - target).square().mean()).mul_scalar(0.5);
+        let eps2 = self.noise(b);
+        let (policy, target) = (self.policy.valid(), self.target.valid());
+        let inputs = CriticInputs { b: b.shard(Shard { index: 0, count: 1 }), r_int, eps: eps2 };
+        let (loss, q_mean) = self.critic_loss(&self.critic, &policy, &target, inputs);
+        m.q_mean = q_mean;
         m.critic_loss = scalar(loss.clone().detach());
         let loss = match extra {
             Some(extra) => loss + extra,
             None => loss,
         };
         let mut critic_grads = loss.backward();
-        let params = GradientsParams::from_module(&mut critic_grads, &self.critic);
-        self.critic = self.critic_optim.step(st.lr, self.critic.clone(), params);
-        self.target = polyak(self.target.clone(), &self.critic, st.tau);
-        // Policy: α·log π − min Q, plus λ·(−log π) on B_on's pairs.
-        let x = b.x.clone().detach();
-        let pi = self.policy.forward(x.clone());
-        let (a, logp) = pi.rsample();
-        let q = self.critic.min(Tensor::cat(vec![x, a], 1));
-        let mut loss = (logp.clone().mul_scalar(self.alpha.value()) - q).mean();
-        if let Some(bc) = bc.filter(|_| st.bc != 0.0) {
-            let nll = self.policy.forward(bc.x.clone()).log_prob(bc.a.clone()).neg().mean();
-            m.bc_nll = scalar(nll.clone().detach());
-            loss = loss + nll.mul_scalar(st.bc);
-        }
+        self.step_critic(GradientsParams::from_module(&mut critic_grads, &self.critic));
+        let eps = self.noise(b);
+        let critic = self.critic.valid();
+        let bc = bc.filter(|_| st.bc != 0.0).map(|bc| BcBatch { x: bc.x.clone(), a: bc.a.clone() });
+        let terms = self.policy_loss(&self.policy, &critic, b.x.clone().detach(), eps, bc.as_ref());
+        let loss = match terms.bc {
+            Some(nll) => terms.rl + nll.mul_scalar(st.bc),
+            None => terms.rl,
+        };
         m.policy_loss = scalar(loss.clone().detach());
-        m.log_pi = scalar(logp.mean().detach());
+        (m.log_pi, m.bc_nll) = (terms.log_pi, terms.bc_nll);
         let mut grads = loss.backward();
         let params = GradientsParams::from_module(&mut grads, &self.policy);
         self.policy = self.policy_optim.step(st.lr, self.policy.clone(), params);
+        self.finish_update(b, &mut m);
+        (m, critic_grads)
+    }
+
+    /// δ_int's reward of the batch's next states (zeros without RND).
+    fn intrinsic_reward(&self, b: &ImpBatch) -> Tensor<2> {
+        if self.settings.intrinsic != 0.0 { self.rnd.intrinsic_reward(b.s2.clone()) } else { b.r.zeros_like() }
+    }
+
+    /// Standard-normal noise for one reparameterised action per row, drawn for the whole batch.
+    fn noise(&mut self, b: &ImpBatch) -> Tensor<2> {
+        let [n, a] = b.a.dims();
+        let eps: Vec<f32> = (0..n * a).map(|_| self.noise.sample::<f32, _>(StandardNormal)).collect();
+        Tensor::from_data(TensorData::new(eps, [n, a]), &b.a.device())
+    }
+
+    /// The twin-Q regression loss on `inputs` and the mean Q1: the target from π_imp (`policy`,
+    /// a copy without autodiff) and Q̄_imp (`target`, likewise) on the next states.
+    fn critic_loss(&self, critic: &TwinQ, policy: &ImpPolicy, target: &TwinQ, inputs: CriticInputs) -> (Tensor<1>, f64) {
+        let st = self.settings;
+        let CriticInputs { b, r_int, eps } = inputs;
+        let y = {
+            let x2 = b.x2.clone().inner();
+            let (a2, logp2) = policy.forward(x2.clone()).rsample_with(eps.inner());
+            let v = target.min(Tensor::cat(vec![x2, a2], 1)) - logp2.mul_scalar(self.alpha.value());
+            let r = b.r.clone().inner().mul_scalar(st.extrinsic) + r_int.inner().mul_scalar(st.intrinsic);
+            r + b.done.clone().inner().neg().add_scalar(1.0).mul(v).mul_scalar(st.gamma)
+        };
+        let (q1, q2) = critic.forward(Tensor::cat(vec![b.x.clone(), b.a.clone()], 1));
+        let q_mean = scalar(q1.clone().mean().detach());
+        let loss = ((q1 - y.clone()).square().mean() + (q2 - y).square().mean()).mul_scalar(0.5);
+        (loss, q_mean)
+    }
+
+    /// Adam on the critic, then the Polyak step of the target.
+    fn step_critic(&mut self, params: GradientsParams) {
+        self.critic = self.critic_optim.step(self.settings.lr, self.critic.clone(), params);
+        self.target = polyak(self.target.clone(), &self.critic, self.settings.tau);
+    }
+
+    /// α·log π − min Q on states `x` (the action drawn with `eps`; `critic` a copy without
+    /// autodiff, so only the action carries gradient into it), and −log π on B_on's pairs.
+    fn policy_loss(&self, policy: &ImpPolicy, critic: &TwinQ, x: Tensor<2>, eps: Tensor<2>, bc: Option<&BcBatch>) -> PolicyTerms {
+        let (a, logp) = policy.forward(x.clone()).rsample_with(eps);
+        let q = critic.min(Tensor::cat(vec![x, a], 1));
+        let rl = (logp.clone().mul_scalar(self.alpha.value()) - q).mean();
+        let bc = bc.map(|bc| policy.forward(bc.x.clone()).log_prob(bc.a.clone()).neg().mean());
+        let bc_nll = bc.as_ref().map_or(0.0, |t| scalar(t.clone().detach()));
+        PolicyTerms { rl, bc, log_pi: scalar(logp.mean().detach()), bc_nll }
+    }
+
+    /// α's step from the batch's log π, and the RND predictor's on the next states.
+    fn finish_update(&mut self, b: &ImpBatch, m: &mut ImpMetrics) {
+        let st = self.settings;
         m.alpha = self.alpha.update(m.log_pi);
-        // RND predictor on the next states.
         if st.intrinsic != 0.0 {
             let loss = self.rnd.loss(b.s2.clone());
             m.rnd_loss = scalar(loss.clone().detach());
@@ -222,7 +318,49 @@ impl ImpSac {
             let params = GradientsParams::from_module(&mut grads, &self.rnd);
             self.rnd = self.rnd_optim.step(st.lr, self.rnd.clone(), params);
         }
-        (m, critic_grads)
+    }
+}
+
+/// One shard's critic inputs: the transitions, their intrinsic reward and the target's noise.
+struct CriticInputs {
+    b: ImpBatch,
+    r_int: Tensor<2>,
+    eps: Tensor<2>,
+}
+
+/// The policy loss's parts: the RL term (a mean over the rows), the BC NLL (a mean over B_on's
+/// pairs, unweighted) and the metrics.
+struct PolicyTerms {
+    rl: Tensor<1>,
+    bc: Option<Tensor<1>>,
+    log_pi: f64,
+    bc_nll: f64,
+}
+
+/// The shards' weighted metrics, summed.
+fn sum_parts<const K: usize>(parts: &[[f64; K]]) -> [f64; K] {
+    parts.iter().fold([0.0; K], |acc, p| std::array::from_fn(|i| acc[i] + p[i]))
+}
+
+impl ImpBatch {
+    /// The rows of one shard.
+    fn shard(&self, s: Shard) -> ImpBatch {
+        ImpBatch {
+            x: s.take(&self.x),
+            a: s.take(&self.a),
+            r: s.take(&self.r),
+            done: s.take(&self.done),
+            s2: s.take(&self.s2),
+            x2: s.take(&self.x2),
+        }
+    }
+}
+
+impl BcBatch {
+    /// One shard's pairs and their share of the BC mean (none for a shard with no pairs).
+    fn shard(&self, s: Shard) -> Option<(BcBatch, f64)> {
+        let n = self.x.dims()[0];
+        (!s.rows(n).is_empty()).then(|| (BcBatch { x: s.take(&self.x), a: s.take(&self.a) }, s.weight(n)))
     }
 }
 
@@ -246,6 +384,47 @@ mod tests {
             KlCoefficient::entropy(0.05, -1.0, 3e-4),
             settings,
         )
+    }
+
+    #[test]
+    fn a_sharded_update_is_the_whole_batch_update_up_to_rounding() {
+        // Every term on: critic with RND's reward, policy with the BC pull (9 pairs over 2 shards).
+        let device = Device::flex().autodiff();
+        device.seed(8);
+        let settings =
+            ImpSettings { gamma: 0.9, tau: 0.05, lr: 3e-3, extrinsic: 1.0, intrinsic: 0.5, bc: 0.7, grad_shards: 1, noise_seed: 8 };
+        let first = sac(&device, settings);
+        // Both start from the same networks and noise generator (a fork), one on the whole batch.
+        let run = |mut s: ImpSac, grad_shards: usize| {
+            s.settings.grad_shards = grad_shards;
+            s.shards = GradShards::new(grad_shards);
+            let mut rng = seeded(8, 0);
+            let bc = BcBatch { x: task_inputs(1, 9, &device), a: Tensor::<2>::ones([9, 1], &device).mul_scalar(0.3) };
+            let mut m = ImpMetrics::default();
+            for _ in 0..3 {
+                let (rows, tasks) = bandit(101, &mut rng);
+                m = s.update(&ImpBatch::from_rows(&rows, &tasks, SHAPE, &device), Some(&bc));
+            }
+            let x = Tensor::cat(vec![task_inputs(0, 1, &device), task_inputs(1, 1, &device)], 0);
+            let q = s.critic.min(Tensor::cat(vec![x.clone(), Tensor::zeros([2, 1], &device)], 1));
+            let out = [s.policy.forward(x).mean, q].map(|t| t.into_data().try_to_vec::<f32>().unwrap());
+            (m, out.concat())
+        };
+        let (whole, w_out) = run(first.fork(), 1);
+        let (split, s_out) = run(first.fork(), 2);
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-4 * a.abs().max(1.0);
+        for (a, b) in [
+            (whole.critic_loss, split.critic_loss),
+            (whole.policy_loss, split.policy_loss),
+            (whole.bc_nll, split.bc_nll),
+            (whole.log_pi, split.log_pi),
+            (whole.q_mean, split.q_mean),
+        ] {
+            assert!(close(a, b), "{whole:?} vs {split:?}");
+        }
+        for (a, b) in w_out.iter().zip(&s_out) {
+            assert!((a - b).abs() <= 1e-4 * a.abs().max(1.0), "after three updates: {a} vs {b}");
+        }
     }
 
     /// One-step bandit: task 0 pays a, task 1 pays −a. π_imp must learn the sign from the one-hot.
@@ -276,7 +455,8 @@ mod tests {
         let device = Device::flex().autodiff();
         device.seed(5);
         let mut rng = seeded(5, 0);
-        let settings = ImpSettings { gamma: 0.99, tau: 0.05, lr: 3e-3, extrinsic: 1.0, intrinsic: 0.01, bc: 0.0 };
+        let settings =
+            ImpSettings { gamma: 0.99, tau: 0.05, lr: 3e-3, extrinsic: 1.0, intrinsic: 0.01, bc: 0.0, grad_shards: 2, noise_seed: 0 };
         let mut s = sac(&device, settings);
         let mut last = ImpMetrics::default();
         for _ in 0..300 {
@@ -294,7 +474,8 @@ mod tests {
         let device = Device::flex().autodiff();
         device.seed(6);
         let mut rng = seeded(6, 0);
-        let settings = ImpSettings { gamma: 0.99, tau: 0.05, lr: 3e-3, extrinsic: 0.0, intrinsic: 0.0, bc: 1.0 };
+        let settings =
+            ImpSettings { gamma: 0.99, tau: 0.05, lr: 3e-3, extrinsic: 0.0, intrinsic: 0.0, bc: 1.0, grad_shards: 2, noise_seed: 0 };
         let mut s = sac(&device, settings);
         let bc = BcBatch { x: task_inputs(1, 64, &device), a: Tensor::<2>::ones([64, 1], &device).mul_scalar(0.6) };
         let before = share_of_samples_near(&s, 1, 0.6, &device);
@@ -325,7 +506,8 @@ mod tests {
         let device = Device::flex().autodiff();
         device.seed(7);
         let mut rng = seeded(7, 0);
-        let settings = ImpSettings { gamma: 0.99, tau: 0.05, lr: 3e-3, extrinsic: 1.0, intrinsic: 0.0, bc: 0.0 };
+        let settings =
+            ImpSettings { gamma: 0.99, tau: 0.05, lr: 3e-3, extrinsic: 1.0, intrinsic: 0.0, bc: 0.0, grad_shards: 1, noise_seed: 0 };
         let net = ImpNetConfig { hidden: vec![32, 32] };
         let mut s = ImpSac::new(
             net.init_policy(1, 1, 1, &device),

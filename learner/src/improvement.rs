@@ -56,7 +56,16 @@ pub(crate) fn flat_sac(config: &Config, dims: TrajectoryDims, tasks: usize, intr
     let i = &config.sisl.imp;
     let (sd, ad) = (dims.state, dims.action);
     let input = sd + tasks + ad;
-    let settings = ImpSettings { gamma: i.gamma, tau: i.tau, lr: i.lr, extrinsic: i.extrinsic, intrinsic, bc };
+    let settings = ImpSettings {
+        gamma: i.gamma,
+        tau: i.tau,
+        lr: i.lr,
+        extrinsic: i.extrinsic,
+        intrinsic,
+        bc,
+        grad_shards: config.run.threads,
+        noise_seed: config.run.seed,
+    };
     let alpha = KlCoefficient::entropy(i.entropy_init, i.target_entropy_per_dim * ad as f64, config.high_level.coefficient_lr);
     ImpSac::new(
         i.net.init_policy(sd, tasks, ad, device),

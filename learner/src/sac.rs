@@ -1,5 +1,6 @@
 //! KL-regularised SAC on the high level (SPEC §1): twin Q_h with Polyak targets, π_h as a residual on the frozen skill prior, the increase-only λ; the task latent enters as part of the state.
 
+use burn::module::Module;
 use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
 use burn::tensor::{Device, Gradients, Tensor, TensorData};
 use sisl_nets::{DiagGaussian, HighPolicy, KlCoefficient, SkillModel, TwinQ, clipped_kl, polyak};
@@ -89,14 +90,16 @@ impl HighLevelSac {
     pub fn critic_loss(&self, b: &SacBatch, e: Tensor<2>, skills: &SkillModel) -> (Tensor<1>, f64) {
         let ed = e.clone().detach();
         let target = {
-            let prior2 = skills.prior(b.s2.clone()).detach();
-            let s2e = Tensor::cat(vec![b.s2.clone(), ed.clone()], 1);
-            let pi2 = self.policy.forward(s2e.clone(), &prior2).detach();
+            // Without autodiff (π_h and Q̄_h as plain copies): nothing here is differentiated.
+            let prior2 = skills.prior(b.s2.clone());
+            let prior2 = DiagGaussian::new(prior2.mean.inner(), prior2.log_std.inner());
+            let s2e = Tensor::cat(vec![b.s2.clone(), ed.clone()], 1).inner();
+            let pi2 = self.policy.valid().forward(s2e.clone(), &prior2);
             let z2 = pi2.rsample();
             let kl2 = clipped_kl(pi2.kl(&prior2), self.settings.kl_clip);
-            let q2 = self.target.min(Tensor::cat(vec![s2e, z2], 1));
+            let q2 = self.target.valid().min(Tensor::cat(vec![s2e, z2], 1));
             let v = q2 - kl2.mul_scalar(self.alpha.value());
-            (b.r.clone() + b.done.clone().neg().add_scalar(1.0).mul(v).mul_scalar(self.settings.gamma)).detach()
+            b.r.clone().inner() + b.done.clone().inner().neg().add_scalar(1.0).mul(v).mul_scalar(self.settings.gamma)
         };
         let (q1, q2) = self.critic.forward(Tensor::cat(vec![b.s.clone(), e, b.z.clone()], 1));
         let q_mean = scalar(q1.clone().mean().detach());
@@ -119,8 +122,9 @@ impl HighLevelSac {
         let pi: DiagGaussian = self.policy.forward(se.clone(), &prior);
         let z = pi.rsample();
         let kl = pi.kl(&prior);
-        // The critic's own gradients from this loss are computed and dropped: only π_h steps.
-        let q = self.critic.min(Tensor::cat(vec![se, z], 1));
+        // Through a copy of the critic without autodiff: the gradient reaches z̃ (and π_h), and
+        // no time goes into the critic's own weight gradients, which only π_h's step would drop.
+        let q = self.critic.valid().min(Tensor::cat(vec![se, z], 1));
         let kl_mean = kl.clone().mean();
         let loss = (kl.mul_scalar(self.alpha.value()) - q).mean();
         let loss_value = scalar(loss.clone().detach());

@@ -30,7 +30,11 @@ impl DiagGaussian {
 
     /// `mean + std · ε`, ε ~ N(0, I): gradients flow to mean and log-std.
     pub fn rsample(&self) -> Tensor<2> {
-        let eps = Tensor::random(self.mean.shape(), Distribution::Normal(0.0, 1.0), &self.mean.device());
+        self.rsample_with(Tensor::random(self.mean.shape(), Distribution::Normal(0.0, 1.0), &self.mean.device()))
+    }
+
+    /// `mean + std · ε` for a given standard-normal `eps` shaped like the mean.
+    pub fn rsample_with(&self, eps: Tensor<2>) -> Tensor<2> {
         self.mean.clone() + self.std() * eps
     }
 

@@ -64,7 +64,11 @@ impl TanhGaussian {
 
     /// A reparameterised action and its log-probability. Shapes `[n, a]`, `[n, 1]`.
     pub fn rsample(&self) -> (Tensor<2>, Tensor<2>) {
-        let eps = Tensor::random(self.mean.shape(), Distribution::Normal(0.0, 1.0), &self.mean.device());
+        self.rsample_with(Tensor::random(self.mean.shape(), Distribution::Normal(0.0, 1.0), &self.mean.device()))
+    }
+
+    /// [`Self::rsample`] with the standard-normal noise given, shaped like the mean.
+    pub fn rsample_with(&self, eps: Tensor<2>) -> (Tensor<2>, Tensor<2>) {
         let u = self.mean.clone() + self.log_std.clone().exp() * eps;
         (u.clone().tanh(), self.log_prob_of_pre_squash(u))
     }

@@ -13,6 +13,7 @@ pub mod reward_model;
 pub mod rnd;
 pub mod sac;
 pub mod set_transformer;
+pub mod shards;
 pub mod skill;
 pub mod weights;
 
@@ -26,4 +27,5 @@ pub use reward_model::{RewardModel, RewardModelConfig};
 pub use rnd::{Rnd, RndConfig};
 pub use sac::{KlCoefficient, clipped_kl, polyak};
 pub use set_transformer::{TaskEncoder, TaskEncoderConfig};
+pub use shards::{GradShards, Shard};
 pub use skill::{SkillBatch, SkillLoss, SkillModel, SkillModelConfig};

@@ -2,7 +2,7 @@
 
 use burn::module::Module;
 use burn::nn::{Linear, LinearConfig};
-use burn::tensor::{Device, Tensor, TensorData};
+use burn::tensor::{Device, Distribution, Tensor, TensorData};
 use serde::{Deserialize, Serialize};
 
 use crate::gaussian::DiagGaussian;
@@ -109,6 +109,13 @@ impl SkillBatch {
     }
 }
 
+impl SkillBatch {
+    /// The windows of one shard of the batch.
+    pub fn shard(&self, shard: crate::Shard) -> Self {
+        SkillBatch { states: shard.take(&self.states), actions: shard.take(&self.actions) }
+    }
+}
+
 /// The terms of Eq. 1, each averaged over the batch.
 #[derive(Debug, Clone)]
 pub struct SkillLoss {
@@ -175,9 +182,16 @@ impl SkillModel {
 
     /// Eq. 1 on a batch, with z drawn by reparameterisation from q.
     pub fn loss(&self, batch: &SkillBatch, kl_weight: f64) -> SkillLoss {
+        let b = batch.states.dims()[0];
+        let eps = Tensor::random([b, self.config.z_dim], Distribution::Normal(0.0, 1.0), &batch.states.device());
+        self.loss_with_noise(batch, kl_weight, eps)
+    }
+
+    /// [`Self::loss`] with the reparameterisation noise given: `eps` `[batch, z_dim]`, standard normal.
+    pub fn loss_with_noise(&self, batch: &SkillBatch, kl_weight: f64, eps: Tensor<2>) -> SkillLoss {
         let [b, h, s] = batch.states.dims();
         let q = self.encode(batch.states.clone(), batch.actions.clone());
-        let z = q.rsample();
+        let z = q.rsample_with(eps);
         let mu = self.decode_window(batch.states.clone(), z);
         let sq = (batch.actions.clone() - mu).square().sum_dim(2).sum_dim(1).reshape([b]);
         let const_term = 0.5 * (h * self.config.action_dim) as f64 * (2.0 * std::f64::consts::PI).ln();

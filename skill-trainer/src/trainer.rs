@@ -2,11 +2,17 @@
 
 use burn::module::{Module, ModuleVisitor, Param};
 use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
-use burn::tensor::{Device, Gradients, Tensor};
+use burn::tensor::{Device, Tensor, TensorData};
+use rand::RngExt;
+use rand_distr::StandardNormal;
 use sisl_config::SkillTrainConfig;
-use sisl_nets::{SkillBatch, SkillModel};
+use sisl_envs::rng::{SislRng, seeded};
+use sisl_nets::{GradShards, SkillBatch, SkillModel};
 
 use crate::windows::Windows;
+
+/// The stream of [`sisl_envs::rng::seeded`] the reparameterisation noise draws from.
+const NOISE_STREAM: u64 = 0x5C1;
 
 /// The numbers of one update.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -25,17 +31,21 @@ pub struct SkillTrainer {
     optim: ModuleOptimizer,
     cfg: SkillTrainConfig,
     device: Device,
+    shards: GradShards,
+    /// The reparameterisation noise's own generator: its draws do not depend on what else in the
+    /// process draws from the device's generator, or when.
+    noise: SislRng,
     steps: usize,
 }
 
 struct GradNorm<'a> {
-    grads: &'a Gradients,
+    grads: &'a GradientsParams,
     sum_sq: Option<Tensor<1>>,
 }
 
 impl ModuleVisitor for GradNorm<'_> {
     fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
-        if let Some(g) = param.val().grad(self.grads) {
+        if let Some(g) = self.grads.get::<D>(param.id) {
             let s = g.square().sum();
             self.sum_sq = Some(match self.sum_sq.take() {
                 Some(acc) => acc + s,
@@ -55,7 +65,15 @@ impl SkillTrainer {
         let device = cfg.device.training();
         device.seed(cfg.seed);
         let model = cfg.model.clone().for_dims(state_dim, action_dim).init(&device);
-        SkillTrainer { model, optim: AdamConfig::new().init(), cfg: cfg.clone(), device, steps: 0 }
+        SkillTrainer {
+            model,
+            optim: AdamConfig::new().init(),
+            cfg: cfg.clone(),
+            device,
+            shards: GradShards::new(cfg.threads),
+            noise: seeded(cfg.seed, NOISE_STREAM),
+            steps: 0,
+        }
     }
 
     /// Replaces the weights with a record's (a pre-trained model to refine); the optimizer starts fresh.
@@ -84,19 +102,27 @@ impl SkillTrainer {
         self.steps = steps;
     }
 
-    /// One Adam step on Eq. 1.
+    /// One Adam step on Eq. 1: the batch's gradient summed over `threads` shards (see
+    /// [`GradShards`]), the reparameterisation noise drawn once for the whole batch.
     pub fn step(&mut self, batch: &SkillBatch) -> StepMetrics {
-        let loss = self.model.loss(batch, self.cfg.kl_weight);
-        let metrics = [loss.total.clone(), loss.recon.clone().detach(), loss.kl_q.clone().detach(), loss.kl_prior.clone().detach()];
-        let grads = loss.total.backward();
-        let mut norm = GradNorm { grads: &grads, sum_sq: None };
+        let b = batch.states.dims()[0];
+        let z = self.model.config().z_dim;
+        let eps: Vec<f32> = (0..b * z).map(|_| self.noise.sample::<f32, _>(StandardNormal)).collect();
+        let eps = Tensor::<2>::from_data(TensorData::new(eps, [b, z]), &self.device);
+        let kl_weight = self.cfg.kl_weight;
+        let (params, parts) = self.shards.grads(&self.model, b, |model: &SkillModel, shard| {
+            let loss = model.loss_with_noise(&batch.shard(shard), kl_weight, shard.take(&eps));
+            let w = shard.weight(b);
+            let terms = [loss.total.clone(), loss.recon, loss.kl_q, loss.kl_prior].map(|t| scalar(t.detach()) * w);
+            (loss.total.mul_scalar(w), terms)
+        });
+        let mut norm = GradNorm { grads: &params, sum_sq: None };
         self.model.visit(&mut norm);
         let grad_norm = norm.sum_sq.map_or(0.0, |s| scalar(s).sqrt());
-        let params = GradientsParams::from_grads(grads, &self.model);
         self.model = self.optim.step(self.cfg.lr, self.model.clone(), params);
         self.steps += 1;
-        let [total, recon, kl_q, kl_prior] = metrics.map(|t| scalar(t.detach()));
-        StepMetrics { loss: total, recon, kl_q, kl_prior, grad_norm }
+        let [loss, recon, kl_q, kl_prior] = parts.iter().fold([0.0; 4], |acc, p| std::array::from_fn(|i| acc[i] + p[i]));
+        StepMetrics { loss, recon, kl_q, kl_prior, grad_norm }
     }
 
     /// A batch of `n` training windows sampled with `rng`.
@@ -129,5 +155,43 @@ impl SkillTrainer {
     /// Optimizer state as bytes.
     pub fn optimizer_bytes(&self) -> Vec<u8> {
         self.optim.into_bytes().map(|b| b.to_vec()).unwrap_or_default()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use sisl_nets::SkillModelConfig;
+
+    /// One step on a fixed batch from the same initial weights (those of `seed`'s fresh trainer,
+    /// made once) with `threads` gradient shards: the step's numbers and the weights after it.
+    fn one_step(weights: &[u8], threads: usize) -> (StepMetrics, Vec<f32>) {
+        let mut trainer = SkillTrainer::new(&small(threads), 4, 2);
+        trainer.load_model(weights).expect("the same sizes");
+        let n = 24 * 10;
+        let states: Vec<f32> = (0..n * 4).map(|i| (i * 31 % 47) as f32 / 4.7).collect();
+        let actions: Vec<f32> = (0..n * 2).map(|i| (i * 17 % 29) as f32 / 14.5 - 1.0).collect();
+        let batch = SkillBatch::from_windows(states, actions, trainer.model().config(), trainer.device());
+        let m = trainer.step(&batch);
+        (m, trainer.model().probe_outputs())
+    }
+
+    fn small(threads: usize) -> SkillTrainConfig {
+        let model = SkillModelConfig { encoder_hidden: 16, decoder_hidden: vec![16; 2], prior_hidden: vec![16; 2], ..Default::default() };
+        SkillTrainConfig { model, threads, batch_size: 24, seed: 9, ..Default::default() }
+    }
+
+    #[test]
+    fn a_sharded_step_is_the_whole_batch_step_up_to_rounding_and_repeats_bit_for_bit() {
+        let weights = SkillTrainer::new(&small(1), 4, 2).model_bytes();
+        let (whole, w_out) = one_step(&weights, 1);
+        let (split, s_out) = one_step(&weights, 3);
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-4 * a.abs().max(1.0);
+        assert!(close(whole.loss, split.loss) && close(whole.kl_prior, split.kl_prior), "{whole:?} vs {split:?}");
+        assert!(close(whole.grad_norm, split.grad_norm), "{whole:?} vs {split:?}");
+        for (a, b) in w_out.iter().zip(&s_out) {
+            assert!((a - b).abs() <= 1e-4 * a.abs().max(1.0), "after the step: {a} vs {b}");
+        }
+        assert_eq!(one_step(&weights, 3).1, s_out, "three shards again: the same bits");
     }
 }
