@@ -12,7 +12,7 @@ use sisl_config::metrics_csv::MetricsCsv;
 use sisl_config::{Algo, Config};
 use sisl_envs::dataset::OnlineTrajectory;
 use sisl_envs::rng::{SislRng, seeded};
-use sisl_nets::{KlCoefficient, SkillModel, TaskEncoder, TwinQ};
+use sisl_nets::{GradShards, KlCoefficient, SkillModel, TaskEncoder, TwinQ};
 use sisl_protocol::{EpisodeOrder, PolicyKind, TrajectoryDims, WorkOrder};
 
 use crate::buffer::{HlBuffer, HlLayout};
@@ -61,6 +61,8 @@ pub struct Learner {
     pub(crate) rl: Vec<HlBuffer>,
     pub(crate) enc: Vec<HlBuffer>,
     pub rng: SislRng,
+    /// The meta-training update's gradient shards (`run.threads` of them).
+    pub(crate) shards: GradShards,
     pub io: LearnerIo,
     pub actors: usize,
     /// Ids of the actors alive at the end of the last collection; orders go to them.
@@ -122,6 +124,7 @@ impl Learner {
             rl: (0..tasks).map(|_| HlBuffer::new(layout, buffer_size)).collect(),
             enc: (0..tasks).map(|_| HlBuffer::new(layout, buffer_size)).collect(),
             rng: seeded(config.run.seed, 0x1ea2),
+            shards: GradShards::new(config.run.threads),
             io,
             actors,
             live: (0..actors as u32).collect(),

@@ -2,7 +2,7 @@
 
 use burn::module::Module;
 use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
-use burn::tensor::{Device, Gradients, Tensor, TensorData};
+use burn::tensor::{Device, Distribution, Tensor, TensorData};
 use sisl_nets::{DiagGaussian, HighPolicy, KlCoefficient, SkillModel, TwinQ, clipped_kl, polyak};
 
 /// Hyper-parameters of one SAC learner.
@@ -53,6 +53,13 @@ pub struct SacMetrics {
     pub alpha: f64,
 }
 
+/// Plain copies (no autodiff) of π_h, Q̄_h and Q_h; see [`HighLevelSac::plain_nets`].
+pub struct PlainNets {
+    pub policy: HighPolicy,
+    pub target: TwinQ,
+    pub critic: TwinQ,
+}
+
 /// π_h, Q_h, the target Q̄_h, their optimizers and λ.
 pub struct HighLevelSac {
     pub policy: HighPolicy,
@@ -85,64 +92,90 @@ impl HighLevelSac {
         }
     }
 
-    /// The critic's TD loss; `e` (per row) may carry gradients to the task encoder, the target
-    /// uses it detached. The prior `p(·|s')` comes from the frozen skills.
-    pub fn critic_loss(&self, b: &SacBatch, e: Tensor<2>, skills: &SkillModel) -> (Tensor<1>, f64) {
-        let ed = e.clone().detach();
+    /// π_h, Q̄_h and Q_h as plain copies without autodiff: what the TD target and the policy
+    /// step read but do not differentiate (made once per update, shared by its gradient shards).
+    pub fn plain_nets(&self) -> PlainNets {
+        PlainNets { policy: self.policy.valid(), target: self.target.valid(), critic: self.critic.valid() }
+    }
+
+    /// The TD loss of `critic` (Q_h or a shard's fork of it); `e` (per row) may carry gradients to
+    /// the task encoder, the target uses it detached; `eps2` (`[n, z]`, standard normal) draws the
+    /// next skill. The prior `p(·|s')` comes from the frozen `skills` (a plain copy).
+    pub fn critic_loss(
+        &self,
+        critic: &TwinQ,
+        plain: &PlainNets,
+        b: &SacBatch,
+        e: Tensor<2>,
+        skills: &SkillModel,
+        eps2: Tensor<2>,
+    ) -> (Tensor<1>, f64) {
         let target = {
-            // Without autodiff (π_h and Q̄_h as plain copies): nothing here is differentiated.
-            let prior2 = skills.prior(b.s2.clone());
-            let prior2 = DiagGaussian::new(prior2.mean.inner(), prior2.log_std.inner());
-            let s2e = Tensor::cat(vec![b.s2.clone(), ed.clone()], 1).inner();
-            let pi2 = self.policy.valid().forward(s2e.clone(), &prior2);
-            let z2 = pi2.rsample();
+            // Without autodiff throughout: nothing here is differentiated.
+            let prior2 = skills.prior(b.s2.clone().inner());
+            let s2e = Tensor::cat(vec![b.s2.clone().inner(), e.clone().inner()], 1);
+            let pi2 = plain.policy.forward(s2e.clone(), &prior2);
+            let z2 = pi2.rsample_with(eps2.inner());
             let kl2 = clipped_kl(pi2.kl(&prior2), self.settings.kl_clip);
-            let q2 = self.target.valid().min(Tensor::cat(vec![s2e, z2], 1));
+            let q2 = plain.target.min(Tensor::cat(vec![s2e, z2], 1));
             let v = q2 - kl2.mul_scalar(self.alpha.value());
             b.r.clone().inner() + b.done.clone().inner().neg().add_scalar(1.0).mul(v).mul_scalar(self.settings.gamma)
         };
-        let (q1, q2) = self.critic.forward(Tensor::cat(vec![b.s.clone(), e, b.z.clone()], 1));
+        let (q1, q2) = critic.forward(Tensor::cat(vec![b.s.clone(), e, b.z.clone()], 1));
         let q_mean = scalar(q1.clone().mean().detach());
         let loss = ((q1 - target.clone()).square().mean() + (q2 - target).square().mean()).mul_scalar(0.5);
         (loss, q_mean)
     }
 
-    /// Applies the critic's part of `grads` and moves the target toward it.
-    pub fn step_critic(&mut self, grads: &mut Gradients) {
-        let params = GradientsParams::from_module(grads, &self.critic);
+    /// Adam on the critic from its gradients, then the Polyak step of the target.
+    pub fn step_critic(&mut self, params: GradientsParams) {
         self.critic = self.critic_optim.step(self.settings.lr, self.critic.clone(), params);
         self.target = polyak(self.target.clone(), &self.critic, self.settings.tau);
     }
 
-    /// One policy step on `λ·KL(π_h ‖ p) − min Q(s, e, z̃)` with e detached, then λ's step.
-    /// Returns (policy loss, mean KL).
-    pub fn step_policy(&mut self, s: Tensor<2>, e: Tensor<2>, skills: &SkillModel) -> (f64, f64) {
-        let prior = skills.prior(s.clone()).detach();
+    /// `λ·KL(π_h ‖ p) − min Q(s, e, z̃)` of `policy` (π_h or a shard's fork) with e detached and
+    /// z̃ drawn with `eps` (`[n, z]`), Q through the plain critic: the gradient reaches z̃ (and
+    /// π_h), and no time goes into the critic's own weight gradients. Returns the loss and the
+    /// mean KL.
+    pub fn policy_loss(
+        &self,
+        policy: &HighPolicy,
+        plain: &PlainNets,
+        s: Tensor<2>,
+        e: Tensor<2>,
+        skills: &SkillModel,
+        eps: Tensor<2>,
+    ) -> (Tensor<1>, f64) {
+        let prior = skills.prior(s.clone().inner());
         let se = Tensor::cat(vec![s, e.detach()], 1);
-        let pi: DiagGaussian = self.policy.forward(se.clone(), &prior);
-        let z = pi.rsample();
+        let pi: DiagGaussian = policy.forward(se.clone(), &prior);
+        let z = pi.rsample_with(eps);
         let kl = pi.kl(&prior);
-        // Through a copy of the critic without autodiff: the gradient reaches z̃ (and π_h), and
-        // no time goes into the critic's own weight gradients, which only π_h's step would drop.
-        let q = self.critic.valid().min(Tensor::cat(vec![se, z], 1));
-        let kl_mean = kl.clone().mean();
-        let loss = (kl.mul_scalar(self.alpha.value()) - q).mean();
-        let loss_value = scalar(loss.clone().detach());
-        let kl_value = scalar(kl_mean.detach());
-        let mut grads = loss.backward();
-        let params = GradientsParams::from_module(&mut grads, &self.policy);
+        let q = plain.critic.min(Tensor::cat(vec![se, z], 1));
+        let kl_value = scalar(kl.clone().mean().detach());
+        ((kl.mul_scalar(self.alpha.value()) - q).mean(), kl_value)
+    }
+
+    /// Adam on π_h from its gradients, then λ's step toward the target KL.
+    pub fn step_policy(&mut self, params: GradientsParams, kl: f64) {
         self.policy = self.policy_optim.step(self.settings.lr, self.policy.clone(), params);
-        self.alpha.update(kl_value);
-        (loss_value, kl_value)
+        self.alpha.update(kl);
     }
 
     /// A full update with a fixed latent per row (meta-test, SPiRL): critic, target, policy, λ.
     pub fn update_fixed(&mut self, b: &SacBatch, e: Tensor<2>, skills: &SkillModel) -> SacMetrics {
-        let (loss, q_mean) = self.critic_loss(b, e.clone(), skills);
+        let plain = self.plain_nets();
+        let skills = skills.valid();
+        let noise = || Tensor::random(b.z.shape(), Distribution::Normal(0.0, 1.0), &b.z.device());
+        let (loss, q_mean) = self.critic_loss(&self.critic, &plain, b, e.clone(), &skills, noise());
         let critic_loss = scalar(loss.clone().detach());
         let mut grads = loss.backward();
-        self.step_critic(&mut grads);
-        let (policy_loss, kl) = self.step_policy(b.s.clone(), e, skills);
+        self.step_critic(GradientsParams::from_module(&mut grads, &self.critic));
+        let plain = self.plain_nets();
+        let (loss, kl) = self.policy_loss(&self.policy, &plain, b.s.clone(), e, &skills, noise());
+        let policy_loss = scalar(loss.clone().detach());
+        let params = GradientsParams::from_grads(loss.backward(), &self.policy);
+        self.step_policy(params, kl);
         SacMetrics { critic_loss, policy_loss, q_mean, kl, alpha: self.alpha.value() }
     }
 

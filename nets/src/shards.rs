@@ -157,6 +157,25 @@ impl GradShards {
     }
 }
 
+/// Moves `module`'s gradients out of `grads` (a gradient over several modules, e.g. a tuple's)
+/// into their own, for that module's optimizer.
+pub fn split_off<M: Module>(grads: &mut GradientsParams, module: &M) -> GradientsParams {
+    struct Take<'a> {
+        from: &'a mut GradientsParams,
+        to: GradientsParams,
+    }
+    impl burn::module::ModuleVisitor for Take<'_> {
+        fn visit_float<const D: usize>(&mut self, param: &burn::module::Param<Tensor<D>>) {
+            if let Some(g) = self.from.remove::<D>(param.id) {
+                self.to.register::<D>(param.id, g);
+            }
+        }
+    }
+    let mut take = Take { from: grads, to: GradientsParams::new() };
+    module.visit(&mut take);
+    take.to
+}
+
 static LOST_GRADIENTS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
 
 /// Sharded gradients redone on one thread because a shard came back short of parameters, in this
