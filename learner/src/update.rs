@@ -6,7 +6,7 @@ use burn::module::Module;
 use burn::optim::GradientsParams;
 use burn::tensor::{Distribution, Tensor, TensorData};
 use rand::RngExt;
-use sisl_nets::shards::split_off;
+use sisl_nets::shards::{split_off, sum_parts};
 use sisl_nets::{DiagGaussian, GradShards, HighPolicy, SkillModel, TaskEncoder, TwinQ};
 
 use crate::imp_sac::{ImpBatch, ImpMetrics};
@@ -205,7 +205,7 @@ fn policy_grads(shards: &GradShards, sac: &HighLevelSac, skills: &SkillModel, b:
         let loss_value = scalar(loss.clone().detach()) * w;
         (loss.mul_scalar(w), [loss_value, kl * w])
     });
-    (params, parts.iter().fold([0.0; 2], |a, p| [a[0] + p[0], a[1] + p[1]]))
+    (params, sum_parts(&parts))
 }
 
 /// e per row: each task's posterior sampled independently for each of its `batch` rows, with

@@ -157,6 +157,11 @@ impl GradShards {
     }
 }
 
+/// The shards' weighted metrics (one array per shard, as [`GradShards::grads`] returns them), summed.
+pub fn sum_parts<const K: usize>(parts: &[[f64; K]]) -> [f64; K] {
+    parts.iter().fold([0.0; K], |acc, p| std::array::from_fn(|i| acc[i] + p[i]))
+}
+
 /// Moves `module`'s gradients out of `grads` (a gradient over several modules, e.g. a tuple's)
 /// into their own, for that module's optimizer.
 pub fn split_off<M: Module>(grads: &mut GradientsParams, module: &M) -> GradientsParams {

@@ -7,6 +7,7 @@ use rand::RngExt;
 use rand_distr::StandardNormal;
 use sisl_config::SkillTrainConfig;
 use sisl_envs::rng::{SislRng, seeded};
+use sisl_nets::shards::sum_parts;
 use sisl_nets::{GradShards, SkillBatch, SkillModel};
 
 use crate::windows::Windows;
@@ -121,7 +122,7 @@ impl SkillTrainer {
         let grad_norm = norm.sum_sq.map_or(0.0, |s| scalar(s).sqrt());
         self.model = self.optim.step(self.cfg.lr, self.model.clone(), params);
         self.steps += 1;
-        let [loss, recon, kl_q, kl_prior] = parts.iter().fold([0.0; 4], |acc, p| std::array::from_fn(|i| acc[i] + p[i]));
+        let [loss, recon, kl_q, kl_prior] = sum_parts(&parts);
         StepMetrics { loss, recon, kl_q, kl_prior, grad_norm }
     }
 
