@@ -3,9 +3,8 @@
 use burn::module::Module;
 use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
 use burn::tensor::{Device, Gradients, Tensor, TensorData};
-use rand::RngExt;
-use rand_distr::StandardNormal;
 use sisl_envs::rng::{SislRng, seeded};
+use sisl_nets::gaussian::standard_normal;
 use sisl_nets::imp_policy::with_task_one_hot;
 use sisl_nets::shards::sum_parts;
 use sisl_nets::{GradShards, ImpPolicy, KlCoefficient, Rnd, Shard, TwinQ, polyak};
@@ -268,9 +267,7 @@ impl ImpSac {
 
     /// Standard-normal noise for one reparameterised action per row, drawn for the whole batch.
     fn noise(&mut self, b: &ImpBatch) -> Tensor<2> {
-        let [n, a] = b.a.dims();
-        let eps: Vec<f32> = (0..n * a).map(|_| self.noise.sample::<f32, _>(StandardNormal)).collect();
-        Tensor::from_data(TensorData::new(eps, [n, a]), &b.a.device())
+        standard_normal(&mut self.noise, b.a.dims(), &b.a.device())
     }
 
     /// The twin-Q regression loss on `inputs` and the mean Q1: the target from π_imp (`policy`,

@@ -17,18 +17,6 @@ fn scalar(t: Tensor<1>) -> f64 {
     t.into_scalar::<f32>() as f64
 }
 
-/// A sampled batch with its task latents.
-struct EncodedBatch {
-    /// e per row, with the encoder's graph: `[rows, e_dim]`.
-    e: Tensor<2>,
-    /// The RL rows, in the buffers' layout.
-    rows: Vec<f32>,
-    /// Mean KL(q_e(· | c) ‖ N(0, I)) over every task of the batch, with the encoder's graph.
-    kl: Tensor<1>,
-    /// The same over the posterior group only (what β is tuned on).
-    posterior_kl: f64,
-}
-
 impl Learner {
     /// Rows of `n` transitions from each of `tasks`' RL buffers, and their contexts.
     fn sample_group(&mut self, tasks: &[usize], context: usize, batch: usize) -> (Vec<f32>, Vec<f32>) {
@@ -49,38 +37,8 @@ impl Learner {
         [pick(hl.prior_tasks), pick(hl.posterior_tasks)]
     }
 
-    /// Draws the prior group (short contexts) and the posterior group of tasks and encodes them
-    /// (PEARL's update, on one thread).
-    fn encoded_batch(&mut self) -> EncodedBatch {
-        let hl = self.config.high_level.clone();
-        let [prior_tasks, post_tasks] = self.pick_tasks();
-        let w = self.layout.width();
-        let mut es = Vec::new();
-        let mut rows_all = Vec::new();
-        let mut enc_kl_post = None;
-        let mut enc_kl_all = Vec::new();
-        for (tasks, context, posterior) in [(&prior_tasks, hl.prior_context_size, false), (&post_tasks, hl.context_size, true)] {
-            if tasks.is_empty() {
-                continue;
-            }
-            let (ctx, rows) = self.sample_group(tasks, context, hl.batch_size);
-            let sets = Tensor::<3>::from_data(TensorData::new(ctx, [tasks.len(), context, w]), &self.device);
-            let q = self.encoder.forward(sets);
-            let kl = q.kl_standard();
-            if posterior {
-                enc_kl_post = Some(kl.clone());
-            }
-            enc_kl_all.push(kl);
-            let eps = Tensor::random([tasks.len() * hl.batch_size, hl.net.e_dim], Distribution::Normal(0.0, 1.0), &self.device);
-            es.push(per_row_sample(&q, hl.batch_size, eps));
-            rows_all.extend(rows);
-        }
-        let kl = Tensor::cat(enc_kl_all, 0).mean();
-        let posterior_kl = enc_kl_post.map(|k| scalar(k.mean().detach())).unwrap_or_else(|| scalar(kl.clone().detach()));
-        EncodedBatch { e: Tensor::cat(es, 0), rows: rows_all, kl, posterior_kl }
-    }
-
-    /// Draws the tasks, their contexts and rows, and every noise the update needs (SiMPL, SISL).
+    /// Draws the tasks, their contexts and rows (also kept as the buffers' rows, for PEARL), and
+    /// every noise the update needs.
     fn task_batch(&mut self) -> TaskBatch {
         let hl = self.config.high_level.clone();
         let tasks = self.pick_tasks();
@@ -98,11 +56,11 @@ impl Learner {
             offset += tasks.len();
             rows_all.extend(rows);
         }
-        let batch = SacBatch::from_rows(rows_all, self.layout.state, self.layout.z, &self.device);
+        let batch = SacBatch::from_rows(rows_all.clone(), self.layout.state, self.layout.z, &self.device);
         let n = batch.s.dims()[0];
         let normal = |cols: usize| Tensor::<2>::random([n, cols], Distribution::Normal(0.0, 1.0), &self.device);
         let rows = TaskRows { eps_e: normal(hl.net.e_dim), noise2: normal(self.layout.z), noise: normal(self.layout.z), batch };
-        TaskBatch { groups, rows, per_task: hl.batch_size }
+        TaskBatch { groups, rows, raw_rows: rows_all, per_task: hl.batch_size }
     }
 
     /// The encoder's step from its gradients, and β's.
@@ -144,17 +102,21 @@ impl Learner {
     /// PEARL: the flat SAC on rows conditioned on e, the encoder's KL term in the critic's loss.
     /// `kl` is NaN (there is no prior to be close to); `alpha` is the entropy temperature.
     fn flat_update(&mut self) -> (SacMetrics, f64, ImpMetrics) {
-        let b = self.encoded_batch();
-        let batch = ImpBatch::with_latent(&b.rows, b.e, self.layout.state, self.layout.z, &self.device);
-        let extra = b.kl.clone().mul_scalar(self.beta.value());
+        let b = self.task_batch();
+        let (t_all, t_post) = (b.tasks(), b.posterior_tasks());
+        let enc = b.encode(&self.encoder, 0..t_all);
+        let kl = enc.kl_sum.div_scalar(t_all as f64);
+        let posterior_kl = if t_post > 0 { enc.posterior_kl_value / t_post as f64 } else { enc.kl_value / t_all as f64 };
+        let batch = ImpBatch::with_latent(&b.raw_rows, enc.e, self.layout.state, self.layout.z, &self.device);
+        let extra = kl.clone().mul_scalar(self.beta.value());
         let flat = self.flat.as_mut().expect("a PEARL learner");
         let _span = tracing::info_span!("flat_sac_and_encoder").entered();
         let (m, mut grads) = flat.update_with(&batch, None, Some(extra));
         let params = GradientsParams::from_module(&mut grads, &self.encoder);
-        self.step_encoder(params, b.posterior_kl);
+        self.step_encoder(params, posterior_kl);
         self.updates += 1;
         let sac = SacMetrics { critic_loss: m.critic_loss, policy_loss: m.policy_loss, q_mean: m.q_mean, kl: f64::NAN, alpha: m.alpha };
-        (sac, scalar(b.kl.detach()), m)
+        (sac, scalar(kl.detach()), m)
     }
 }
 
@@ -254,6 +216,8 @@ impl TaskRows {
 struct TaskBatch {
     groups: Vec<TaskGroup>,
     rows: TaskRows,
+    /// The same rows in the buffers' layout (PEARL's flat batch is made from them).
+    raw_rows: Vec<f32>,
     per_task: usize,
 }
 
@@ -384,6 +348,7 @@ mod tests {
                 noise2: normal([n, Z]),
                 noise: normal([n, Z]),
             },
+            raw_rows: Vec::new(),
             per_task: PER_TASK,
         };
         let nets = (encoder.clone(), sac.critic.clone());

@@ -14,6 +14,14 @@ pub struct DiagGaussian {
 
 const HALF_LN_2PI: f64 = 0.918_938_533_204_672_7;
 
+/// A `[rows, cols]` tensor of standard-normal draws from `rng` (a trainer's own generator, so its
+/// noise does not depend on what else in the process draws from the device's generator).
+pub fn standard_normal(rng: &mut impl rand::Rng, [rows, cols]: [usize; 2], device: &burn::tensor::Device) -> Tensor<2> {
+    use rand::RngExt;
+    let v: Vec<f32> = (0..rows * cols).map(|_| rng.sample::<f32, _>(rand_distr::StandardNormal)).collect();
+    Tensor::from_data(burn::tensor::TensorData::new(v, [rows, cols]), device)
+}
+
 impl DiagGaussian {
     pub fn new(mean: Tensor<2>, log_std: Tensor<2>) -> Self {
         DiagGaussian { mean, log_std }

@@ -102,10 +102,13 @@ impl GradShards {
         T: Send,
         F: Fn(&M, Shard) -> (Tensor<1>, T) + Sync,
     {
+        let whole = || {
+            let (l, out) = loss(module, Shard { index: 0, count: 1 });
+            (GradientsParams::from_grads(l.backward(), module), vec![out])
+        };
         let shards = self.shards_of(rows);
         if shards.len() == 1 {
-            let (l, out) = loss(module, shards[0]);
-            return (GradientsParams::from_grads(l.backward(), module), vec![out]);
+            return whole();
         }
         let device = module_device(module);
         let run = |shard: Shard, copy: M| {
@@ -143,9 +146,7 @@ impl GradShards {
         if counts.iter().any(|&c| c != counts[0]) {
             LOST_GRADIENTS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
             tracing::warn!(?counts, "a gradient shard came back short of parameters; the batch is redone on one thread");
-            let whole = Shard { index: 0, count: 1 };
-            let (l, out) = loss(module, whole);
-            return (GradientsParams::from_grads(l.backward(), module), vec![out]);
+            return whole();
         }
         let mut sum = GradientsAccumulator::<M>::new();
         let mut outs = Vec::with_capacity(results.len());

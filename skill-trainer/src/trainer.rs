@@ -2,11 +2,10 @@
 
 use burn::module::{Module, ModuleVisitor, Param};
 use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
-use burn::tensor::{Device, Tensor, TensorData};
-use rand::RngExt;
-use rand_distr::StandardNormal;
+use burn::tensor::{Device, Tensor};
 use sisl_config::SkillTrainConfig;
 use sisl_envs::rng::{SislRng, seeded};
+use sisl_nets::gaussian::standard_normal;
 use sisl_nets::shards::sum_parts;
 use sisl_nets::{GradShards, SkillBatch, SkillModel};
 
@@ -107,9 +106,7 @@ impl SkillTrainer {
     /// [`GradShards`]), the reparameterisation noise drawn once for the whole batch.
     pub fn step(&mut self, batch: &SkillBatch) -> StepMetrics {
         let b = batch.states.dims()[0];
-        let z = self.model.config().z_dim;
-        let eps: Vec<f32> = (0..b * z).map(|_| self.noise.sample::<f32, _>(StandardNormal)).collect();
-        let eps = Tensor::<2>::from_data(TensorData::new(eps, [b, z]), &self.device);
+        let eps = standard_normal(&mut self.noise, [b, self.model.config().z_dim], &self.device);
         let kl_weight = self.cfg.kl_weight;
         let (params, parts) = self.shards.grads(&self.model, b, |model: &SkillModel, shard| {
             let loss = model.loss_with_noise(&batch.shard(shard), kl_weight, shard.take(&eps));
