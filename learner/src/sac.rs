@@ -252,4 +252,63 @@ mod tests {
         sac.critic.visit(&mut Count(&grads, &mut n));
         assert!(n > 0);
     }
+
+    /// Every parameter gradient of `module` in `grads`, in visiting order (absent ones as an empty entry).
+    fn param_grads<M: Module>(module: &M, grads: &burn::tensor::Gradients) -> Vec<Vec<f32>> {
+        struct Collect<'a>(&'a burn::tensor::Gradients, Vec<Vec<f32>>);
+        impl burn::module::ModuleVisitor for Collect<'_> {
+            fn visit_float<const D: usize>(&mut self, p: &burn::module::Param<Tensor<D>>) {
+                self.1.push(p.val().grad(self.0).map(|g| g.into_data().try_to_vec::<f32>().unwrap()).unwrap_or_default());
+            }
+        }
+        let mut c = Collect(grads, Vec::new());
+        module.visit(&mut c);
+        c.1
+    }
+
+    /// The policy step reads Q through a plain copy of the critic: the gradient must still reach
+    /// z̃ and π_h through it, as through the tracked critic (only the critic's own weight
+    /// gradients are left out).
+    #[test]
+    fn the_policy_gradient_through_the_plain_critic_equals_the_tracked_one() {
+        let (sac, skills, device) = setup();
+        let skills = skills.valid();
+        let s = Tensor::<2>::from_data(
+            TensorData::new((0..8 * 4).map(|k| ((k * 7 % 11) as f32) / 5.0 - 1.0).collect::<Vec<f32>>(), [8, 4]),
+            &device,
+        );
+        let e = Tensor::<2>::from_data(TensorData::new((0..8 * 2).map(|k| (k % 3) as f32 - 1.0).collect::<Vec<f32>>(), [8, 2]), &device);
+        let eps = Tensor::<2>::from_data(
+            TensorData::new((0..8 * 10).map(|k| ((k * 5 % 13) as f32) / 6.0 - 1.0).collect::<Vec<f32>>(), [8, 10]),
+            &device,
+        );
+        let plain = sac.plain_nets();
+        let (loss, _) = sac.policy_loss(&sac.policy, &plain, s.clone(), e.clone(), &skills, eps.clone());
+        let through_plain = param_grads(&sac.policy, &loss.backward());
+        let tracked = PlainNets { critic: sac.critic.clone(), ..sac.plain_nets() };
+        let (loss, _) = sac.policy_loss(&sac.policy, &tracked, s.clone(), e.clone(), &skills, eps.clone());
+        let through_tracked = param_grads(&sac.policy, &loss.backward());
+        // Without the Q term: the KL alone (what a dropped critic gradient would leave).
+        let zero_q = PlainNets { critic: sac.critic.clone().map(&mut Zero), ..sac.plain_nets() };
+        let (loss, _) = sac.policy_loss(&sac.policy, &zero_q, s, e, &skills, eps);
+        let kl_only = param_grads(&sac.policy, &loss.backward());
+        assert_eq!(through_plain.len(), through_tracked.len());
+        let mut q_matters = false;
+        for (k, (a, b)) in through_plain.iter().zip(&through_tracked).enumerate() {
+            assert_eq!(a.len(), b.len(), "parameter {k} has a gradient on one side only");
+            for (x, y) in a.iter().zip(b) {
+                assert!((x - y).abs() <= 1e-5 * (1.0 + y.abs()), "parameter {k}: plain {x} vs tracked {y}");
+            }
+            q_matters |= a.iter().zip(&kl_only[k]).any(|(x, y)| (x - y).abs() > 1e-4);
+        }
+        assert!(q_matters, "the Q term changes the policy gradient");
+    }
+
+    /// Sets every float parameter to zero (a critic that answers 0 everywhere).
+    struct Zero;
+    impl burn::module::ModuleMapper for Zero {
+        fn map_float<const D: usize>(&mut self, p: burn::module::Param<Tensor<D>>) -> burn::module::Param<Tensor<D>> {
+            p.map(|t| t.zeros_like())
+        }
+    }
 }

@@ -8,6 +8,8 @@ pub mod gaussian;
 pub mod highlevel;
 pub mod imp_policy;
 pub mod lstm;
+pub mod lstm_cell;
+pub mod lstm_kernels;
 pub mod mlp;
 pub mod reward_model;
 pub mod rnd;

@@ -2,13 +2,15 @@
 //!
 //! burn's `Lstm` runs eight matmuls and writes the whole output sequence each step; the skill
 //! encoder needs only the last state, so this one does one input and one recurrent matmul per
-//! step, with the gate nonlinearities built on `exp` (burn's CPU tanh is ~15 ns an element). The
-//! steps come as separate `[batch, input]` tensors rather than slices of one `[batch, steps, ·]`
+//! step, the gates and state update fused into one op on the flex device (`lstm_cell`) and
+//! composed from burn's ops elsewhere (nonlinearities built on `exp`: burn's CPU tanh is ~15 ns an
+//! element). The steps come as separate `[batch, input]` tensors rather than slices of one `[batch, steps, ·]`
 //! tensor: burn-autodiff's slice backward zero-fills the whole parent for every slice, which for
 //! the input projection of 10 steps was 10 zeroed and re-added `[128, 10, 512]` tensors per update.
 //! Gate order and equations are the standard ones:
 //! i, f, g, o = σ, σ, tanh, σ of (W_ih x + b + W_hh h); c' = f·c + i·g; h' = o·tanh(c').
 
+use crate::lstm_cell::{fused_cell_available, lstm_cell};
 use burn::module::Module;
 use burn::nn::{Linear, LinearConfig};
 use burn::tensor::{Device, Tensor};
@@ -44,6 +46,32 @@ impl LastStateLstm {
     /// # Shapes
     /// each step `[batch, input]` → `[batch, hidden]`; h₀ = c₀ = 0. Panics on an empty sequence.
     pub fn forward(&self, steps: impl IntoIterator<Item = Tensor<2>>) -> Tensor<2> {
+        let mut steps = steps.into_iter().peekable();
+        let first = steps.peek().expect("an LSTM sequence has at least one step");
+        if fused_cell_available(&first.device(), first.dtype()) { self.forward_fused(steps) } else { self.forward_composed(steps) }
+    }
+
+    /// The steps through the fused cell, the state carried as one `[h c]` tensor.
+    fn forward_fused(&self, steps: impl Iterator<Item = Tensor<2>>) -> Tensor<2> {
+        let n = self.hidden;
+        let mut state: Option<Tensor<2>> = None;
+        for x in steps {
+            let projected = self.input.forward(x);
+            // With h = c = 0 the recurrent term vanishes: the first step skips it.
+            let (gates, prev) = match state {
+                Some(s) => (projected + self.recurrent.forward(s.clone().narrow(1, 0, n)), s),
+                None => {
+                    let zeros = Tensor::zeros([projected.dims()[0], 2 * n], &projected.device());
+                    (projected, zeros)
+                }
+            };
+            state = Some(lstm_cell(gates, prev));
+        }
+        state.expect("an LSTM sequence has at least one step").narrow(1, 0, n)
+    }
+
+    /// The steps composed from burn's tensor ops (devices the fused cell does not serve).
+    fn forward_composed(&self, steps: impl Iterator<Item = Tensor<2>>) -> Tensor<2> {
         let n = self.hidden;
         let mut state: Option<(Tensor<2>, Tensor<2>)> = None;
         for x in steps {
@@ -117,6 +145,37 @@ mod tests {
             for k in 0..n {
                 assert!((got[row * n + k] as f64 - h[k]).abs() < 1e-5, "row {row} unit {k}: {} vs {}", got[row * n + k], h[k]);
             }
+        }
+    }
+
+    #[test]
+    fn the_fused_steps_give_the_composed_outputs_and_weight_gradients() {
+        let device = Device::flex().autodiff();
+        let (d, n, b) = (3, 4, 5);
+        let lstm = LastStateLstm::new(d, n, &device);
+        let steps: Vec<Tensor<2>> = (0..4)
+            .map(|t| {
+                let x: Vec<f32> = (0..b * d).map(|k| ((t * 5 + k * 7) % 13) as f32 / 4.0 - 1.5).collect();
+                Tensor::from_data(TensorData::new(x, [b, d]), &device)
+            })
+            .collect();
+        let weights =
+            Tensor::<2>::from_data(TensorData::new((0..b * n).map(|k| (k % 3) as f32 - 1.0).collect::<Vec<f32>>(), [b, n]), &device);
+        let run = |out: Tensor<2>| {
+            let grads = (out.clone() * weights.clone()).sum().backward();
+            let g = |t: Tensor<2>| -> Vec<f32> { t.grad(&grads).unwrap().into_data().try_to_vec().unwrap() };
+            let bias: Vec<f32> = lstm.input.bias.as_ref().unwrap().val().grad(&grads).unwrap().into_data().try_to_vec().unwrap();
+            let out: Vec<f32> = out.into_data().try_to_vec().unwrap();
+            [out, g(lstm.input.weight.val()), g(lstm.recurrent.weight.val()), bias]
+        };
+        let fused = run(lstm.forward_fused(steps.clone().into_iter()));
+        let composed = run(lstm.forward_composed(steps.into_iter()));
+        for (name, (a, c)) in ["output", "W_ih gradient", "W_hh gradient", "bias gradient"].iter().zip(fused.iter().zip(&composed)) {
+            assert_eq!(a.len(), c.len());
+            for (k, (x, y)) in a.iter().zip(c).enumerate() {
+                assert!((x - y).abs() < 1e-5, "{name} [{k}]: fused {x} vs composed {y}");
+            }
+            assert!(a.iter().any(|v| v.abs() > 1e-4), "{name} is not all zero");
         }
     }
 }
