@@ -86,6 +86,17 @@ fn line_col(text: &str, offset: usize) -> (usize, usize) {
     (line, col)
 }
 
+/// When the file parses but the overridden text does not, the error's line and column point into
+/// text nobody wrote: the error names the first `--set` that breaks the parse instead.
+fn culprit_override(text: &str, overrides: &[String], path: &Path) -> Option<ConfigError> {
+    toml::from_str::<ConfigFile>(text).ok()?;
+    (1..=overrides.len()).find_map(|k| {
+        let partial = overrides::apply(text, &overrides[..k]).ok()?;
+        let e = toml::from_str::<ConfigFile>(&partial).err()?;
+        Some(ConfigError(format!("config {}: --set {}: {}", path.display(), overrides[k - 1], e.message().trim().replace('\n', " "))))
+    })
+}
+
 impl Config {
     /// Reads, parses and validates `path`; data paths resolve against its directory.
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
@@ -115,7 +126,7 @@ impl Config {
             return Self::from_text(text, path, &base_dir);
         }
         let resolved = overrides::apply(&text, overrides).map_err(|e| ConfigError(format!("config {}: {e}", path.display())))?;
-        Self::from_text(resolved, path, &base_dir)
+        Self::from_text(resolved, path, &base_dir).map_err(|e| culprit_override(&text, overrides, path).unwrap_or(e))
     }
 
     /// Parses and validates config text (a run directory's copy, say); `path` names it in
@@ -185,5 +196,14 @@ mod tests {
         assert!(err.contains("unknown variant `sum`"), "{err}");
         let err = set("sisl.return_max=0").expect_err("a zero cap").to_string();
         assert!(err.contains("sisl.return_max"), "{err}");
+    }
+
+    #[test]
+    fn an_override_that_breaks_the_parse_is_named_not_a_line_of_the_file() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/maze2d.toml");
+        let sets = ["run.seed=3".to_string(), "run.device=\"tpu\"".to_string()];
+        let err = Config::load_with_overrides(&path, &sets).expect_err("an unknown device").to_string();
+        assert!(err.contains("--set run.device=\"tpu\": unknown variant `tpu`"), "{err}");
+        assert!(!err.contains(" line "), "{err}");
     }
 }

@@ -129,6 +129,7 @@ impl RunConfig {
         pos("actors", self.actors)?;
         pos("checkpoint_every", self.checkpoint_every)?;
         pos("threads", self.threads)?;
+        self.device.check_built().map_err(|e| format!("invalid setting run.device: {e}"))?;
         if self.actors > 64 {
             return Err(format!("invalid setting run.actors: at most 64, got {}", self.actors));
         }

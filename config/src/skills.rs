@@ -71,6 +71,7 @@ impl SkillTrainConfig {
         pos("eval_every", self.eval_every)?;
         pos("checkpoint_every", self.checkpoint_every)?;
         pos("threads", self.threads)?;
+        self.device.check_built().map_err(|e| format!("invalid setting skills.device: {e}"))?;
         if !(self.lr.is_finite() && self.lr > 0.0) {
             return Err(format!("invalid setting skills.lr: must be > 0, got {}", self.lr));
         }

@@ -180,7 +180,12 @@ fn bad_run_flags_get_one_line_and_exit_2() {
         (vec!["--set", "run.actors=0"], "run.actors"),
         (vec!["--set", "dataset.noise=-1"], "dataset.noise"),
         (vec!["--set", "high_level.net.hidden=[0]"], "high_level.net.hidden"),
-    ] {
+        (vec!["--set", "run.device=\"tpu\""], "run.device"),
+        (vec!["--set", "skills.device=\"tpu\""], "skills.device"),
+    ]
+    .into_iter()
+    .chain(cfg!(not(feature = "cuda")).then(|| (vec!["--set", "run.device=\"cuda\""], "--features cuda")))
+    {
         let out = run(&[&base[..], &extra[..]].concat());
         let err = stderr(&out);
         assert_eq!(out.status.code(), Some(2), "{extra:?}: {err}");
