@@ -1,4 +1,4 @@
-//! Which burn device the networks run on: a config value, `flex` (burn's pure-Rust CPU backend) by default, `ndarray` selectable, `cuda` in builds with the GPU backend.
+//! Which burn device the networks run on: a config value, `flex` (burn's pure-Rust CPU backend) by default, `ndarray` selectable, `wgpu` (a GPU) in builds with burn's wgpu backend.
 
 use burn::tensor::Device;
 use serde::{Deserialize, Serialize};
@@ -12,17 +12,18 @@ pub enum DeviceKind {
     Flex,
     /// burn's ndarray CPU backend (deprecated upstream; kept for comparison).
     Ndarray,
-    /// The first NVIDIA GPU, through burn's CUDA backend: only in builds with the `cuda` feature
-    /// (`cargo build --release --features cuda`); elsewhere a config naming it is rejected.
-    Cuda,
+    /// A GPU through burn's wgpu backend (Vulkan, Metal or DX12; the adapter wgpu prefers, a
+    /// high-power one first, or `CUBECL_WGPU_DEFAULT_DEVICE`): only in builds with the `wgpu`
+    /// feature (`cargo build --release --features wgpu`); elsewhere a config naming it is rejected.
+    Wgpu,
 }
 
 impl DeviceKind {
     /// Whether this build can open the device; the message says how to get one that can.
     pub fn check_built(self) -> Result<(), String> {
         match self {
-            DeviceKind::Cuda if !cfg!(feature = "cuda") => {
-                Err("\"cuda\" needs a build with burn's CUDA backend: cargo build --release --features cuda".into())
+            DeviceKind::Wgpu if !cfg!(feature = "wgpu") => {
+                Err("\"wgpu\" needs a build with burn's wgpu GPU backend: cargo build --release --features wgpu".into())
             }
             _ => Ok(()),
         }
@@ -35,10 +36,10 @@ impl DeviceKind {
             DeviceKind::Flex => Device::flex(),
             #[allow(deprecated)]
             DeviceKind::Ndarray => Device::ndarray(),
-            #[cfg(feature = "cuda")]
-            DeviceKind::Cuda => Device::cuda(0),
-            #[cfg(not(feature = "cuda"))]
-            DeviceKind::Cuda => panic!("{}", self.check_built().unwrap_err()),
+            #[cfg(feature = "wgpu")]
+            DeviceKind::Wgpu => Device::wgpu(burn::tensor::DeviceKind::DefaultDevice),
+            #[cfg(not(feature = "wgpu"))]
+            DeviceKind::Wgpu => panic!("{}", self.check_built().unwrap_err()),
         }
     }
 
@@ -53,20 +54,20 @@ mod tests {
     use super::*;
 
     #[test]
-    fn every_device_parses_and_only_a_gpu_build_opens_cuda() {
+    fn every_device_parses_and_only_a_gpu_build_opens_wgpu() {
         #[derive(Deserialize)]
         struct C {
             device: DeviceKind,
         }
-        for (name, kind) in [("flex", DeviceKind::Flex), ("ndarray", DeviceKind::Ndarray), ("cuda", DeviceKind::Cuda)] {
+        for (name, kind) in [("flex", DeviceKind::Flex), ("ndarray", DeviceKind::Ndarray), ("wgpu", DeviceKind::Wgpu)] {
             assert_eq!(toml::from_str::<C>(&format!("device = \"{name}\"")).unwrap().device, kind);
         }
         assert!(DeviceKind::Flex.check_built().is_ok() && DeviceKind::Ndarray.check_built().is_ok());
-        let cuda = DeviceKind::Cuda.check_built();
-        if cfg!(feature = "cuda") {
-            assert!(cuda.is_ok());
+        let gpu = DeviceKind::Wgpu.check_built();
+        if cfg!(feature = "wgpu") {
+            assert!(gpu.is_ok());
         } else {
-            assert!(cuda.unwrap_err().contains("--features cuda"));
+            assert!(gpu.unwrap_err().contains("--features wgpu"));
         }
     }
 }

@@ -43,7 +43,18 @@ fn shapes_follow_the_config() {
 
 #[test]
 fn loss_decreases_on_synthetic_windows() {
-    let device = Device::flex().autodiff();
+    loss_decreases_on(Device::flex().autodiff());
+}
+
+/// The same training on the GPU device (`--features wgpu`; run where a Vulkan, Metal or DX12
+/// adapter exists — a software one such as Mesa's lavapipe does).
+#[cfg(feature = "wgpu")]
+#[test]
+fn loss_decreases_on_the_wgpu_device() {
+    loss_decreases_on(crate::DeviceKind::Wgpu.training());
+}
+
+fn loss_decreases_on(device: Device) {
     device.seed(1);
     let cfg = config();
     let mut m = cfg.init(&device);

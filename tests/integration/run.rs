@@ -184,7 +184,7 @@ fn bad_run_flags_get_one_line_and_exit_2() {
         (vec!["--set", "skills.device=\"tpu\""], "skills.device"),
     ]
     .into_iter()
-    .chain(cfg!(not(feature = "cuda")).then(|| (vec!["--set", "run.device=\"cuda\""], "--features cuda")))
+    .chain(cfg!(not(feature = "wgpu")).then(|| (vec!["--set", "run.device=\"wgpu\""], "--features wgpu")))
     {
         let out = run(&[&base[..], &extra[..]].concat());
         let err = stderr(&out);
