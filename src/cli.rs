@@ -182,6 +182,9 @@ pub struct SkillsArgs {
     /// Publish the weights over iceoryx2 at every checkpoint, on service sisl/RUN_ID/skills.
     #[arg(long, value_name = "RUN_ID")]
     pub publish: Option<String>,
+    /// Override a config value, e.g. --set skills.threads=2 (repeatable; recorded in the run's config.toml).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
 }
 
 #[derive(Debug, Args)]
@@ -197,6 +200,9 @@ pub struct SkillsWatchArgs {
     /// Give up (exit 1) after this many seconds without all versions.
     #[arg(long, value_name = "SECONDS", default_value_t = 600.0)]
     pub timeout: f64,
+    /// Override a config value (repeatable): the same `--set skills.model.…` the trainer was given.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
 }
 
 #[derive(Debug, Args)]

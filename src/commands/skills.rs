@@ -8,7 +8,7 @@ use crate::cli::SkillsArgs;
 use crate::failure::bad_input;
 
 pub fn run(args: SkillsArgs) -> anyhow::Result<()> {
-    let config = Config::load(&args.config).map_err(bad_input)?;
+    let config = Config::load_with_overrides(&args.config, &args.set).map_err(bad_input)?;
     let opts = SkillRunOptions {
         steps: args.steps,
         checkpoint_every: args.checkpoint_every,

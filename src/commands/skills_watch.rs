@@ -9,7 +9,7 @@ use crate::cli::SkillsWatchArgs;
 use crate::failure::bad_input;
 
 pub fn run(args: SkillsWatchArgs) -> anyhow::Result<()> {
-    let config = Config::load(&args.config).map_err(bad_input)?;
+    let config = Config::load_with_overrides(&args.config, &args.set).map_err(bad_input)?;
     let world = config.world.load(&config.base_dir).map_err(bad_input)?;
     let spec = world.spec();
     let cfg = config.skills.model.clone().for_dims(spec.obs_dim, spec.act_dim);

@@ -19,13 +19,28 @@ fn training_writes_metrics_checkpoints_and_a_summary() {
     let ds = small_dataset(dir.path(), "4000");
     let out = dir.path().join("run");
     let cfg = config("maze2d.toml");
-    let o = run(&["skills", cfg.to_str().unwrap(), "--dataset", ds.to_str().unwrap(), "--out", out.to_str().unwrap(), "--steps", "30"]);
+    let o = run(&[
+        "skills",
+        cfg.to_str().unwrap(),
+        "--dataset",
+        ds.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--steps",
+        "30",
+        "--set",
+        "skills.eval_every=10",
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let metrics = std::fs::read_to_string(out.join("metrics.csv")).unwrap();
     let mut lines = metrics.lines();
     assert!(lines.next().unwrap().starts_with("step,epoch,loss,recon_nll,kl_q,kl_prior,grad_norm,steps_per_s,train_mse,holdout_mse"));
-    let last: Vec<f64> = lines.last().unwrap().split(',').map(|c| c.parse().unwrap()).collect();
-    assert_eq!(last[0], 30.0);
+    let rows: Vec<Vec<f64>> = lines.map(|l| l.split(',').map(|c| c.parse().unwrap()).collect()).collect();
+    let steps: Vec<f64> = rows.iter().map(|r| r[0]).collect();
+    assert_eq!(steps, [10.0, 20.0, 30.0], "--set skills.eval_every=10: one row per 10 steps");
+    let recorded = std::fs::read_to_string(out.join("config.toml")).unwrap();
+    assert!(recorded.contains("eval_every = 10"), "the override is recorded:\n{recorded}");
+    let last = rows.last().unwrap();
     assert!(last.iter().all(|v| v.is_finite()), "{last:?}");
     for f in ["config.toml", "skills.json", "summary.json", "checkpoints/model.bpk", "checkpoints/optim.bpk", "checkpoints/state.json"] {
         assert!(out.join(f).is_file(), "{f} missing");
@@ -58,6 +73,22 @@ fn bad_datasets_are_refused_with_one_line() {
         assert_eq!(err.trim_end().lines().count(), 1, "{err}");
         assert!(err.contains(needle), "{err}");
         assert!(!out.exists(), "no run directory for a bad dataset");
+    }
+}
+
+#[test]
+fn a_bad_override_is_one_line_and_leaves_no_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = config("maze2d.toml");
+    let out = dir.path().join("run");
+    let ds = dir.path().join("never-read.npz");
+    for (set, needle) in [("skills.lr=-1", "invalid setting skills.lr"), ("skills.device=\"tpu\"", "--set skills.device=\"tpu\"")] {
+        let o = run(&["skills", cfg.to_str().unwrap(), "--dataset", ds.to_str().unwrap(), "--out", out.to_str().unwrap(), "--set", set]);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+        assert!(err.contains(needle), "{set}: {err}");
+        assert!(!out.exists(), "no run directory for a bad override");
     }
 }
 
