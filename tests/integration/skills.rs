@@ -1,11 +1,12 @@
 //! `sisl skills`: training writes its run directory, bad datasets are refused, and a second process receives the published weights.
 
 use std::io::{BufRead, BufReader};
-use std::process::Stdio;
+use std::path::Path;
+use std::process::{Output, Stdio};
 
 use crate::support::{config, run, sisl, stderr};
 
-fn small_dataset(dir: &std::path::Path, transitions: &str) -> std::path::PathBuf {
+fn small_dataset(dir: &Path, transitions: &str) -> std::path::PathBuf {
     let out = dir.join("d.npz");
     let cfg = config("maze2d.toml");
     let o = run(&["dataset", cfg.to_str().unwrap(), "--noise", "0.5", "--transitions", transitions, "--out", out.to_str().unwrap()]);
@@ -13,24 +14,20 @@ fn small_dataset(dir: &std::path::Path, transitions: &str) -> std::path::PathBuf
     out
 }
 
+/// `sisl skills` on the maze2d config with `ds` into `out`, then `extra` flags.
+fn train(ds: &Path, out: &Path, extra: &[&str]) -> Output {
+    let cfg = config("maze2d.toml");
+    let mut args = vec!["skills", cfg.to_str().unwrap(), "--dataset", ds.to_str().unwrap(), "--out", out.to_str().unwrap()];
+    args.extend_from_slice(extra);
+    run(&args)
+}
+
 #[test]
 fn training_writes_metrics_checkpoints_and_a_summary() {
     let dir = tempfile::tempdir().unwrap();
     let ds = small_dataset(dir.path(), "4000");
     let out = dir.path().join("run");
-    let cfg = config("maze2d.toml");
-    let o = run(&[
-        "skills",
-        cfg.to_str().unwrap(),
-        "--dataset",
-        ds.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--steps",
-        "30",
-        "--set",
-        "skills.eval_every=10",
-    ]);
+    let o = train(&ds, &out, &["--steps", "30", "--set", "skills.eval_every=10"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let metrics = std::fs::read_to_string(out.join("metrics.csv")).unwrap();
     let mut lines = metrics.lines();
@@ -45,7 +42,7 @@ fn training_writes_metrics_checkpoints_and_a_summary() {
     for f in ["config.toml", "skills.json", "summary.json", "checkpoints/model.bpk", "checkpoints/optim.bpk", "checkpoints/state.json"] {
         assert!(out.join(f).is_file(), "{f} missing");
     }
-    let again = run(&["skills", cfg.to_str().unwrap(), "--dataset", ds.to_str().unwrap(), "--out", out.to_str().unwrap(), "--steps", "30"]);
+    let again = train(&ds, &out, &["--steps", "30"]);
     assert_eq!(again.status.code(), Some(2), "an existing run is not overwritten");
 
     let o = run(&["skills-plot", out.to_str().unwrap(), "--starts", "2", "--rollouts", "1", "--skills", "3"]);
@@ -62,12 +59,11 @@ fn training_writes_metrics_checkpoints_and_a_summary() {
 #[test]
 fn bad_datasets_are_refused_with_one_line() {
     let dir = tempfile::tempdir().unwrap();
-    let cfg = config("maze2d.toml");
     let junk = dir.path().join("junk.npz");
     std::fs::write(&junk, b"nope").unwrap();
     for (ds, needle) in [(junk.clone(), "not an .npz archive"), (dir.path().join("missing.npz"), "cannot read")] {
         let out = dir.path().join("run");
-        let o = run(&["skills", cfg.to_str().unwrap(), "--dataset", ds.to_str().unwrap(), "--out", out.to_str().unwrap(), "--steps", "5"]);
+        let o = train(&ds, &out, &["--steps", "5"]);
         let err = stderr(&o);
         assert_eq!(o.status.code(), Some(2), "{err}");
         assert_eq!(err.trim_end().lines().count(), 1, "{err}");
@@ -79,11 +75,10 @@ fn bad_datasets_are_refused_with_one_line() {
 #[test]
 fn a_bad_override_is_one_line_and_leaves_no_run() {
     let dir = tempfile::tempdir().unwrap();
-    let cfg = config("maze2d.toml");
     let out = dir.path().join("run");
     let ds = dir.path().join("never-read.npz");
     for (set, needle) in [("skills.lr=-1", "invalid setting skills.lr"), ("skills.device=\"tpu\"", "--set skills.device=\"tpu\"")] {
-        let o = run(&["skills", cfg.to_str().unwrap(), "--dataset", ds.to_str().unwrap(), "--out", out.to_str().unwrap(), "--set", set]);
+        let o = train(&ds, &out, &["--set", set]);
         let err = stderr(&o);
         assert_eq!(o.status.code(), Some(2), "{err}");
         assert_eq!(err.trim_end().lines().count(), 1, "{err}");
@@ -109,20 +104,7 @@ fn a_second_process_receives_both_published_versions() {
     let first = err_lines.next().unwrap().unwrap();
     assert!(first.starts_with("listening on"), "{first}");
     let out = dir.path().join("run");
-    let o = run(&[
-        "skills",
-        cfg.to_str().unwrap(),
-        "--dataset",
-        ds.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--steps",
-        "20",
-        "--checkpoint-every",
-        "10",
-        "--publish",
-        &run_id,
-    ]);
+    let o = train(&ds, &out, &["--steps", "20", "--checkpoint-every", "10", "--publish", &run_id]);
     assert!(o.status.success(), "{}", stderr(&o));
     let received = watcher.wait_with_output().unwrap();
     assert!(received.status.success(), "watcher failed");
