@@ -2,7 +2,8 @@
 # The GPU device (`device = "wgpu"`) end to end: builds sisl-nets with burn's wgpu backend into its own
 # target dir and trains the small skill model on it (nets' `loss_decreases_on_the_wgpu_device`).
 # Without a GPU it runs on Mesa's software Vulkan (lavapipe), installed from Debian if apt is there.
-# Not part of CI: it builds the wgpu stack (~10 min here). Usage: scripts/wgpu-check.sh [TARGET_DIR]
+# Not part of CI: it builds the wgpu stack (32 min on a 2-core machine, the install included; the
+# test itself 310 s on lavapipe). Usage: scripts/wgpu-check.sh [TARGET_DIR]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 target=${1:-target/wgpu}

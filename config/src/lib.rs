@@ -100,9 +100,7 @@ fn culprit_override(text: &str, overrides: &[String], path: &Path) -> Option<Con
 impl Config {
     /// Reads, parses and validates `path`; data paths resolve against its directory.
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        let text = std::fs::read_to_string(path).map_err(|e| ConfigError(format!("cannot read config {}: {e}", path.display())))?;
-        let base_dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
-        Self::from_text(text, path, &base_dir)
+        Self::load_with_overrides(path, &[])
     }
 
     /// The shapes of this run's trajectories in `world`.

@@ -22,6 +22,15 @@ fn train(ds: &Path, out: &Path, extra: &[&str]) -> Output {
     run(&args)
 }
 
+/// `o` failed with exit 2 and one stderr line containing `needle`, and left no `out` behind.
+fn assert_refused(o: &Output, needle: &str, out: &Path) {
+    let err = stderr(o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(err.contains(needle), "{err}");
+    assert!(!out.exists(), "no run directory after: {err}");
+}
+
 #[test]
 fn training_writes_metrics_checkpoints_and_a_summary() {
     let dir = tempfile::tempdir().unwrap();
@@ -63,12 +72,7 @@ fn bad_datasets_are_refused_with_one_line() {
     std::fs::write(&junk, b"nope").unwrap();
     for (ds, needle) in [(junk.clone(), "not an .npz archive"), (dir.path().join("missing.npz"), "cannot read")] {
         let out = dir.path().join("run");
-        let o = train(&ds, &out, &["--steps", "5"]);
-        let err = stderr(&o);
-        assert_eq!(o.status.code(), Some(2), "{err}");
-        assert_eq!(err.trim_end().lines().count(), 1, "{err}");
-        assert!(err.contains(needle), "{err}");
-        assert!(!out.exists(), "no run directory for a bad dataset");
+        assert_refused(&train(&ds, &out, &["--steps", "5"]), needle, &out);
     }
 }
 
@@ -78,12 +82,7 @@ fn a_bad_override_is_one_line_and_leaves_no_run() {
     let out = dir.path().join("run");
     let ds = dir.path().join("never-read.npz");
     for (set, needle) in [("skills.lr=-1", "invalid setting skills.lr"), ("skills.device=\"tpu\"", "--set skills.device=\"tpu\"")] {
-        let o = train(&ds, &out, &["--set", set]);
-        let err = stderr(&o);
-        assert_eq!(o.status.code(), Some(2), "{err}");
-        assert_eq!(err.trim_end().lines().count(), 1, "{err}");
-        assert!(err.contains(needle), "{set}: {err}");
-        assert!(!out.exists(), "no run directory for a bad override");
+        assert_refused(&train(&ds, &out, &["--set", set]), needle, &out);
     }
 }
 
