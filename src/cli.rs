@@ -40,7 +40,7 @@ pub struct RunArgs {
     #[arg(required_unless_present = "resume")]
     pub config: Option<PathBuf>,
     /// Continue the interrupted run in RUN_DIR from its learner checkpoint (its own config and
-    /// algorithm; not SISL runs yet).
+    /// algorithm).
     #[arg(long, value_name = "RUN_DIR", conflicts_with_all = ["config", "algo", "seed", "out", "set", "prepare_only"])]
     pub resume: Option<PathBuf>,
     /// Algorithm (default: run.algo of the config).

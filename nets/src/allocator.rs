@@ -3,7 +3,7 @@
 //! burn allocates every op's output afresh. glibc serves a large allocation (128 KB at first) with
 //! its own `mmap` and unmaps it on free, so an op on a `[4, 32, 8192]` attention tensor (4 MB) first
 //! pays ~1,000 page faults and the kernel zeroing those pages: 9 % of a Set Transformer encoding of
-//! an 8192-transition context on the machine of the README's performance table. Raising the mmap
+//! an 8192-transition context on the machine of docs/performance.md. Raising the mmap
 //! threshold to its maximum and the trim threshold with it keeps those blocks in the heap: encoding
 //! 155 → 125 ms, a skill update 2.5 % faster. Processes keep up to `TRIM` of freed memory resident.
 
