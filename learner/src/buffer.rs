@@ -32,6 +32,11 @@ impl HlBuffer {
         HlBuffer { layout, data: vec![0.0; capacity * layout.width()], capacity, len: 0, next: 0 }
     }
 
+    /// The layout of its rows.
+    pub fn layout(&self) -> HlLayout {
+        self.layout
+    }
+
     pub fn len(&self) -> usize {
         self.len
     }

@@ -31,6 +31,16 @@ pub struct ImprovementMetrics {
     pub online_size: f64,
 }
 
+impl ImprovementMetrics {
+    /// Means of `n` flat-SAC updates summed in `sum`, for the π_imp columns (no R̂, no `B_on`):
+    /// what PEARL's meta-training and the flat test agents report.
+    pub fn flat(sum: ImpMetrics, n: usize) -> Self {
+        let mut mean = ImpMetrics::default();
+        add(&mut mean, &sum, 1.0 / n.max(1) as f64);
+        ImprovementMetrics { imp: mean, imp_updates: n, reward_mse: f64::NAN, online_return: f64::NAN, online_size: f64::NAN }
+    }
+}
+
 /// π_imp, `B_imp^i`, `B_on^i`, R̂.
 pub struct Improvement {
     pub sac: ImpSac,

@@ -8,9 +8,8 @@ use sisl_config::Ablation;
 use sisl_protocol::{EpisodeOrder, PolicyKind, WorkOrder};
 
 use crate::buffer::HlBuffer;
-use crate::flat_test::flat_metrics;
 use crate::imp_sac::ImpMetrics;
-use crate::improvement::add;
+use crate::improvement::{ImprovementMetrics, add};
 use crate::io::Interrupted;
 use crate::learner::{Learner, fresh_sac};
 use crate::report::UpdateMetrics;
@@ -141,7 +140,7 @@ impl Learner {
         }
         m.finish(n_updates);
         if pearl {
-            m.improvement = Some(flat_metrics(flat_sum, n_updates));
+            m.improvement = Some(ImprovementMetrics::flat(flat_sum, n_updates));
         }
         if let Some(imp) = self.improvement.as_mut() {
             m.improvement = Some(imp.update(new_imp_rows, &mut self.rng));

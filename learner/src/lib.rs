@@ -3,7 +3,6 @@
 pub mod buffer;
 pub mod checkpoint;
 pub mod final_eval;
-pub mod flat_test;
 pub mod imp_sac;
 pub mod improvement;
 pub mod io;
@@ -12,6 +11,7 @@ pub mod learner;
 pub mod meta_test;
 pub mod report;
 pub mod sac;
+pub mod test_agents;
 pub mod transitions;
 pub mod update;
 
