@@ -4,7 +4,7 @@
 //! the last iteration's return moves in steps of 0.1; these episodes measure the same final
 //! policies (sampled as in fine-tuning) from `eval_episodes` times as many episodes.
 
-use crate::learner::Learner;
+use crate::clock::{Clock, IterationLog};
 use crate::report::UpdateMetrics;
 use crate::test_agents::{PolicyService, publish_task_policies, test_order, work_order};
 
@@ -25,13 +25,14 @@ pub struct TestOutcome {
 
 /// Publishes `weights[task]` on slot `1 + task`, runs `eval_episodes` episodes per task with
 /// latent `latents[task]`, logs them as one `eval` row at `iteration` and returns their mean
-/// (`None` when `eval_episodes` is 0).
+/// (`None` when `eval_episodes` is 0); `beta` is the encoder's β, for the metrics row.
 pub fn final_eval(
-    l: &mut Learner,
+    l: &mut Clock,
     service: PolicyService,
     weights: &[Vec<u8>],
     latents: &[Vec<f32>],
     iteration: usize,
+    beta: f64,
 ) -> anyhow::Result<Option<FinalEval>> {
     let per_task = l.config.meta_test.eval_episodes;
     if per_task == 0 || weights.is_empty() {
@@ -48,7 +49,7 @@ pub fn final_eval(
     // Its own iteration number, so actors do not take its episodes for the last fine-tuning order's.
     let (collected, arrived) = l.collect_in_order(work_order(l, service, iteration as u32 + 1, version, episodes))?;
     let results: Vec<_> = arrived.into_iter().map(|a| a.result).collect();
-    l.log("eval", iteration, &results, &UpdateMetrics::default(), 0, collected.env_steps, collected.seconds, 0.0, collected.policy_lag)?;
+    l.log("eval", iteration, &results, &UpdateMetrics::default(), IterationLog { updates: 0, collected, update_s: 0.0, beta })?;
     let mean_return = results.iter().map(|r| r.ret as f64).sum::<f64>() / results.len().max(1) as f64;
     Ok(Some(FinalEval { mean_return, episodes: results.len() }))
 }

@@ -1,7 +1,9 @@
-//! The learner role: per-task high-level buffers, KL-regularised SAC with the Set Transformer task encoder (SiMPL), SISL's π_imp with RND, meta-test fine-tuning (and the flat SAC baselines), checkpoints; the clock of the run.
+//! The learner role: the clock of a run (orders, collection, logs, checkpoints) and the algorithms it runs behind one trait (`algos`), with meta-test over per-task agents (`test_agents`).
 
+pub mod algos;
 pub mod buffer;
 pub mod checkpoint;
+pub mod clock;
 pub mod final_eval;
 pub mod imp_sac;
 pub mod improvement;
@@ -11,8 +13,10 @@ pub mod learner;
 pub mod meta_test;
 pub mod report;
 pub mod sac;
+pub mod task_batch;
+pub mod task_contexts;
 pub mod test_agents;
 pub mod transitions;
 pub mod update;
 
-pub use learner::Learner;
+pub use learner::{Learner, LearnerSetup};

@@ -11,7 +11,7 @@ use sisl_envs::TaskSet;
 use sisl_learner::checkpoint;
 use sisl_learner::io::{Interrupted, LearnerIo};
 use sisl_learner::report::COLUMNS;
-use sisl_learner::{Learner, meta_test::meta_test};
+use sisl_learner::{Learner, LearnerSetup};
 use sisl_protocol::shutdown;
 
 /// Meta-train and meta-test the high level of run RUN_ID.
@@ -42,19 +42,6 @@ struct Args {
     /// Write a Chrome/Perfetto trace of the spans here.
     #[arg(long, value_name = "FILE")]
     trace: Option<PathBuf>,
-}
-
-/// Starts `B_on` from the offline dataset where the config asks for it; true when it did.
-fn imp_starts_from_offline(imp: &mut sisl_learner::improvement::Improvement, dataset: Option<&std::path::Path>) -> anyhow::Result<bool> {
-    if !imp.starts_from_offline() {
-        return Ok(false);
-    }
-    let Some(path) = dataset else {
-        anyhow::bail!("sisl.online_start = \"offline\" needs the offline dataset: pass --offline DATASET");
-    };
-    let ds = sisl_envs::dataset::OfflineDataset::read_npz(path).map_err(|e| anyhow::anyhow!("dataset {}: {e}", path.display()))?;
-    imp.start_online_from(&ds)?;
-    Ok(true)
 }
 
 /// Exit code of a run stopped by SIGINT/SIGTERM (128 + SIGINT).
@@ -104,77 +91,61 @@ fn run(args: &Args) -> anyhow::Result<()> {
         std::io::Write::write_all(&mut returns, b"phase,iteration,task,return,success,policy\n")?;
         (MetricsCsv::create(&args.out.join(metrics_name), COLUMNS)?, returns)
     };
-    let mut learner = Learner::new(config, dims, train_tasks, skills, skill_version, io, args.actors, args.out.clone(), metrics, returns);
-    if let (Some(imp), false) = (learner.improvement.as_mut(), args.resume || args.meta_test_only)
-        && imp_starts_from_offline(imp, args.offline.as_deref())?
-    {
-        let per_task = imp.online.iter().map(|b| b.transitions()).sum::<usize>() / imp.online.len().max(1);
-        eprintln!("learner: B_on starts from the offline data, {per_task} transitions per task");
-    }
+    let setup = LearnerSetup {
+        config,
+        dims,
+        train_tasks,
+        skills,
+        skill_version,
+        io,
+        actors: args.actors,
+        run_dir: args.out.clone(),
+        metrics,
+        returns,
+    };
+    let mut learner = Learner::new(setup);
     if args.resume {
         learner.resume()?;
-        match &learner.improvement {
-            Some(imp) => eprintln!(
-                "learner: resuming after iteration {} with π_imp, R̂, B_imp and {} B_on trajectories",
-                learner.iteration,
-                imp.online.iter().map(|b| b.trajectories().len()).sum::<usize>()
-            ),
-            None => eprintln!("learner: resuming after iteration {}", learner.iteration),
-        }
+    } else if !args.meta_test_only {
+        learner.start(args.offline.as_deref())?;
     }
-    if args.actors == 0 {
-        learner.actors = learner.io.discover_actors(Duration::from_secs(600), Duration::from_secs(3))?;
-        eprintln!("learner: {} actors connected", learner.actors);
-    } else {
-        learner.io.wait_for_actors(args.actors, Duration::from_secs(600))?;
-    }
-    learner.live = (0..learner.actors as u32).collect();
-    learner.refresh_live_actors();
+    learner.connect_actors(args.actors)?;
     let result = drive(&mut learner, args.meta_test_only, world.num_tasks(TaskSet::Test));
     if let Err(e) = &result
         && e.is::<Interrupted>()
         && !args.meta_test_only
+        && learner.meta_trains()
     {
         learner.checkpoint()?;
-        eprintln!("learner: final checkpoint written at iteration {}", learner.iteration);
+        eprintln!("learner: final checkpoint written at iteration {}", learner.clock.iteration);
     }
-    learner.io.stop()?;
+    learner.clock.io.stop()?;
     // Give subscribers a moment to read the stop before the service goes away with this process.
     std::thread::sleep(Duration::from_millis(100));
     result
 }
 
 fn drive(learner: &mut Learner, meta_test_only: bool, test_tasks: usize) -> anyhow::Result<()> {
-    if meta_test_only {
-        if learner.config.run.algo.meta_trains() {
-            learner.restore()?;
-        }
-    } else {
-        // A run stopped while waiting for a refresh does it first.
-        if learner.refresh_due {
-            learner.refresh_skills()?;
-            learner.checkpoint()?;
-        }
-        // SPiRL has no meta-training: its π_h are trained from scratch on the test tasks.
-        while learner.config.run.algo.meta_trains() && learner.iteration < learner.config.run.iterations {
-            learner.train_iteration()?;
-        }
-        learner.write_online_digest()?;
+    if !meta_test_only {
+        learner.meta_train()?;
+    } else if learner.meta_trains() {
+        learner.restore()?;
     }
-    let outcome = meta_test(learner, test_tasks)?;
+    let outcome = learner.meta_test(test_tasks)?;
+    let c = &learner.clock;
     let summary = serde_json::json!({
         "final_test_return": outcome.final_return,
         "final_eval_return": outcome.eval.map(|e| e.mean_return),
         "final_eval_episodes": outcome.eval.map_or(0, |e| e.episodes),
-        "iterations": learner.iteration,
-        "updates": learner.updates,
-        "episodes": learner.episodes,
-        "wall_s": learner.started.elapsed().as_secs_f64(),
-        "rejected_trajectories": learner.io.rejected(),
-        "reassigned_episodes": learner.io.reassigned,
-        "duplicate_episodes": learner.io.duplicates,
+        "iterations": c.iteration,
+        "updates": c.updates,
+        "episodes": c.episodes,
+        "wall_s": c.started.elapsed().as_secs_f64(),
+        "rejected_trajectories": c.io.rejected(),
+        "reassigned_episodes": c.io.reassigned,
+        "duplicate_episodes": c.io.duplicates,
     });
     let name = if meta_test_only { "summary-meta-test.json" } else { "summary.json" };
-    std::fs::write(learner.run_dir.join(name), serde_json::to_vec_pretty(&summary)?)?;
+    std::fs::write(c.run_dir.join(name), serde_json::to_vec_pretty(&summary)?)?;
     Ok(())
 }

@@ -76,6 +76,18 @@ fn scalar(t: Tensor<1>) -> f64 {
 }
 
 impl HighLevelSac {
+    /// π_h, Q_h, Q̄_h and λ freshly initialised with `[high_level]`'s sizes and settings.
+    pub fn fresh(config: &sisl_config::Config, dims: sisl_protocol::TrajectoryDims, device: &Device) -> Self {
+        let hl = &config.high_level;
+        let input = dims.state + hl.net.e_dim + dims.z;
+        let policy = hl.net.init_policy(dims.state, dims.z, device);
+        let critic = TwinQ::new(input, &hl.net.hidden, device);
+        let target = TwinQ::new(input, &hl.net.hidden, device);
+        let settings = SacSettings { gamma: hl.gamma, tau: hl.tau, lr: hl.lr, kl_clip: hl.kl_clip };
+        let alpha = KlCoefficient::new(hl.policy_kl_init, hl.policy_target_kl, hl.coefficient_lr);
+        HighLevelSac::new(policy, critic, target, alpha, settings)
+    }
+
     /// `target` is a second, independently made critic of the same shape: it becomes a copy of
     /// `critic`. (Not a clone: a burn parameter that is still lazily initialised shares its
     /// require-grad flag with its clones, so `no_grad` on a clone would freeze the critic too.)

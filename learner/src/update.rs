@@ -1,123 +1,43 @@
-//! One meta-training update: a batch of tasks' contexts through the task encoder (PEARL-style, prior and posterior groups), then the KL-regularised SAC of π_h over skills (SiMPL, SISL) or the flat SAC of π(a | s, e) (PEARL), with the encoder trained through the critic.
-
-use std::ops::Range;
+//! SiMPL's and SISL's meta-training update: a batch of tasks' contexts through the task encoder, then the KL-regularised SAC of π_h over skills, with the encoder trained through the critic, in gradient shards by task.
 
 use burn::module::Module;
 use burn::optim::GradientsParams;
-use burn::tensor::{Distribution, Tensor, TensorData};
-use rand::RngExt;
+use burn::tensor::Tensor;
 use sisl_nets::shards::{split_off, sum_parts};
-use sisl_nets::{DiagGaussian, GradShards, HighPolicy, SkillModel, TaskEncoder, TwinQ};
+use sisl_nets::{GradShards, HighPolicy, SkillModel, TaskEncoder, TwinQ};
 
-use crate::imp_sac::{ImpBatch, ImpMetrics};
-use crate::learner::Learner;
-use crate::sac::{HighLevelSac, SacBatch, SacMetrics};
+use crate::clock::Clock;
+use crate::sac::{HighLevelSac, SacMetrics};
+use crate::task_batch::TaskBatch;
+use crate::task_contexts::TaskContexts;
 
 fn scalar(t: Tensor<1>) -> f64 {
     t.into_scalar::<f32>() as f64
 }
 
-impl Learner {
-    /// Rows of `n` transitions from each of `tasks`' RL buffers, and their contexts.
-    fn sample_group(&mut self, tasks: &[usize], context: usize, batch: usize) -> (Vec<f32>, Vec<f32>) {
-        let mut ctx = Vec::new();
-        let mut rows = Vec::new();
-        for &t in tasks {
-            self.enc[t].sample_into(context, &mut self.rng, &mut ctx);
-            self.rl[t].sample_into(batch, &mut self.rng, &mut rows);
-        }
-        (ctx, rows)
-    }
-
-    /// The tasks of one update: the prior group's (short contexts) and the posterior group's.
-    fn pick_tasks(&mut self) -> [Vec<usize>; 2] {
-        let hl = &self.config.high_level;
-        let ready: Vec<usize> = (0..self.rl.len()).filter(|&t| !self.rl[t].is_empty() && !self.enc[t].is_empty()).collect();
-        let mut pick = |k: usize| -> Vec<usize> { (0..k).map(|_| ready[self.rng.random_range(0..ready.len())]).collect() };
-        [pick(hl.prior_tasks), pick(hl.posterior_tasks)]
-    }
-
-    /// Draws the tasks, their contexts and rows (also kept as the buffers' rows, for PEARL), and
-    /// every noise the update needs.
-    fn task_batch(&mut self) -> TaskBatch {
-        let hl = self.config.high_level.clone();
-        let tasks = self.pick_tasks();
-        let w = self.layout.width();
-        let mut groups = Vec::new();
-        let mut rows_all = Vec::new();
-        let mut offset = 0;
-        for (tasks, context, posterior) in [(&tasks[0], hl.prior_context_size, false), (&tasks[1], hl.context_size, true)] {
-            if tasks.is_empty() {
-                continue;
-            }
-            let (ctx, rows) = self.sample_group(tasks, context, hl.batch_size);
-            let sets = Tensor::<3>::from_data(TensorData::new(ctx, [tasks.len(), context, w]), &self.device);
-            groups.push(TaskGroup { offset, count: tasks.len(), sets, posterior });
-            offset += tasks.len();
-            rows_all.extend(rows);
-        }
-        let batch = SacBatch::from_rows(rows_all.clone(), self.layout.state, self.layout.z, &self.device);
-        let n = batch.s.dims()[0];
-        let normal = |cols: usize| Tensor::<2>::random([n, cols], Distribution::Normal(0.0, 1.0), &self.device);
-        let rows = TaskRows { eps_e: normal(hl.net.e_dim), noise2: normal(self.layout.z), noise: normal(self.layout.z), batch };
-        TaskBatch { groups, rows, raw_rows: rows_all, per_task: hl.batch_size }
-    }
-
-    /// The encoder's step from its gradients, and β's.
-    fn step_encoder(&mut self, params: GradientsParams, posterior_kl: f64) {
-        self.encoder = self.encoder_optim.step(self.config.high_level.lr, self.encoder.clone(), params);
-        self.beta.update(posterior_kl);
-    }
-
-    /// One update of critic + encoder, policy, λ (or α) and β on a batch of tasks; the SAC
-    /// numbers, the encoder's KL, and PEARL's flat-SAC numbers (RND's included). SiMPL's and
-    /// SISL's update cuts the tasks into `run.threads` gradient shards ([`GradShards`]): each
-    /// shard encodes its own tasks' contexts and differentiates its rows, on a thread of its own.
-    pub(crate) fn update(&mut self) -> (SacMetrics, f64, Option<ImpMetrics>) {
-        if self.flat.is_some() {
-            let (sac, kl, flat) = self.flat_update();
-            return (sac, kl, Some(flat));
-        }
-        let b = self.task_batch();
-        let skills = self.skills.valid();
-        let critic_span = tracing::info_span!("critic_and_encoder").entered();
-        let (mut params, parts) = critic_grads(&self.shards, &self.sac, &self.encoder, &skills, &b, self.beta.value());
-        let critic_params = split_off(&mut params, &self.sac.critic);
-        self.sac.step_critic(critic_params);
-        let kl: f64 = parts.iter().map(|p| p.kl).sum();
-        let posterior_kl = if b.posterior_tasks() > 0 { parts.iter().map(|p| p.posterior_kl).sum() } else { kl };
-        self.step_encoder(params, posterior_kl);
-        drop(critic_span);
-        let _span = tracing::info_span!("policy").entered();
-        let e = Tensor::cat(parts.iter().map(|p| p.e.clone()).collect(), 0);
-        let (params, [policy_loss, policy_kl]) = policy_grads(&self.shards, &self.sac, &skills, &b, &e);
-        self.sac.step_policy(params, policy_kl);
-        self.updates += 1;
-        let critic_loss = parts.iter().map(|p| p.critic_loss).sum();
-        let q_mean = parts.iter().map(|p| p.q_mean).sum();
-        let m = SacMetrics { critic_loss, policy_loss, q_mean, kl: policy_kl, alpha: self.sac.alpha.value() };
-        (m, kl, None)
-    }
-
-    /// PEARL: the flat SAC on rows conditioned on e, the encoder's KL term in the critic's loss.
-    /// `kl` is NaN (there is no prior to be close to); `alpha` is the entropy temperature.
-    fn flat_update(&mut self) -> (SacMetrics, f64, ImpMetrics) {
-        let b = self.task_batch();
-        let (t_all, t_post) = (b.tasks(), b.posterior_tasks());
-        let enc = b.encode(&self.encoder, 0..t_all);
-        let kl = enc.kl_sum.div_scalar(t_all as f64);
-        let posterior_kl = if t_post > 0 { enc.posterior_kl_value / t_post as f64 } else { enc.kl_value / t_all as f64 };
-        let batch = ImpBatch::with_latent(&b.raw_rows, enc.e, self.layout.state, self.layout.z, &self.device);
-        let extra = kl.clone().mul_scalar(self.beta.value());
-        let flat = self.flat.as_mut().expect("a PEARL learner");
-        let _span = tracing::info_span!("flat_sac_and_encoder").entered();
-        let (m, mut grads) = flat.update_with(&batch, None, Some(extra));
-        let params = GradientsParams::from_module(&mut grads, &self.encoder);
-        self.step_encoder(params, posterior_kl);
-        self.updates += 1;
-        let sac = SacMetrics { critic_loss: m.critic_loss, policy_loss: m.policy_loss, q_mean: m.q_mean, kl: f64::NAN, alpha: m.alpha };
-        (sac, scalar(kl.detach()), m)
-    }
+/// One update of critic + encoder, policy, λ and β on a batch of tasks (SiMPL, SISL); the SAC
+/// numbers and the encoder's KL. The tasks are cut into `run.threads` gradient shards
+/// ([`GradShards`]): each shard encodes its own tasks' contexts and differentiates its rows, on a
+/// thread of its own.
+pub(crate) fn high_level_update(c: &mut Clock, ctx: &mut TaskContexts, sac: &mut HighLevelSac, shards: &GradShards) -> (SacMetrics, f64) {
+    let b = ctx.task_batch(c);
+    let skills = c.skills.valid();
+    let critic_span = tracing::info_span!("critic_and_encoder").entered();
+    let (mut params, parts) = critic_grads(shards, sac, &ctx.encoder, &skills, &b, ctx.beta.value());
+    let critic_params = split_off(&mut params, &sac.critic);
+    sac.step_critic(critic_params);
+    let kl: f64 = parts.iter().map(|p| p.kl).sum();
+    let posterior_kl = if b.posterior_tasks() > 0 { parts.iter().map(|p| p.posterior_kl).sum() } else { kl };
+    ctx.step_encoder(c.config.high_level.lr, params, posterior_kl);
+    drop(critic_span);
+    let _span = tracing::info_span!("policy").entered();
+    let e = Tensor::cat(parts.iter().map(|p| p.e.clone()).collect(), 0);
+    let (params, [policy_loss, policy_kl]) = policy_grads(shards, sac, &skills, &b, &e);
+    sac.step_policy(params, policy_kl);
+    c.updates += 1;
+    let critic_loss = parts.iter().map(|p| p.critic_loss).sum();
+    let q_mean = parts.iter().map(|p| p.q_mean).sum();
+    (SacMetrics { critic_loss, policy_loss, q_mean, kl: policy_kl, alpha: sac.alpha.value() }, kl)
 }
 
 /// The gradient of the critic's TD loss plus β·(mean KL of the encoder) over Q_h's and the
@@ -170,66 +90,6 @@ fn policy_grads(shards: &GradShards, sac: &HighLevelSac, skills: &SkillModel, b:
     (params, sum_parts(&parts))
 }
 
-/// e per row: each task's posterior sampled independently for each of its `batch` rows, with
-/// standard-normal `eps` (`[tasks · batch, e]`).
-fn per_row_sample(q: &DiagGaussian, batch: usize, eps: Tensor<2>) -> Tensor<2> {
-    let [t, e] = q.mean.dims();
-    let rep = |x: Tensor<2>| x.unsqueeze_dim::<3>(1).repeat_dim(1, batch).reshape([t * batch, e]);
-    rep(q.mean.clone()) + rep(q.std()) * eps
-}
-
-/// One group of an update's tasks: where it starts in the update's task list, and its contexts.
-struct TaskGroup {
-    offset: usize,
-    count: usize,
-    /// `[count, context, width]`
-    sets: Tensor<3>,
-    /// The posterior group (full contexts), whose KL tunes β.
-    posterior: bool,
-}
-
-/// The rows of an update's tasks, `per_task` per task in task order, and their noise.
-struct TaskRows {
-    batch: SacBatch,
-    /// For e per row, `[rows, e]`.
-    eps_e: Tensor<2>,
-    /// For the TD target's next skill and for the policy step's skill, `[rows, z]`.
-    noise2: Tensor<2>,
-    noise: Tensor<2>,
-}
-
-impl TaskRows {
-    /// Rows `start..start + len`.
-    fn narrow(&self, start: usize, len: usize) -> TaskRows {
-        let n = |t: &Tensor<2>| t.clone().narrow(0, start, len);
-        let b = &self.batch;
-        TaskRows {
-            batch: SacBatch { s: n(&b.s), z: n(&b.z), r: n(&b.r), done: n(&b.done), s2: n(&b.s2) },
-            eps_e: n(&self.eps_e),
-            noise2: n(&self.noise2),
-            noise: n(&self.noise),
-        }
-    }
-}
-
-/// An update's tasks: the groups' contexts and all rows.
-struct TaskBatch {
-    groups: Vec<TaskGroup>,
-    rows: TaskRows,
-    /// The same rows in the buffers' layout (PEARL's flat batch is made from them).
-    raw_rows: Vec<f32>,
-    per_task: usize,
-}
-
-/// A shard's tasks encoded: e per row (with the encoder's graph), the sum of their KLs (graph
-/// too) and its value, and the posterior group's share of that value.
-struct Encoded {
-    e: Tensor<2>,
-    kl_sum: Tensor<1>,
-    kl_value: f64,
-    posterior_kl_value: f64,
-}
-
 /// What a critic shard hands back: its weighted metrics and its rows' e, detached and plain.
 struct ShardParts {
     critic_loss: f64,
@@ -239,49 +99,14 @@ struct ShardParts {
     e: Tensor<2>,
 }
 
-impl TaskBatch {
-    fn tasks(&self) -> usize {
-        self.groups.iter().map(|g| g.count).sum()
-    }
-
-    fn posterior_tasks(&self) -> usize {
-        self.groups.iter().filter(|g| g.posterior).map(|g| g.count).sum()
-    }
-
-    /// The tasks `tasks` (of the update's task list) through `encoder`.
-    fn encode(&self, encoder: &TaskEncoder, tasks: Range<usize>) -> Encoded {
-        let mut es = Vec::new();
-        let mut kl_sum: Option<Tensor<1>> = None;
-        let (mut kl_value, mut posterior_kl_value) = (0.0, 0.0);
-        for g in &self.groups {
-            let (lo, hi) = (tasks.start.max(g.offset), tasks.end.min(g.offset + g.count));
-            if lo >= hi {
-                continue;
-            }
-            let q = encoder.forward(g.sets.clone().narrow(0, lo - g.offset, hi - lo));
-            let kl = q.kl_standard().sum();
-            let value = scalar(kl.clone().detach());
-            kl_value += value;
-            if g.posterior {
-                posterior_kl_value += value;
-            }
-            kl_sum = Some(match kl_sum {
-                Some(acc) => acc + kl,
-                None => kl,
-            });
-            let eps = self.rows.eps_e.clone().narrow(0, lo * self.per_task, (hi - lo) * self.per_task);
-            es.push(per_row_sample(&q, self.per_task, eps));
-        }
-        Encoded { e: Tensor::cat(es, 0), kl_sum: kl_sum.expect("a shard has at least one task"), kl_value, posterior_kl_value }
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sac::SacSettings;
+    use crate::sac::{SacBatch, SacSettings};
+    use crate::task_batch::{TaskGroup, TaskRows};
     use burn::module::{ModuleVisitor, Param};
     use burn::tensor::Device;
+    use burn::tensor::Distribution;
     use sisl_nets::{HighLevelNetConfig, KlCoefficient, SkillModelConfig, TaskEncoderConfig};
 
     const STATE: usize = 4;

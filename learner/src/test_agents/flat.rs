@@ -2,12 +2,13 @@
 
 use burn::tensor::{Tensor, TensorData};
 
-use super::{PolicyService, TaskAgents, check_interrupt};
+use super::{PolicyService, TaskAgents};
 use crate::buffer::{HlBuffer, HlLayout};
+use crate::clock::check_interrupt;
 
+use crate::clock::{Arrived, Clock};
 use crate::imp_sac::{ImpBatch, ImpMetrics, ImpSac, ImpShape};
 use crate::improvement::{ImprovementMetrics, add, flat_sac};
-use crate::learner::{Arrived, Learner};
 use crate::report::UpdateMetrics;
 
 /// Per test task: a flat SAC, its buffer of `[s, a, r, done, s']` rows, and its latent (empty for
@@ -29,7 +30,7 @@ pub fn updates_for(updates_per_transition: f64, new_rows: usize, horizon: usize)
 impl FlatAgents {
     /// SAC and SAC+RND: a fresh one-task flat SAC per test task (SAC+RND takes π_imp's δ_ext and
     /// δ_int, SAC the same δ_ext without the bonus).
-    pub fn from_scratch(l: &Learner, n_tasks: usize, rnd: bool) -> Self {
+    pub fn from_scratch(l: &Clock, n_tasks: usize, rnd: bool) -> Self {
         let intrinsic = if rnd { l.config.sisl.imp.intrinsic } else { 0.0 };
         let sacs = (0..n_tasks).map(|_| flat_sac(&l.config, l.dims, 1, intrinsic, 0.0, &l.device)).collect();
         Self::new(l, sacs, vec![Vec::new(); n_tasks])
@@ -37,12 +38,12 @@ impl FlatAgents {
 
     /// PEARL: a copy of the meta-trained flat SAC per task (fresh optimizers), conditioned on
     /// `latents[task]`.
-    pub fn from_meta_trained(l: &Learner, meta: &ImpSac, latents: Vec<Vec<f32>>) -> Self {
+    pub fn from_meta_trained(l: &Clock, meta: &ImpSac, latents: Vec<Vec<f32>>) -> Self {
         let sacs = latents.iter().map(|_| meta.fork()).collect();
         Self::new(l, sacs, latents)
     }
 
-    fn new(l: &Learner, sacs: Vec<ImpSac>, latents: Vec<Vec<f32>>) -> Self {
+    fn new(l: &Clock, sacs: Vec<ImpSac>, latents: Vec<Vec<f32>>) -> Self {
         let shape = ImpShape { state: l.dims.state, action: l.dims.action, tasks: 1 };
         let layout = HlLayout { state: shape.state, z: shape.action };
         let buffers = latents.iter().map(|_| HlBuffer::new(layout, l.config.sisl.imp.buffer_size)).collect();
@@ -74,7 +75,7 @@ impl TaskAgents for FlatAgents {
     }
 
     /// [`updates_for`] updates per task, each on a `meta_test.batch_size` batch of its buffer.
-    fn fine_tune(&mut self, l: &mut Learner, new_rows: &[usize]) -> anyhow::Result<(UpdateMetrics, usize)> {
+    fn fine_tune(&mut self, l: &mut Clock, new_rows: &[usize]) -> anyhow::Result<(UpdateMetrics, usize)> {
         let mt = l.config.meta_test.clone();
         let w = HlLayout { state: self.shape.state, z: self.shape.action }.width();
         let mut sum = ImpMetrics::default();

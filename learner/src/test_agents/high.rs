@@ -3,10 +3,11 @@
 use burn::tensor::{Tensor, TensorData};
 use sisl_nets::KlCoefficient;
 
-use super::{PolicyService, TaskAgents, check_interrupt};
+use super::{PolicyService, TaskAgents};
 use crate::buffer::HlBuffer;
+use crate::clock::check_interrupt;
 
-use crate::learner::{Arrived, Learner, fresh_sac};
+use crate::clock::{Arrived, Clock};
 use crate::report::UpdateMetrics;
 use crate::sac::{HighLevelSac, SacBatch, SacSettings};
 
@@ -20,26 +21,26 @@ pub struct HighAgents {
 impl HighAgents {
     /// SiMPL, SISL: a copy of the meta-trained π_h and Q_h per task (fresh Adam), λ starting from
     /// the meta-trained value, e fixed at `latents[task]`.
-    pub fn from_meta_trained(l: &Learner, latents: Vec<Vec<f32>>) -> Self {
-        let (hl, mt) = (&l.config.high_level, &l.config.meta_test);
+    pub fn from_meta_trained(c: &Clock, meta: &HighLevelSac, latents: Vec<Vec<f32>>) -> Self {
+        let (hl, mt) = (&c.config.high_level, &c.config.meta_test);
         let settings = SacSettings { gamma: hl.gamma, tau: hl.tau, lr: hl.lr, kl_clip: mt.kl_clip };
-        let alpha = || KlCoefficient::new(l.sac.alpha.value(), mt.target_kl, hl.coefficient_lr);
-        let sacs = latents.iter().map(|_| l.sac.fork(alpha(), settings)).collect();
-        Self::new(l, sacs, latents)
+        let alpha = || KlCoefficient::new(meta.alpha.value(), mt.target_kl, hl.coefficient_lr);
+        let sacs = latents.iter().map(|_| meta.fork(alpha(), settings)).collect();
+        Self::new(c, sacs, latents)
     }
 
     /// SPiRL: a freshly initialised π_h, Q_h, λ per task; e is fixed at 0, so π_h(z | s) in effect.
-    pub fn from_scratch(l: &Learner, n_tasks: usize) -> Self {
-        let (hl, mt) = (&l.config.high_level, &l.config.meta_test);
+    pub fn from_scratch(c: &Clock, n_tasks: usize) -> Self {
+        let (hl, mt) = (&c.config.high_level, &c.config.meta_test);
         let settings = SacSettings { gamma: hl.gamma, tau: hl.tau, lr: hl.lr, kl_clip: mt.kl_clip };
         let alpha = || KlCoefficient::new(hl.policy_kl_init, mt.target_kl, hl.coefficient_lr);
         let latents = vec![vec![0.0; hl.net.e_dim]; n_tasks];
-        let sacs = (0..n_tasks).map(|_| fresh_sac(&l.config, l.dims, &l.device).fork(alpha(), settings)).collect();
-        Self::new(l, sacs, latents)
+        let sacs = (0..n_tasks).map(|_| HighLevelSac::fresh(&c.config, c.dims, &c.device).fork(alpha(), settings)).collect();
+        Self::new(c, sacs, latents)
     }
 
-    fn new(l: &Learner, sacs: Vec<HighLevelSac>, latents: Vec<Vec<f32>>) -> Self {
-        let buffers = latents.iter().map(|_| HlBuffer::new(l.layout, l.config.meta_test.buffer_size)).collect();
+    fn new(c: &Clock, sacs: Vec<HighLevelSac>, latents: Vec<Vec<f32>>) -> Self {
+        let buffers = latents.iter().map(|_| HlBuffer::new(c.layout, c.config.meta_test.buffer_size)).collect();
         HighAgents { sacs, buffers, latents }
     }
 
@@ -68,7 +69,7 @@ impl TaskAgents for HighAgents {
 
     /// `updates_per_transition` updates per new high-level transition (rounded up), each on a
     /// `meta_test.batch_size` batch of the task's buffer with its e.
-    fn fine_tune(&mut self, l: &mut Learner, new_rows: &[usize]) -> anyhow::Result<(UpdateMetrics, usize)> {
+    fn fine_tune(&mut self, l: &mut Clock, new_rows: &[usize]) -> anyhow::Result<(UpdateMetrics, usize)> {
         let mt = l.config.meta_test.clone();
         let layout = l.layout;
         let e_dim = l.config.high_level.net.e_dim;

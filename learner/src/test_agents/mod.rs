@@ -5,12 +5,15 @@
 //! meta-trained π(a | s, e)), and how their policies reach the actors: slot `1 + task` of one policy
 //! service. The meta-test loop is [`crate::meta_test`].
 
+mod context;
 pub mod flat;
 pub mod high;
 
+pub use context::posterior_means;
+
 use sisl_protocol::{EpisodeOrder, PolicyKind, WorkOrder};
 
-use crate::learner::{Arrived, Learner};
+use crate::clock::{Arrived, Clock};
 use crate::report::UpdateMetrics;
 
 /// The test tasks' agents, task `i` on policy slot `1 + i` of [`TaskAgents::service`].
@@ -23,7 +26,7 @@ pub trait TaskAgents {
     fn observe(&mut self, task: usize, episode: &Arrived) -> usize;
     /// Fine-tunes every task's agent on its buffer after `new_rows[task]` new transitions, task by
     /// task; returns the iteration's averaged metrics and the number of updates.
-    fn fine_tune(&mut self, l: &mut Learner, new_rows: &[usize]) -> anyhow::Result<(UpdateMetrics, usize)>;
+    fn fine_tune(&mut self, c: &mut Clock, new_rows: &[usize]) -> anyhow::Result<(UpdateMetrics, usize)>;
 }
 
 /// Which policy service per-task policies go out on.
@@ -47,7 +50,7 @@ impl PolicyService {
 
 /// Publishes each test task's policy `weights[task]` on slot `1 + task` of `service`; returns the
 /// version of the last one (what a work order waits for).
-pub fn publish_task_policies(l: &mut Learner, service: PolicyService, weights: &[Vec<u8>]) -> anyhow::Result<u64> {
+pub fn publish_task_policies(l: &mut Clock, service: PolicyService, weights: &[Vec<u8>]) -> anyhow::Result<u64> {
     let mut version = 0;
     for (task, bytes) in weights.iter().enumerate() {
         let slot = 1 + task as u32;
@@ -60,22 +63,17 @@ pub fn publish_task_policies(l: &mut Learner, service: PolicyService, weights: &
 }
 
 /// Test task `task`'s episode under its own policy (slot `1 + task` of `service`).
-pub(crate) fn test_order(l: &mut Learner, service: PolicyService, task: usize, latent: Vec<f32>) -> EpisodeOrder {
+pub(crate) fn test_order(l: &mut Clock, service: PolicyService, task: usize, latent: Vec<f32>) -> EpisodeOrder {
     let o = l.order(1, task, latent, true, 1 + task as u32);
     EpisodeOrder { policy: service.kind() as u32, ..o }
 }
 
 /// A work order whose episodes run on `service` at weight version `version` (the other
 /// service's version is the one the actors already hold).
-pub(crate) fn work_order(l: &Learner, service: PolicyService, iteration: u32, version: u64, episodes: Vec<EpisodeOrder>) -> WorkOrder {
+pub(crate) fn work_order(l: &Clock, service: PolicyService, iteration: u32, version: u64, episodes: Vec<EpisodeOrder>) -> WorkOrder {
     let (policy_version, improvement_version) = match service {
         PolicyService::High => (version, 0),
         PolicyService::Flat => (l.io.policy_version, version),
     };
     WorkOrder { iteration, policy_version, skill_version: l.skill_version, improvement_version, episodes }
-}
-
-/// Answers a requested Ctrl-C within one update.
-pub(crate) fn check_interrupt() -> anyhow::Result<()> {
-    if sisl_protocol::shutdown::requested() { Err(crate::io::Interrupted.into()) } else { Ok(()) }
 }

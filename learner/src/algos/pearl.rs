@@ -1,0 +1,158 @@
+//! PEARL (and PEARL+RND): context-based meta-RL without skills — SiMPL's task sampling, episodes, buffers and Set Transformer encoder, with a flat SAC π(a | s, e) on low-level transitions in place of π_h.
+
+use std::collections::BTreeSet;
+use std::path::Path;
+
+use burn::module::Module;
+use burn::optim::GradientsParams;
+use burn::tensor::Tensor;
+use sisl_nets::weights::{load_bytes, to_bytes};
+use sisl_protocol::{EpisodeOrder, PolicyKind};
+
+use super::{MetaTrainer, Saved};
+use crate::checkpoint::{LearnerState, LearnerWeights};
+use crate::clock::{Arrived, Clock, EpisodeResult, check_interrupt};
+use crate::imp_sac::{ImpBatch, ImpMetrics, ImpSac};
+use crate::improvement::{ImprovementMetrics, add, flat_sac};
+use crate::report::UpdateMetrics;
+use crate::sac::{HighLevelSac, SacMetrics};
+use crate::task_contexts::{TaskContexts, context_updates};
+use crate::test_agents::flat::FlatAgents;
+use crate::test_agents::{PolicyService, TaskAgents, posterior_means};
+
+/// The flat policy π(a | s, e) with its critics, the task encoder and the per-task buffers of env steps.
+pub struct Pearl {
+    flat: ImpSac,
+    ctx: TaskContexts,
+    prior_ids: BTreeSet<u64>,
+    new_rows: usize,
+}
+
+impl Pearl {
+    pub fn new(c: &Clock, tasks: usize) -> Self {
+        let intrinsic = if c.config.run.algo.flat_rnd() { c.config.sisl.imp.intrinsic } else { 0.0 };
+        let flat = flat_sac(&c.config, c.dims, c.config.high_level.net.e_dim, intrinsic, 0.0, &c.device);
+        // Not used: drawn so that the device's random stream is the one earlier versions drew.
+        let _ = HighLevelSac::fresh(&c.config, c.dims, &c.device);
+        Pearl { flat, ctx: TaskContexts::new(c, tasks, c.config.sisl.imp.buffer_size), prior_ids: BTreeSet::new(), new_rows: 0 }
+    }
+
+    /// One update: the flat SAC on rows conditioned on e, the encoder's KL term in the critic's
+    /// loss. `kl` is NaN (there is no prior to be close to); `alpha` is the entropy temperature.
+    fn update_once(&mut self, c: &mut Clock) -> (SacMetrics, f64, ImpMetrics) {
+        let b = self.ctx.task_batch(c);
+        let (t_all, t_post) = (b.tasks(), b.posterior_tasks());
+        let enc = b.encode(&self.ctx.encoder, 0..t_all);
+        let kl = enc.kl_sum.div_scalar(t_all as f64);
+        let posterior_kl = if t_post > 0 { enc.posterior_kl_value / t_post as f64 } else { enc.kl_value / t_all as f64 };
+        let batch = ImpBatch::with_latent(&b.raw_rows, enc.e, c.layout.state, c.layout.z, &c.device);
+        let extra = kl.clone().mul_scalar(self.ctx.beta.value());
+        let _span = tracing::info_span!("flat_sac_and_encoder").entered();
+        let (m, mut grads) = self.flat.update_with(&batch, None, Some(extra));
+        let params = GradientsParams::from_module(&mut grads, &self.ctx.encoder);
+        self.ctx.step_encoder(c.config.high_level.lr, params, posterior_kl);
+        c.updates += 1;
+        let sac = SacMetrics { critic_loss: m.critic_loss, policy_loss: m.policy_loss, q_mean: m.q_mean, kl: f64::NAN, alpha: m.alpha };
+        (sac, scalar(kl.detach()), m)
+    }
+}
+
+fn scalar(t: Tensor<1>) -> f64 {
+    t.into_scalar::<f32>() as f64
+}
+
+impl MetaTrainer for Pearl {
+    fn low_level(&self) -> bool {
+        true
+    }
+
+    /// SiMPL's episodes, every one under the flat policy (slot 0 of the flat-policy service).
+    fn orders(&mut self, c: &mut Clock, mut tasks: Vec<usize>) -> Vec<EpisodeOrder> {
+        tasks.sort_unstable();
+        let (episodes, prior_ids) = self.ctx.orders(c, &tasks, PolicyKind::Improvement);
+        self.prior_ids = prior_ids;
+        self.new_rows = 0;
+        episodes
+    }
+
+    fn publish(&mut self, c: &mut Clock) -> anyhow::Result<(u64, u64)> {
+        Ok((c.io.policy_version, c.io.publish_improvement(c.updates, 0, &to_bytes(&self.flat.policy))?))
+    }
+
+    /// Every episode's low-level rows into the task's buffers.
+    fn observe(&mut self, _c: &mut Clock, arrived: Vec<Arrived>) -> anyhow::Result<Vec<EpisodeResult>> {
+        let mut results = Vec::new();
+        for mut a in arrived {
+            let rows = TaskContexts::rows_of(&mut a, true);
+            self.new_rows += self.ctx.push(a.result.task as usize, &rows, self.prior_ids.contains(&a.episode));
+            results.push(a.result);
+        }
+        Ok(results)
+    }
+
+    /// SiMPL's budget with one transition counted per H_s env steps, so PEARL gets as many
+    /// gradient steps per episode as π_h does.
+    fn update(&mut self, c: &mut Clock) -> anyhow::Result<(UpdateMetrics, usize)> {
+        let n = context_updates(&c.config, self.new_rows, self.new_rows.div_ceil(c.dims.horizon));
+        let mut m = UpdateMetrics::default();
+        let mut flat_sum = ImpMetrics::default();
+        for _ in 0..n {
+            check_interrupt()?;
+            let _span = tracing::info_span!("update").entered();
+            let (sac, encoder_kl, flat) = self.update_once(c);
+            m.add((sac, encoder_kl));
+            add(&mut flat_sum, &flat, 1.0);
+        }
+        m.finish(n);
+        m.improvement = Some(ImprovementMetrics::flat(flat_sum, n));
+        Ok((m, n))
+    }
+
+    fn beta(&self) -> f64 {
+        self.ctx.beta.value()
+    }
+
+    fn save(&self, _c: &Clock, dir: &Path) -> anyhow::Result<Saved> {
+        self.ctx.save_buffers(dir)?;
+        let f = &self.flat;
+        Ok(Saved {
+            weights: LearnerWeights {
+                policy: to_bytes(&f.policy),
+                critic: to_bytes(&f.critic),
+                target: to_bytes(&f.target),
+                encoder: to_bytes(&self.ctx.encoder),
+            },
+            alpha: f.alpha,
+            beta: self.ctx.beta,
+            imp_alpha: None,
+            refresh_due: false,
+            reward_steps: None,
+        })
+    }
+
+    fn restore(&mut self, w: &LearnerWeights, state: &LearnerState, dir: &Path) -> anyhow::Result<()> {
+        let load = |e: sisl_nets::NetsError| anyhow::anyhow!("checkpoint {}: {e}", dir.display());
+        let f = &mut self.flat;
+        f.policy = load_bytes(f.policy.clone(), &w.policy).map_err(load)?;
+        f.critic = load_bytes(f.critic.clone(), &w.critic).map_err(load)?;
+        f.target = load_bytes(f.target.clone(), &w.target).map_err(load)?.no_grad();
+        f.alpha = state.alpha;
+        self.ctx.encoder = load_bytes(self.ctx.encoder.clone(), &w.encoder).map_err(load)?;
+        self.ctx.beta = state.beta;
+        Ok(())
+    }
+
+    fn resume(&mut self, _c: &mut Clock, dir: &Path, _state: &LearnerState) -> anyhow::Result<String> {
+        self.ctx.load_buffers(dir)?;
+        Ok(String::new())
+    }
+
+    /// As the paper modified PEARL: e fixed at each test task's posterior mean, a copy of π, Q, Q̄
+    /// and α per task fine-tuned on its own episodes.
+    fn test_agents(&mut self, c: &mut Clock, n_tasks: usize) -> anyhow::Result<(Vec<Vec<f32>>, Box<dyn TaskAgents>)> {
+        let policy = to_bytes(&self.flat.policy);
+        let latents = posterior_means(c, &self.ctx.encoder, self.ctx.beta.value(), n_tasks, PolicyService::Flat, &policy)?;
+        let agents = FlatAgents::from_meta_trained(c, &self.flat, latents);
+        Ok((agents.latents().to_vec(), Box::new(agents)))
+    }
+}

@@ -1,0 +1,129 @@
+//! SiMPL: π_h over frozen skills, KL-regularised SAC toward the skill prior, with the Set Transformer task encoder trained through the critic; per task one prior-e and one posterior-e episode an iteration.
+
+use std::collections::BTreeSet;
+use std::path::Path;
+
+use burn::module::Module;
+use sisl_nets::GradShards;
+use sisl_nets::weights::{load_bytes, to_bytes};
+use sisl_protocol::{EpisodeOrder, PolicyKind};
+
+use super::{MetaTrainer, Saved};
+use crate::checkpoint::{LearnerState, LearnerWeights};
+use crate::clock::{Arrived, Clock, EpisodeResult, check_interrupt};
+use crate::report::UpdateMetrics;
+use crate::sac::HighLevelSac;
+use crate::task_contexts::{TaskContexts, context_updates};
+use crate::test_agents::high::HighAgents;
+use crate::test_agents::{PolicyService, TaskAgents, posterior_means};
+use crate::update::high_level_update;
+
+/// π_h, Q_h, Q̄_h and λ, the task encoder and the per-task buffers.
+pub struct Simpl {
+    pub sac: HighLevelSac,
+    pub ctx: TaskContexts,
+    /// The update's gradient shards (`run.threads` of them).
+    shards: GradShards,
+    /// This iteration's prior-e episodes and new high-level transitions.
+    prior_ids: BTreeSet<u64>,
+    new_rows: usize,
+}
+
+impl Simpl {
+    pub fn new(c: &Clock, tasks: usize) -> Self {
+        let sac = HighLevelSac::fresh(&c.config, c.dims, &c.device);
+        let ctx = TaskContexts::new(c, tasks, c.config.high_level.buffer_size);
+        Simpl { sac, ctx, shards: GradShards::new(c.config.run.threads), prior_ids: BTreeSet::new(), new_rows: 0 }
+    }
+
+    /// Takes an episode of π_h into the buffers; its outcome.
+    pub fn take(&mut self, a: Arrived) -> EpisodeResult {
+        let task = a.result.task as usize;
+        self.new_rows += self.ctx.push(task, &a.rows, self.prior_ids.contains(&a.episode));
+        a.result
+    }
+
+    /// π_h, Q_h, λ and their buffers start over (SISL's refresh; the encoder and its buffers stay).
+    pub fn reinitialise(&mut self, c: &Clock) {
+        self.sac = HighLevelSac::fresh(&c.config, c.dims, &c.device);
+        self.ctx.clear_rl();
+    }
+}
+
+impl MetaTrainer for Simpl {
+    fn low_level(&self) -> bool {
+        false
+    }
+
+    fn orders(&mut self, c: &mut Clock, mut tasks: Vec<usize>) -> Vec<EpisodeOrder> {
+        tasks.sort_unstable();
+        let (episodes, prior_ids) = self.ctx.orders(c, &tasks, PolicyKind::High);
+        self.prior_ids = prior_ids;
+        self.new_rows = 0;
+        episodes
+    }
+
+    fn publish(&mut self, c: &mut Clock) -> anyhow::Result<(u64, u64)> {
+        let _span = tracing::info_span!("publish_policy").entered();
+        Ok((c.io.publish_policy(c.updates, 0, &to_bytes(&self.sac.policy))?, 0))
+    }
+
+    fn observe(&mut self, _c: &mut Clock, arrived: Vec<Arrived>) -> anyhow::Result<Vec<EpisodeResult>> {
+        Ok(arrived.into_iter().map(|a| self.take(a)).collect())
+    }
+
+    /// `reuse_rate` · new transitions / (tasks per update · batch) updates, at least one.
+    fn update(&mut self, c: &mut Clock) -> anyhow::Result<(UpdateMetrics, usize)> {
+        let n = context_updates(&c.config, self.new_rows, self.new_rows);
+        let mut m = UpdateMetrics::default();
+        for _ in 0..n {
+            check_interrupt()?;
+            let _span = tracing::info_span!("update").entered();
+            m.add(high_level_update(c, &mut self.ctx, &mut self.sac, &self.shards));
+        }
+        m.finish(n);
+        Ok((m, n))
+    }
+
+    fn beta(&self) -> f64 {
+        self.ctx.beta.value()
+    }
+
+    fn save(&self, _c: &Clock, dir: &Path) -> anyhow::Result<Saved> {
+        self.ctx.save_buffers(dir)?;
+        let [policy, critic, target] = self.sac.to_bytes();
+        Ok(Saved {
+            weights: LearnerWeights { policy, critic, target, encoder: to_bytes(&self.ctx.encoder) },
+            alpha: self.sac.alpha,
+            beta: self.ctx.beta,
+            imp_alpha: None,
+            refresh_due: false,
+            reward_steps: None,
+        })
+    }
+
+    fn restore(&mut self, w: &LearnerWeights, state: &LearnerState, dir: &Path) -> anyhow::Result<()> {
+        let load = |e: sisl_nets::NetsError| anyhow::anyhow!("checkpoint {}: {e}", dir.display());
+        self.sac.policy = load_bytes(self.sac.policy.clone(), &w.policy).map_err(load)?;
+        self.sac.critic = load_bytes(self.sac.critic.clone(), &w.critic).map_err(load)?;
+        self.sac.target = load_bytes(self.sac.target.clone(), &w.target).map_err(load)?.no_grad();
+        self.sac.alpha = state.alpha;
+        self.ctx.encoder = load_bytes(self.ctx.encoder.clone(), &w.encoder).map_err(load)?;
+        self.ctx.beta = state.beta;
+        Ok(())
+    }
+
+    fn resume(&mut self, _c: &mut Clock, dir: &Path, _state: &LearnerState) -> anyhow::Result<String> {
+        self.ctx.load_buffers(dir)?;
+        Ok(String::new())
+    }
+
+    /// A copy of the meta-trained π_h per test task, e fixed at the posterior mean of its
+    /// context episodes.
+    fn test_agents(&mut self, c: &mut Clock, n_tasks: usize) -> anyhow::Result<(Vec<Vec<f32>>, Box<dyn TaskAgents>)> {
+        let policy = to_bytes(&self.sac.policy);
+        let latents = posterior_means(c, &self.ctx.encoder, self.ctx.beta.value(), n_tasks, PolicyService::High, &policy)?;
+        let agents = HighAgents::from_meta_trained(c, &self.sac, latents);
+        Ok((agents.latents().to_vec(), Box::new(agents)))
+    }
+}

@@ -1,0 +1,188 @@
+//! SISL: SiMPL plus the skill-improvement policy π_imp (SAC with RND) on half the tasks, the online buffers `B_on`, the reward model R̂ for the skill-trainer's relabelling, and the skill refresh every K_iter iterations.
+
+use std::path::Path;
+
+use burn::module::Module;
+use sisl_config::Ablation;
+use sisl_nets::weights::to_bytes;
+use sisl_protocol::{EpisodeOrder, PolicyKind};
+
+use super::simpl::Simpl;
+use super::{MetaTrainer, Saved};
+use crate::checkpoint::{LearnerState, LearnerWeights};
+use crate::clock::{Arrived, Clock, EpisodeResult};
+use crate::improvement::Improvement;
+use crate::report::UpdateMetrics;
+use crate::test_agents::TaskAgents;
+
+/// SiMPL's part and π_imp's, and whether a refresh is owed.
+pub struct Sisl {
+    simpl: Simpl,
+    imp: Improvement,
+    /// The refresh after the current iteration has been asked for and its skills not taken in yet.
+    refresh_due: bool,
+    /// This iteration's new π_imp transitions.
+    new_imp_rows: usize,
+}
+
+impl Sisl {
+    pub fn new(c: &Clock, tasks: usize) -> Self {
+        let imp = Improvement::new(&c.config, c.dims, tasks, &c.device);
+        Sisl { simpl: Simpl::new(c, tasks), imp, refresh_due: false, new_imp_rows: 0 }
+    }
+
+    /// The periodic refresh: the skill-trainer's refined skills become the acting skills and the
+    /// KL prior; π_h, Q_h, λ and the π_h buffers start over (unless `no_reinit`). Actors pick the
+    /// new version up at the next work order, never mid-episode.
+    fn refresh_skills(&mut self, c: &mut Clock) -> anyhow::Result<()> {
+        let _span = tracing::info_span!("skill_refresh").entered();
+        c.io.request_refresh(c.iteration as u32)?;
+        let (skills, version) = c.io.wait_for_skills(c.skills.clone(), c.timeout())?;
+        c.skills = skills.no_grad();
+        c.skill_version = version;
+        let keep = c.config.sisl.has(Ablation::NoReinit);
+        if !keep {
+            self.simpl.reinitialise(c);
+        }
+        self.refresh_due = false;
+        let pi_h = if keep { "kept (no_reinit)" } else { "re-initialised" };
+        eprintln!("learner: skills v{version} after iteration {}; π_h, Q_h, λ and their buffers {pi_h}", c.iteration);
+        Ok(())
+    }
+}
+
+impl MetaTrainer for Sisl {
+    fn low_level(&self) -> bool {
+        true
+    }
+
+    /// `B_on` starts from the offline data where `sisl.online_start` asks for it.
+    fn start(&mut self, _c: &mut Clock, offline: Option<&Path>) -> anyhow::Result<()> {
+        if !self.imp.starts_from_offline() {
+            return Ok(());
+        }
+        let Some(path) = offline else {
+            anyhow::bail!("sisl.online_start = \"offline\" needs the offline dataset: pass --offline DATASET");
+        };
+        let ds = sisl_envs::dataset::OfflineDataset::read_npz(path).map_err(|e| anyhow::anyhow!("dataset {}: {e}", path.display()))?;
+        self.imp.start_online_from(&ds)?;
+        let online = &self.imp.online;
+        let per_task = online.iter().map(|b| b.transitions()).sum::<usize>() / online.len().max(1);
+        eprintln!("learner: B_on starts from the offline data, {per_task} transitions per task");
+        Ok(())
+    }
+
+    /// The fairness rule: half of the sampled tasks run π_h (SiMPL's two episodes each), the
+    /// other half one π_imp episode each (all run π_h under `no_imp`).
+    fn orders(&mut self, c: &mut Clock, mut tasks: Vec<usize>) -> Vec<EpisodeOrder> {
+        let imp_tasks = if c.config.sisl.has(Ablation::NoImp) { Vec::new() } else { tasks.split_off(tasks.len() / 2) };
+        let mut episodes = self.simpl.orders(c, tasks);
+        for task in imp_tasks {
+            let o = c.order(0, task, Vec::new(), true, 0);
+            episodes.push(EpisodeOrder { policy: PolicyKind::Improvement as u32, ..o });
+        }
+        self.new_imp_rows = 0;
+        episodes
+    }
+
+    fn publish(&mut self, c: &mut Clock) -> anyhow::Result<(u64, u64)> {
+        let (policy, _) = self.simpl.publish(c)?;
+        let _span = tracing::info_span!("publish_improvement").entered();
+        Ok((policy, c.io.publish_improvement(c.updates, 0, &to_bytes(&self.imp.sac.policy))?))
+    }
+
+    /// π_imp's episodes into `B_imp`, every episode offered to `B_on`, π_h's into SiMPL's
+    /// buffers; π_h's outcomes first, then π_imp's.
+    fn observe(&mut self, _c: &mut Clock, arrived: Vec<Arrived>) -> anyhow::Result<Vec<EpisodeResult>> {
+        let mut results = Vec::new();
+        let mut imp_results = Vec::new();
+        for mut a in arrived {
+            let task = a.result.task as usize;
+            let is_imp = a.policy == PolicyKind::Improvement as u32;
+            if let Some((low, traj)) = a.low.take() {
+                if is_imp {
+                    self.new_imp_rows += self.imp.store_improvement_rows(task, &low);
+                }
+                self.imp.offer_online(task, traj)?;
+            }
+            if is_imp {
+                imp_results.push(a.result);
+            } else {
+                results.push(self.simpl.take(a));
+            }
+        }
+        results.extend(imp_results);
+        Ok(results)
+    }
+
+    /// SiMPL's updates, then π_imp's and R̂'s; R̂ goes to the skill-trainer, stamped with this
+    /// iteration's number (the skill-trainer relabels iteration k + 1 with R̂ of k).
+    fn update(&mut self, c: &mut Clock) -> anyhow::Result<(UpdateMetrics, usize)> {
+        let (mut m, n) = self.simpl.update(c)?;
+        m.improvement = Some(self.imp.update(self.new_imp_rows, &mut c.rng));
+        c.io.publish_reward_model(c.iteration as u64 + 1, &to_bytes(&self.imp.reward))?;
+        Ok((m, n))
+    }
+
+    fn beta(&self) -> f64 {
+        self.simpl.beta()
+    }
+
+    fn after_iteration(&mut self, c: &mut Clock) -> anyhow::Result<()> {
+        if c.iteration.is_multiple_of(c.config.sisl.k_iter) && c.iteration < c.config.run.iterations {
+            self.refresh_due = true;
+            self.refresh_skills(c)?;
+        }
+        Ok(())
+    }
+
+    fn finish_pending(&mut self, c: &mut Clock) -> anyhow::Result<bool> {
+        if !self.refresh_due {
+            return Ok(false);
+        }
+        self.refresh_skills(c)?;
+        Ok(true)
+    }
+
+    /// Writes the episode ids of the learner's `B_on` copies, to compare with the skill-trainer's.
+    fn end_training(&self, c: &Clock) -> anyhow::Result<()> {
+        let ids: Vec<Vec<u64>> = self.imp.online.iter().map(sisl_envs::dataset::OnlineBuffer::episode_ids).collect();
+        std::fs::write(c.run_dir.join("online-learner.json"), serde_json::to_vec(&ids)?)?;
+        Ok(())
+    }
+
+    /// SiMPL's part, then π_imp, R̂, `B_imp`, `B_on` and the acting skills of this iteration (the
+    /// refreshed ones after a K_iter refresh: what a resumed skill-trainer serves again).
+    fn save(&self, c: &Clock, dir: &Path) -> anyhow::Result<Saved> {
+        let mut saved = self.simpl.save(c, dir)?;
+        self.imp.save(dir)?;
+        sisl_envs::atomic_file::write_atomic(&dir.join(sisl_config::run_dir::ACTING_SKILLS), &to_bytes(&c.skills))?;
+        saved.imp_alpha = Some(self.imp.sac.alpha);
+        saved.refresh_due = self.refresh_due;
+        saved.reward_steps = Some(self.imp.reward_steps);
+        Ok(saved)
+    }
+
+    fn restore(&mut self, w: &LearnerWeights, state: &LearnerState, dir: &Path) -> anyhow::Result<()> {
+        self.simpl.restore(w, state, dir)
+    }
+
+    /// SiMPL's buffers, π_imp, R̂, `B_imp` and `B_on`; R̂ is published again for the
+    /// skill-trainer's next relabelling.
+    fn resume(&mut self, c: &mut Clock, dir: &Path, state: &LearnerState) -> anyhow::Result<String> {
+        self.simpl.resume(c, dir, state)?;
+        let alpha = state.imp_alpha.ok_or_else(|| anyhow::anyhow!("{}: the checkpoint has no π_imp (not a SISL run's)", dir.display()))?;
+        self.imp.load(dir, alpha).map_err(anyhow::Error::msg)?;
+        // A checkpoint from before R̂'s step count was kept was written after its pre-training.
+        self.imp.reward_steps = state.reward_steps.unwrap_or(1);
+        self.refresh_due = state.refresh_due;
+        c.io.publish_reward_model(c.iteration as u64, &to_bytes(&self.imp.reward))?;
+        let online = self.imp.online.iter().map(|b| b.trajectories().len()).sum::<usize>();
+        Ok(format!(" with π_imp, R̂, B_imp and {online} B_on trajectories"))
+    }
+
+    /// Meta-test fine-tunes π_h alone, as in SiMPL.
+    fn test_agents(&mut self, c: &mut Clock, n_tasks: usize) -> anyhow::Result<(Vec<Vec<f32>>, Box<dyn TaskAgents>)> {
+        self.simpl.test_agents(c, n_tasks)
+    }
+}

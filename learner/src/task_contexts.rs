@@ -1,0 +1,184 @@
+//! What the context-based meta-learners (SiMPL, SISL, PEARL) share: per-task RL and encoder buffers, the Set Transformer task encoder q_e with its β, latents drawn from it, the episode orders of a context iteration, and an update's batch of tasks.
+
+use std::collections::BTreeSet;
+use std::path::Path;
+
+use burn::module::Module;
+use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
+use burn::tensor::{Distribution, Tensor, TensorData};
+use rand::RngExt;
+use rand_distr::StandardNormal;
+use sisl_nets::{KlCoefficient, TaskEncoder};
+use sisl_protocol::{EpisodeOrder, PolicyKind};
+
+use crate::buffer::HlBuffer;
+use crate::checkpoint;
+use crate::clock::{Arrived, Clock};
+use crate::sac::SacBatch;
+use crate::task_batch::{TaskBatch, TaskGroup, TaskRows};
+
+/// The task encoder, its optimizer and β, and per training task an RL buffer and an encoder
+/// buffer (the prior-e episodes' transitions, what contexts are drawn from).
+pub struct TaskContexts {
+    pub encoder: TaskEncoder,
+    encoder_optim: ModuleOptimizer,
+    pub beta: KlCoefficient,
+    pub rl: Vec<HlBuffer>,
+    pub enc: Vec<HlBuffer>,
+    capacity: usize,
+}
+
+impl TaskContexts {
+    /// A freshly initialised encoder over the clock's row layout, and empty buffers of `capacity`
+    /// rows for each of `tasks` training tasks.
+    pub fn new(c: &Clock, tasks: usize, capacity: usize) -> Self {
+        let hl = &c.config.high_level;
+        TaskContexts {
+            encoder: hl.encoder.init(c.layout.width(), hl.net.e_dim, &c.device),
+            encoder_optim: AdamConfig::new().init(),
+            beta: KlCoefficient::new(hl.encoder_kl_init, hl.encoder_target_kl, hl.coefficient_lr),
+            rl: (0..tasks).map(|_| HlBuffer::new(c.layout, capacity)).collect(),
+            enc: (0..tasks).map(|_| HlBuffer::new(c.layout, capacity)).collect(),
+            capacity,
+        }
+    }
+
+    pub fn tasks(&self) -> usize {
+        self.rl.len()
+    }
+
+    /// The RL buffers start over (SISL's refresh).
+    pub fn clear_rl(&mut self) {
+        self.rl = (0..self.rl.len()).map(|_| HlBuffer::new(self.rl[0].layout(), self.capacity)).collect();
+    }
+
+    /// e ~ q_e(· | c) with c the task's newest `context_size` encoder transitions; e ~ N(0, I)
+    /// while it has none.
+    pub fn latent(&self, c: &mut Clock, task: usize) -> Vec<f32> {
+        if self.enc[task].is_empty() {
+            return c.prior_latent();
+        }
+        let n = c.config.high_level.context_size;
+        let w = c.layout.width();
+        let rows = self.enc[task].newest(n);
+        let m = rows.len() / w;
+        let model = self.encoder.valid();
+        let device = c.device.clone().without_autodiff();
+        let ctx = Tensor::<3>::from_data(TensorData::new(rows, [1, m, w]), &device);
+        let q = model.forward(ctx);
+        let eps: Vec<f32> = (0..c.config.high_level.net.e_dim).map(|_| c.rng.sample(StandardNormal)).collect();
+        let mean = q.mean.into_data().try_into_vec::<f32>().expect("the encoder's mean is f32");
+        let std = q.log_std.exp().into_data().try_into_vec::<f32>().expect("the encoder's std is f32");
+        mean.iter().zip(&std).zip(&eps).map(|((m, s), e)| m + s * e).collect()
+    }
+
+    /// SiMPL's episodes of an iteration: per task one with e ~ N(0, I) (its transitions feed the
+    /// task's encoder buffer too) and one with e ~ q_e(· | c), under `policy`; and the ids of the
+    /// prior-e ones.
+    pub fn orders(&self, c: &mut Clock, tasks: &[usize], policy: PolicyKind) -> (Vec<EpisodeOrder>, BTreeSet<u64>) {
+        let mut episodes = Vec::new();
+        let mut prior_ids = BTreeSet::new();
+        for &task in tasks {
+            let latent = c.prior_latent();
+            let o = c.order(0, task, latent, true, 0);
+            prior_ids.insert(o.episode);
+            episodes.push(o);
+            let latent = self.latent(c, task);
+            episodes.push(c.order(0, task, latent, true, 0));
+        }
+        for o in &mut episodes {
+            o.policy = policy as u32;
+        }
+        (episodes, prior_ids)
+    }
+
+    /// Stores `rows` of an episode of `task` in its RL buffer, and in its encoder buffer when the
+    /// episode ran with e ~ N(0, I); returns how many.
+    pub fn push(&mut self, task: usize, rows: &[f32], prior: bool) -> usize {
+        let w = self.rl[task].layout().width();
+        let mut n = 0;
+        for r in rows.chunks(w) {
+            self.rl[task].push(r);
+            if prior {
+                self.enc[task].push(r);
+            }
+            n += 1;
+        }
+        n
+    }
+
+    /// An episode's rows: the high-level ones, or its low-level ones where the buffers hold env
+    /// steps (PEARL).
+    pub fn rows_of(a: &mut Arrived, low_level: bool) -> Vec<f32> {
+        if low_level { a.low.take().map(|(low, _)| low).unwrap_or_default() } else { std::mem::take(&mut a.rows) }
+    }
+
+    /// Draws an update's tasks, their contexts and rows, and every noise the update needs.
+    pub(crate) fn task_batch(&self, c: &mut Clock) -> TaskBatch {
+        let hl = c.config.high_level.clone();
+        let tasks = self.pick_tasks(c);
+        let w = c.layout.width();
+        let mut groups = Vec::new();
+        let mut rows_all = Vec::new();
+        let mut offset = 0;
+        for (tasks, context, posterior) in [(&tasks[0], hl.prior_context_size, false), (&tasks[1], hl.context_size, true)] {
+            if tasks.is_empty() {
+                continue;
+            }
+            let mut ctx = Vec::new();
+            let mut rows = Vec::new();
+            for &t in tasks {
+                self.enc[t].sample_into(context, &mut c.rng, &mut ctx);
+                self.rl[t].sample_into(hl.batch_size, &mut c.rng, &mut rows);
+            }
+            let sets = Tensor::<3>::from_data(TensorData::new(ctx, [tasks.len(), context, w]), &c.device);
+            groups.push(TaskGroup { offset, count: tasks.len(), sets, posterior });
+            offset += tasks.len();
+            rows_all.extend(rows);
+        }
+        let batch = SacBatch::from_rows(rows_all.clone(), c.layout.state, c.layout.z, &c.device);
+        let n = batch.s.dims()[0];
+        let normal = |cols: usize| Tensor::<2>::random([n, cols], Distribution::Normal(0.0, 1.0), &c.device);
+        let rows = TaskRows { eps_e: normal(hl.net.e_dim), noise2: normal(c.layout.z), noise: normal(c.layout.z), batch };
+        TaskBatch { groups, rows, raw_rows: rows_all, per_task: hl.batch_size }
+    }
+
+    /// The tasks of one update: the prior group's (short contexts) and the posterior group's.
+    fn pick_tasks(&self, c: &mut Clock) -> [Vec<usize>; 2] {
+        let hl = &c.config.high_level;
+        let ready: Vec<usize> = (0..self.rl.len()).filter(|&t| !self.rl[t].is_empty() && !self.enc[t].is_empty()).collect();
+        let rng = &mut c.rng;
+        let mut pick = |k: usize| -> Vec<usize> { (0..k).map(|_| ready[rng.random_range(0..ready.len())]).collect() };
+        [pick(hl.prior_tasks), pick(hl.posterior_tasks)]
+    }
+
+    /// The encoder's step from its gradients, and β's.
+    pub fn step_encoder(&mut self, lr: f64, params: GradientsParams, posterior_kl: f64) {
+        self.encoder = self.encoder_optim.step(lr, self.encoder.clone(), params);
+        self.beta.update(posterior_kl);
+    }
+
+    /// Writes the RL and encoder buffers into the checkpoint directory `dir`.
+    pub fn save_buffers(&self, dir: &Path) -> std::io::Result<()> {
+        checkpoint::save_buffers(dir, &self.rl.iter().chain(&self.enc).collect::<Vec<_>>())
+    }
+
+    /// Reads what [`Self::save_buffers`] wrote.
+    pub fn load_buffers(&mut self, dir: &Path) -> anyhow::Result<()> {
+        let tasks = self.rl.len();
+        let layout = self.rl[0].layout();
+        let mut buffers = checkpoint::load_buffers(dir, layout, self.capacity, 2 * tasks).map_err(anyhow::Error::msg)?;
+        self.enc = buffers.split_off(tasks);
+        self.rl = buffers;
+        Ok(())
+    }
+}
+
+/// Updates of a context-based meta-learner for an iteration's `new_rows` buffer rows counted as
+/// `new_transitions`: `reuse_rate` · transitions / (tasks per update · batch), at least one when
+/// anything arrived.
+pub fn context_updates(config: &sisl_config::Config, new_rows: usize, new_transitions: usize) -> usize {
+    let hl = &config.high_level;
+    let tasks_per_update = hl.prior_tasks + hl.posterior_tasks;
+    if new_rows == 0 { 0 } else { (hl.reuse_rate * new_transitions / (tasks_per_update * hl.batch_size)).max(1) }
+}
