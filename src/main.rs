@@ -3,7 +3,10 @@
 mod cli;
 mod commands;
 mod failure;
+mod grid;
+mod launch;
 mod plot;
+mod stats;
 mod supervise;
 
 use std::process::ExitCode;

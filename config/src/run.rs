@@ -27,6 +27,10 @@ pub enum Algo {
 }
 
 impl Algo {
+    /// Every algorithm, in the order of the paper's Table 1 columns.
+    pub const ALL: [Algo; 7] = [Algo::Sac, Algo::SacRnd, Algo::Pearl, Algo::PearlRnd, Algo::Spirl, Algo::Simpl, Algo::Sisl];
+
+    /// The name configs, flags and run directories use (serde's spelling).
     pub fn name(self) -> &'static str {
         match self {
             Algo::Sac => "sac",
@@ -49,6 +53,12 @@ impl Algo {
         !matches!(self, Algo::Sac | Algo::SacRnd | Algo::Pearl | Algo::PearlRnd)
     }
 
+    /// Whether the skills are refined during meta-training from online data (SISL): the
+    /// skill-trainer relabels and refines, and the learner shares `B_on` with it.
+    pub fn refines_skills(self) -> bool {
+        matches!(self, Algo::Sisl)
+    }
+
     /// Whether the flat policies add the RND bonus (SAC+RND, PEARL+RND; SISL's π_imp has its own switch).
     pub fn flat_rnd(self) -> bool {
         matches!(self, Algo::SacRnd | Algo::PearlRnd)
@@ -67,16 +77,10 @@ impl Algo {
     }
 
     pub fn parse(s: &str) -> Result<Self, String> {
-        match s {
-            "sac" => Ok(Algo::Sac),
-            "sac-rnd" => Ok(Algo::SacRnd),
-            "pearl" => Ok(Algo::Pearl),
-            "pearl-rnd" => Ok(Algo::PearlRnd),
-            "spirl" => Ok(Algo::Spirl),
-            "simpl" => Ok(Algo::Simpl),
-            "sisl" => Ok(Algo::Sisl),
-            other => Err(format!("unknown algorithm '{other}' (known: sac, sac-rnd, pearl, pearl-rnd, spirl, simpl, sisl)")),
-        }
+        Algo::ALL.into_iter().find(|a| a.name() == s).ok_or_else(|| {
+            let known: Vec<&str> = Algo::ALL.iter().map(|a| a.name()).collect();
+            format!("unknown algorithm '{s}' (known: {})", known.join(", "))
+        })
     }
 }
 
@@ -146,7 +150,7 @@ mod tests {
 
     #[test]
     fn every_algorithm_parses_from_its_name_and_from_toml() {
-        for a in [Algo::Sac, Algo::SacRnd, Algo::Pearl, Algo::PearlRnd, Algo::Spirl, Algo::Simpl, Algo::Sisl] {
+        for a in Algo::ALL {
             assert_eq!(Algo::parse(a.name()), Ok(a));
             let c: RunConfig = toml::from_str(&format!("algo = \"{}\"", a.name())).unwrap();
             assert_eq!(c.algo, a);

@@ -1,12 +1,11 @@
 //! `sisl experiment`: the grid of runs behind a Table-1-style comparison (algorithms × datasets × seeds), run one after another in one directory, sharing cached datasets and skills, resumable; then the report.
 
-use std::path::{Path, PathBuf};
-
 use sisl_config::Algo;
 
 use super::{report, run};
 use crate::cli::{ExperimentArgs, RunArgs};
 use crate::failure::bad_input;
+use crate::grid::run_dir;
 
 /// One dataset of the grid: `expert` (σ = 0) or a Gaussian action-noise σ (Table 1's rows).
 fn dataset_overrides(label: &str) -> anyhow::Result<Vec<String>> {
@@ -15,16 +14,6 @@ fn dataset_overrides(label: &str) -> anyhow::Result<Vec<String>> {
     }
     let sigma: f64 = label.parse().map_err(|_| bad_input(format!("--datasets: `{label}` is not `expert` or a noise σ such as 1.5")))?;
     Ok(vec![format!("dataset.noise={sigma}")])
-}
-
-/// The dataset label of runs that use no offline data (SAC, SAC+RND): one run per seed serves
-/// every dataset row of the table, as in the paper's Table 1.
-pub const NO_DATA: &str = "no-data";
-
-/// Where one run of the grid lives; methods without offline data share one directory for all datasets.
-pub fn run_dir(out: &Path, dataset: &str, algo: &str, seed: u64) -> PathBuf {
-    let uses_data = Algo::parse(algo).map_or(true, Algo::uses_skills);
-    out.join(if uses_data { dataset } else { NO_DATA }).join(algo).join(format!("seed{seed}"))
 }
 
 pub fn run_experiment(args: ExperimentArgs) -> anyhow::Result<()> {
@@ -84,7 +73,5 @@ mod tests {
         assert_eq!(dataset_overrides("expert").unwrap(), vec!["dataset.noise=0.0"]);
         assert_eq!(dataset_overrides("1.5").unwrap(), vec!["dataset.noise=1.5"]);
         assert!(dataset_overrides("noisy").unwrap_err().to_string().contains("not `expert`"));
-        assert_eq!(run_dir(Path::new("x"), "1.5", "sisl", 2), PathBuf::from("x/1.5/sisl/seed2"));
-        assert_eq!(run_dir(Path::new("x"), "1.5", "sac-rnd", 2), PathBuf::from("x/no-data/sac-rnd/seed2"));
     }
 }

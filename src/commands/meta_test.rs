@@ -2,9 +2,9 @@
 
 use anyhow::Context;
 
-use super::run::{RunInfo, launch};
 use crate::cli::MetaTestArgs;
 use crate::failure::{Interrupted, bad_input};
+use crate::launch::{RunInfo, launch};
 use crate::supervise::Outcome;
 
 pub fn run(args: MetaTestArgs) -> anyhow::Result<()> {
@@ -13,8 +13,7 @@ pub fn run(args: MetaTestArgs) -> anyhow::Result<()> {
         .map_err(|e| bad_input(format!("cannot read {}: {e} (is it a `sisl run` directory?)", info_path.display())))?;
     let mut info: RunInfo = serde_json::from_slice(&text).map_err(|e| bad_input(format!("{}: {e}", info_path.display())))?;
     // SPiRL and SAC have nothing meta-trained to load: their meta-test trains every policy from scratch.
-    let algo = sisl_config::Algo::parse(&info.algo).map_err(|e| bad_input(format!("{}: {e}", info_path.display())))?;
-    if algo.meta_trains() && !args.run_dir.join("checkpoints/learner/state.json").exists() {
+    if info.algo.meta_trains() && !args.run_dir.join("checkpoints/learner/state.json").exists() {
         return Err(bad_input(format!("{} has no learner checkpoint", args.run_dir.display())));
     }
     if let Some(n) = args.actors {

@@ -9,7 +9,6 @@ mod resume;
 mod role;
 mod run;
 mod run_cache;
-mod run_plot;
 mod skills;
 mod skills_plot;
 mod skills_watch;

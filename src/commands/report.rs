@@ -4,10 +4,13 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::Path;
 
-use super::experiment::NO_DATA;
+use sisl_config::Algo;
+
 use super::report_compare::{Pair, write_comparison};
 use crate::failure::bad_input;
+use crate::grid::NO_DATA;
 use crate::plot::curves::metrics_png;
+use crate::stats::mean_std;
 
 /// The paper's Maze2D final test returns (Table 1): (dataset, SPiRL, SiMPL, SISL).
 const PAPER: &[(&str, f64, f64, f64)] =
@@ -28,9 +31,6 @@ fn paper(algo: &str, dataset: &str) -> Option<f64> {
         _ => None,
     }
 }
-
-/// Table 1's column order (unknown names go last).
-const TABLE_ORDER: &[&str] = &["sac", "sac-rnd", "pearl", "pearl-rnd", "spirl", "simpl", "sisl"];
 
 /// One finished run of the grid.
 #[derive(Clone)]
@@ -86,13 +86,6 @@ fn read_run(dir: &Path) -> anyhow::Result<Option<RunResult>> {
     Ok(Some(RunResult { seed, final_return, eval_return, test, train, beta }))
 }
 
-pub(super) fn mean_std(v: &[f64]) -> (f64, f64) {
-    let n = v.len() as f64;
-    let m = v.iter().sum::<f64>() / n;
-    let s = if v.len() > 1 { (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt() } else { 0.0 };
-    (m, s)
-}
-
 /// Mean over runs of series `f`, position by position (as long as the shortest run).
 fn mean_series(runs: &[RunResult], f: impl Fn(&RunResult) -> Vec<f64>) -> Vec<f64> {
     let all: Vec<Vec<f64>> = runs.iter().map(f).collect();
@@ -146,7 +139,8 @@ pub fn write_report(dir: &Path) -> anyhow::Result<()> {
     });
     let mut algos: Vec<String> =
         grid.values().flat_map(|a| a.keys().cloned()).collect::<std::collections::BTreeSet<_>>().into_iter().collect();
-    algos.sort_by_key(|a| TABLE_ORDER.iter().position(|t| t == a).unwrap_or(TABLE_ORDER.len()));
+    // Table 1's column order (unknown names go last).
+    algos.sort_by_key(|a| Algo::ALL.iter().position(|t| t.name() == a).unwrap_or(Algo::ALL.len()));
     let mut table = String::from("# Final test return (mean ± std over seeds, n runs)\n\n");
     write_table(&mut table, &datasets, &algos, &grid, |r| Some(r.final_return), true);
     table.push_str("\nThe paper's numbers come from its own MuJoCo worlds and budgets; ours from the config in each run directory.\n");
@@ -286,13 +280,6 @@ fn write_curves(path: &Path, title: &str, names: &[String], series: &[Vec<f64>])
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn mean_and_sample_std() {
-        let (m, s) = mean_std(&[1.0, 2.0, 3.0]);
-        assert!((m - 2.0).abs() < 1e-12 && (s - 1.0).abs() < 1e-12);
-        assert_eq!(mean_std(&[0.5]), (0.5, 0.0));
-    }
 
     fn fake_run(dir: &Path, final_return: f64) {
         fake_run_with(dir, final_return, "null");

@@ -2,22 +2,19 @@
 
 use std::path::Path;
 
-use sisl_config::Algo;
-
-use super::run::{RunInfo, finish, fresh_run_id, launch, with_resume_hint};
 use crate::failure::bad_input;
+use crate::launch::{RunInfo, finish, fresh_run_id, launch, with_resume_hint};
 
 pub fn resume(run_dir: &Path, actors: Option<usize>, trace: Option<&Path>) -> anyhow::Result<()> {
     let info_path = run_dir.join("run.json");
     let text = std::fs::read(&info_path)
         .map_err(|e| bad_input(format!("cannot read {}: {e} (is it a `sisl run` directory?)", info_path.display())))?;
     let mut info: RunInfo = serde_json::from_slice(&text).map_err(|e| bad_input(format!("{}: {e}", info_path.display())))?;
-    let algo = Algo::parse(&info.algo).map_err(|e| bad_input(format!("{}: {e}", info_path.display())))?;
     if run_dir.join("summary.json").exists() {
         return Err(bad_input(format!("{} is complete (summary.json): nothing to resume", run_dir.display())));
     }
-    if !algo.meta_trains() {
-        return Err(bad_input(format!("{} is a {} run: it has no meta-training to resume; rerun it", run_dir.display(), info.algo)));
+    if !info.algo.meta_trains() {
+        return Err(bad_input(format!("{} is a {} run: it has no meta-training to resume; rerun it", run_dir.display(), info.algo.name())));
     }
     let state = run_dir.join("checkpoints/learner/state.json");
     if !state.exists() {

@@ -8,10 +8,10 @@ use std::time::{Duration, Instant};
 use anyhow::Context;
 use sisl_protocol::{clean_dead_nodes, shutdown};
 
-use super::run::{RunInfo, actor_role, roles};
-use super::run_plot;
 use crate::cli::{RoleArgs, RoleName};
 use crate::failure::bad_input;
+use crate::launch::{RunInfo, actor_role, roles};
+use crate::plot::run_curves;
 use crate::supervise::{Role, progress_message, role_binary};
 
 /// Actor ids a run hands out (the learner addresses episodes to ids 0..N).
@@ -63,7 +63,7 @@ pub fn run(args: RoleArgs) -> anyhow::Result<()> {
         RoleName::SkillTrainer => match named("skill-trainer")? {
             Some(role) => role,
             None => {
-                eprintln!("sisl: run {} ({}) uses no skills: no skill-trainer needed", info.run_id, info.algo);
+                eprintln!("sisl: run {} ({}) uses no skills: no skill-trainer needed", info.run_id, info.algo.name());
                 return Ok(());
             }
         },
@@ -96,7 +96,7 @@ pub fn run(args: RoleArgs) -> anyhow::Result<()> {
     eprintln!("sisl: {} of run {} in {}", role.name, info.run_id, run_dir.display());
     let code = run_child(&role)?;
     if args.role == RoleName::Learner && code == 0 {
-        run_plot::learning_curves(&run_dir).context("plotting the learning curves")?;
+        run_curves::learning_curves(&run_dir).context("plotting the learning curves")?;
     }
     if code != 0 {
         std::process::exit(code);

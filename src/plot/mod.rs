@@ -1,7 +1,8 @@
-//! Plotting with plotters into PNG files: the bundled font, the Maze2D map as a chart background, line charts of metrics.
+//! Plotting with plotters into PNG files: the bundled font, the Maze2D map as a chart background, line charts of metrics, a run's learning curves.
 
 pub mod curves;
 pub mod maze;
+pub mod run_curves;
 
 use std::sync::Once;
 
