@@ -14,7 +14,8 @@ impl Learner {
         let mt = self.clock.config.meta_test.clone();
         let n_tasks = if mt.tasks == 0 { test_tasks } else { mt.tasks.min(test_tasks) };
         let c = &mut self.clock;
-        let (latents, mut agents) = self.algo.test_agents(c, n_tasks)?;
+        let mut agents = self.algo.test_agents(c, n_tasks)?;
+        let latents = agents.latents().to_vec();
         let service = agents.service();
         let beta = self.algo.beta();
         let mut final_return = 0.0;

@@ -17,7 +17,10 @@ fn spirl_skips_meta_training_and_trains_a_high_level_policy_per_test_task() {
     assert_eq!(test.len(), 3, "3 fine-tuning iterations");
     for r in &test {
         assert_eq!(r["episodes"], 3.0, "one episode per test task");
-        assert!(r.through("wall_s").iter().all(|v| v.is_finite()) && r["updates"] >= 1.0, "π_h updated every iteration: {r:?}");
+        // β is the task encoder's, and SPiRL has none.
+        assert!(r["beta"].is_nan(), "no task encoder, no β: {r:?}");
+        let finite = r.header_through("wall_s").filter(|(name, _)| *name != "beta").all(|(_, v)| v.is_finite());
+        assert!(finite && r["updates"] >= 1.0, "π_h updated every iteration: {r:?}");
     }
     let summary: serde_json::Value = serde_json::from_slice(&std::fs::read(run_dir.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["iterations"], 0);

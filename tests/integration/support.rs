@@ -70,6 +70,12 @@ impl MetricsRow {
         &self.values[..=self.position(last)]
     }
 
+    /// (name, value) of the cells from the first column through `last`.
+    pub fn header_through<'a>(&'a self, last: &str) -> impl Iterator<Item = (&'a str, f64)> + 'a {
+        let n = self.position(last) + 1;
+        self.header.iter().map(String::as_str).zip(self.values.iter().copied()).take(n)
+    }
+
     fn position(&self, name: &str) -> usize {
         self.header.iter().position(|h| h == name).unwrap_or_else(|| panic!("no {name} column in {:?}", self.header))
     }

@@ -3,12 +3,10 @@
 use std::path::Path;
 
 use sisl_config::Algo;
-use sisl_nets::KlCoefficient;
 
 use super::{MetaTrainer, Saved};
 use crate::checkpoint::{LearnerState, LearnerWeights};
 use crate::clock::Clock;
-use crate::sac::HighLevelSac;
 use crate::test_agents::TaskAgents;
 use crate::test_agents::flat::FlatAgents;
 use crate::test_agents::high::HighAgents;
@@ -18,21 +16,12 @@ pub struct FromScratch {
     /// π_h over skills (SPiRL) or flat (SAC), with or without RND.
     skills: bool,
     rnd: bool,
-    beta: KlCoefficient,
 }
 
 impl FromScratch {
     pub fn new(c: &Clock) -> Self {
-        let hl = &c.config.high_level;
-        // Not used: drawn so that the device's random stream is the one earlier versions drew.
-        let _ = HighLevelSac::fresh(&c.config, c.dims, &c.device);
-        let _ = hl.encoder.init(c.layout.width(), hl.net.e_dim, &c.device);
         let algo = c.config.run.algo;
-        FromScratch {
-            skills: algo == Algo::Spirl,
-            rnd: algo.flat_rnd(),
-            beta: KlCoefficient::new(hl.encoder_kl_init, hl.encoder_target_kl, hl.coefficient_lr),
-        }
+        FromScratch { skills: algo == Algo::Spirl, rnd: algo.flat_rnd() }
     }
 }
 
@@ -45,8 +34,9 @@ impl MetaTrainer for FromScratch {
         !self.skills
     }
 
+    /// No task encoder: NaN.
     fn beta(&self) -> f64 {
-        self.beta.value()
+        f64::NAN
     }
 
     fn save(&self, _c: &Clock, _dir: &Path) -> anyhow::Result<Saved> {
@@ -61,13 +51,11 @@ impl MetaTrainer for FromScratch {
         anyhow::bail!("a run without meta-training has nothing to resume: rerun it")
     }
 
-    fn test_agents(&mut self, c: &mut Clock, n_tasks: usize) -> anyhow::Result<(Vec<Vec<f32>>, Box<dyn TaskAgents>)> {
+    fn test_agents(&mut self, c: &mut Clock, n_tasks: usize) -> anyhow::Result<Box<dyn TaskAgents>> {
         Ok(if self.skills {
-            let agents = HighAgents::from_scratch(c, n_tasks);
-            (agents.latents().to_vec(), Box::new(agents))
+            Box::new(HighAgents::from_scratch(c, n_tasks))
         } else {
-            let agents = FlatAgents::from_scratch(c, n_tasks, self.rnd);
-            (agents.latents().to_vec(), Box::new(agents))
+            Box::new(FlatAgents::from_scratch(c, n_tasks, self.rnd))
         })
     }
 }

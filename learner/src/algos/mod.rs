@@ -72,8 +72,8 @@ pub trait MetaTrainer {
     /// Continues meta-training from the checkpoint in `dir` after [`Self::restore`]: the buffers,
     /// SISL's parts; says what it resumed with (for the log line).
     fn resume(&mut self, c: &mut Clock, dir: &Path, state: &LearnerState) -> anyhow::Result<String>;
-    /// Meta-test's per-task agents, and each test task's latent.
-    fn test_agents(&mut self, c: &mut Clock, n_tasks: usize) -> anyhow::Result<(Vec<Vec<f32>>, Box<dyn TaskAgents>)>;
+    /// Meta-test's per-task agents.
+    fn test_agents(&mut self, c: &mut Clock, n_tasks: usize) -> anyhow::Result<Box<dyn TaskAgents>>;
 }
 
 /// An algorithm's part of a checkpoint's `state.json` and weight files.

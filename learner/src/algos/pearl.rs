@@ -15,7 +15,7 @@ use crate::clock::{Arrived, Clock, EpisodeResult, check_interrupt};
 use crate::imp_sac::{ImpBatch, ImpMetrics, ImpSac};
 use crate::improvement::{ImprovementMetrics, add, flat_sac};
 use crate::report::UpdateMetrics;
-use crate::sac::{HighLevelSac, SacMetrics};
+use crate::sac::SacMetrics;
 use crate::task_contexts::{TaskContexts, context_updates};
 use crate::test_agents::flat::FlatAgents;
 use crate::test_agents::{PolicyService, TaskAgents, posterior_means};
@@ -32,8 +32,6 @@ impl Pearl {
     pub fn new(c: &Clock, tasks: usize) -> Self {
         let intrinsic = if c.config.run.algo.flat_rnd() { c.config.sisl.imp.intrinsic } else { 0.0 };
         let flat = flat_sac(&c.config, c.dims, c.config.high_level.net.e_dim, intrinsic, 0.0, &c.device);
-        // Not used: drawn so that the device's random stream is the one earlier versions drew.
-        let _ = HighLevelSac::fresh(&c.config, c.dims, &c.device);
         Pearl { flat, ctx: TaskContexts::new(c, tasks, c.config.sisl.imp.buffer_size), prior_ids: BTreeSet::new(), new_rows: 0 }
     }
 
@@ -149,10 +147,10 @@ impl MetaTrainer for Pearl {
 
     /// As the paper modified PEARL: e fixed at each test task's posterior mean, a copy of π, Q, Q̄
     /// and α per task fine-tuned on its own episodes.
-    fn test_agents(&mut self, c: &mut Clock, n_tasks: usize) -> anyhow::Result<(Vec<Vec<f32>>, Box<dyn TaskAgents>)> {
+    fn test_agents(&mut self, c: &mut Clock, n_tasks: usize) -> anyhow::Result<Box<dyn TaskAgents>> {
         let policy = to_bytes(&self.flat.policy);
         let latents = posterior_means(c, &self.ctx.encoder, self.ctx.beta.value(), n_tasks, PolicyService::Flat, &policy)?;
         let agents = FlatAgents::from_meta_trained(c, &self.flat, latents);
-        Ok((agents.latents().to_vec(), Box::new(agents)))
+        Ok(Box::new(agents))
     }
 }

@@ -120,10 +120,10 @@ impl MetaTrainer for Simpl {
 
     /// A copy of the meta-trained π_h per test task, e fixed at the posterior mean of its
     /// context episodes.
-    fn test_agents(&mut self, c: &mut Clock, n_tasks: usize) -> anyhow::Result<(Vec<Vec<f32>>, Box<dyn TaskAgents>)> {
+    fn test_agents(&mut self, c: &mut Clock, n_tasks: usize) -> anyhow::Result<Box<dyn TaskAgents>> {
         let policy = to_bytes(&self.sac.policy);
         let latents = posterior_means(c, &self.ctx.encoder, self.ctx.beta.value(), n_tasks, PolicyService::High, &policy)?;
         let agents = HighAgents::from_meta_trained(c, &self.sac, latents);
-        Ok((agents.latents().to_vec(), Box::new(agents)))
+        Ok(Box::new(agents))
     }
 }

@@ -182,7 +182,7 @@ impl MetaTrainer for Sisl {
     }
 
     /// Meta-test fine-tunes π_h alone, as in SiMPL.
-    fn test_agents(&mut self, c: &mut Clock, n_tasks: usize) -> anyhow::Result<(Vec<Vec<f32>>, Box<dyn TaskAgents>)> {
+    fn test_agents(&mut self, c: &mut Clock, n_tasks: usize) -> anyhow::Result<Box<dyn TaskAgents>> {
         self.simpl.test_agents(c, n_tasks)
     }
 }

@@ -49,15 +49,15 @@ impl FlatAgents {
         let buffers = latents.iter().map(|_| HlBuffer::new(layout, l.config.sisl.imp.buffer_size)).collect();
         FlatAgents { sacs, buffers, latents, shape }
     }
-
-    pub fn latents(&self) -> &[Vec<f32>] {
-        &self.latents
-    }
 }
 
 impl TaskAgents for FlatAgents {
     fn service(&self) -> PolicyService {
         PolicyService::Flat
+    }
+
+    fn latents(&self) -> &[Vec<f32>] {
+        &self.latents
     }
 
     fn weights(&self) -> Vec<Vec<u8>> {

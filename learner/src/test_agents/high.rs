@@ -43,15 +43,15 @@ impl HighAgents {
         let buffers = latents.iter().map(|_| HlBuffer::new(c.layout, c.config.meta_test.buffer_size)).collect();
         HighAgents { sacs, buffers, latents }
     }
-
-    pub fn latents(&self) -> &[Vec<f32>] {
-        &self.latents
-    }
 }
 
 impl TaskAgents for HighAgents {
     fn service(&self) -> PolicyService {
         PolicyService::High
+    }
+
+    fn latents(&self) -> &[Vec<f32>] {
+        &self.latents
     }
 
     fn weights(&self) -> Vec<Vec<u8>> {

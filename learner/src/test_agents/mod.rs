@@ -20,6 +20,8 @@ use crate::report::UpdateMetrics;
 pub trait TaskAgents {
     /// Which policy service their policies go out on (and so which policy the actors run).
     fn service(&self) -> PolicyService;
+    /// Each task's latent e (empty where the policy takes none).
+    fn latents(&self) -> &[Vec<f32>];
     /// Each task's current policy weights.
     fn weights(&self) -> Vec<Vec<u8>>;
     /// Takes an episode of `task` into its buffer; returns the transitions it added.
