@@ -165,7 +165,7 @@ pub struct SkillsPlotArgs {
 
 #[derive(Debug, Args)]
 pub struct SkillsArgs {
-    /// Run config, e.g. configs/maze2d.toml (its [skills] section).
+    /// Run config, e.g. configs/maze2d.toml (its `[skills]` section).
     pub config: PathBuf,
     /// Offline dataset (.npz from `sisl dataset`).
     #[arg(long, value_name = "FILE")]

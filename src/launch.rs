@@ -6,9 +6,9 @@ use anyhow::Context;
 use sisl_config::Algo;
 use sisl_protocol::{RunId, ServiceNames, clean_dead_nodes, services_with_prefix};
 
-use crate::failure::Interrupted;
 use crate::plot::run_curves;
 use crate::supervise::{Outcome, Role, role_binary, supervise};
+use sisl_config::cli::Interrupted;
 
 /// What a run directory records about how it was launched (`sisl meta-test` reads it back).
 #[derive(Debug, serde::Serialize, serde::Deserialize)]

@@ -2,7 +2,6 @@
 
 mod cli;
 mod commands;
-mod failure;
 mod grid;
 mod launch;
 mod plot;
@@ -11,26 +10,12 @@ mod supervise;
 
 use std::process::ExitCode;
 
-use clap::Parser;
-
 fn main() -> ExitCode {
-    sisl_nets::allocator::keep_tensor_memory();
-    let cli = match cli::Cli::try_parse() {
-        Ok(cli) => cli,
-        Err(e) if !e.use_stderr() => {
-            let _ = e.print();
-            return ExitCode::SUCCESS;
-        }
-        Err(e) => {
-            eprintln!("{}", sisl_config::cli::one_line(&e.render().to_string()));
-            return ExitCode::from(2);
-        }
-    };
-    match commands::run(cli) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("error: {}", failure::one_line(&e));
-            ExitCode::from(failure::exit_code(&e))
-        }
-    }
+    sisl_config::cli::main(
+        |_: &cli::Cli| String::new(),
+        |cli| {
+            sisl_nets::allocator::keep_tensor_memory();
+            commands::run(cli)
+        },
+    )
 }

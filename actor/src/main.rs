@@ -32,20 +32,15 @@ struct Args {
 }
 
 fn main() -> ExitCode {
-    let args = match sisl_config::cli::parse_or_exit::<Args>() {
-        Ok(a) => a,
-        Err(code) => return code,
-    };
-    sisl_nets::allocator::keep_tensor_memory();
-    shutdown::install();
-    let _trace = sisl_config::trace::init(args.trace.as_deref());
-    match run(&args) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("error: actor {}: {e:#}", args.id);
-            ExitCode::FAILURE
-        }
-    }
+    sisl_config::cli::main(
+        |args: &Args| format!("actor {}", args.id),
+        |args| {
+            sisl_nets::allocator::keep_tensor_memory();
+            shutdown::install();
+            let _trace = sisl_config::trace::init(args.trace.as_deref());
+            run(&args)
+        },
+    )
 }
 
 fn run(args: &Args) -> anyhow::Result<()> {

@@ -29,32 +29,30 @@ struct Args {
 }
 
 fn main() -> ExitCode {
-    let args = match sisl_config::cli::parse_or_exit::<Args>() {
-        Ok(a) => a,
-        Err(code) => return code,
-    };
-    shutdown::install();
-    let side = if args.connect.is_empty() { "learner host" } else { "actor host" };
-    let run = || -> anyhow::Result<sisl_bridge::Counts> {
-        let setup = RoleSetup::load(&args.config, &args.run)?;
-        let linger = Duration::from_millis(args.linger_ms);
-        if args.connect.is_empty() {
-            sisl_bridge::hub::run(&setup, args.listen.clone(), linger)
-        } else {
-            sisl_bridge::remote::run(&setup, args.connect.clone(), linger)
-        }
-    };
-    match run() {
-        Ok(c) => {
+    sisl_config::cli::main(
+        |args: &Args| format!("bridge ({})", side(args)),
+        |args| {
+            shutdown::install();
+            let setup = RoleSetup::load(&args.config, &args.run)?;
+            let linger = Duration::from_millis(args.linger_ms);
+            let c = if args.connect.is_empty() {
+                sisl_bridge::hub::run(&setup, args.listen.clone(), linger)
+            } else {
+                sisl_bridge::remote::run(&setup, args.connect.clone(), linger)
+            }?;
             eprintln!(
-                "sisl-bridge ({side}): done: {} blobs, {} trajectories relayed, {} messages dropped",
-                c.blobs, c.trajectories, c.dropped
+                "sisl-bridge ({}): done: {} blobs, {} trajectories relayed, {} messages dropped",
+                side(&args),
+                c.blobs,
+                c.trajectories,
+                c.dropped
             );
-            ExitCode::SUCCESS
-        }
-        Err(e) => {
-            eprintln!("error: bridge ({side}): {e:#}");
-            ExitCode::FAILURE
-        }
-    }
+            Ok(())
+        },
+    )
+}
+
+/// Which side of the bridge this process is.
+fn side(args: &Args) -> &'static str {
+    if args.connect.is_empty() { "learner host" } else { "actor host" }
 }

@@ -1,4 +1,5 @@
 //! The `sisl-bridge` binary on bad input: one error line and a non-zero exit (this test also makes `cargo test` build the binary `sisl role bridge` launches).
+#![allow(clippy::unwrap_used)] // a failed unwrap is a failed test (or benchmark)
 
 use std::process::Command;
 
@@ -20,6 +21,6 @@ fn bad_input_gets_one_line_and_a_nonzero_exit() {
     let out = Command::new(bin).args(["cfg.toml", "--run", "r1", "--listen", "tcp/0.0.0.0:1", "--connect", "tcp/h:1"]).output().unwrap();
     assert_eq!(out.status.code(), Some(2), "both sides at once");
     let out = Command::new(bin).args(["/nonexistent/config.toml", "--run", "r1", "--listen", "tcp/127.0.0.1:0"]).output().unwrap();
-    assert_eq!(out.status.code(), Some(1));
-    assert!(one_line(&out).contains("cannot read config /nonexistent/config.toml"));
+    assert_eq!(out.status.code(), Some(2), "a config that cannot be read is bad input");
+    assert!(one_line(&out).starts_with("error: bridge (learner host): cannot read config /nonexistent/config.toml"));
 }

@@ -1,4 +1,5 @@
 //! Criterion benchmarks of Maze2D: one env step, one reset, one waypoint-oracle action, and its planning.
+#![allow(clippy::unwrap_used)] // a failed unwrap is a failed test (or benchmark)
 
 use std::hint::black_box;
 use std::path::Path;

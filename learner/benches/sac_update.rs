@@ -1,4 +1,5 @@
 //! Criterion benchmark of one flat SAC update (twin Q with Polyak targets, tanh-Gaussian policy, auto entropy) at Maze2D's paper sizes: [256]×4 networks, batch 1024; threads via RAYON_NUM_THREADS.
+#![allow(clippy::unwrap_used)] // a failed unwrap is a failed test (or benchmark)
 
 use burn::tensor::Device;
 use criterion::{Criterion, criterion_group, criterion_main};

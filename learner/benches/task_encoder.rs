@@ -1,4 +1,5 @@
 //! Criterion benchmark of the Set Transformer task encoder on one 8192-transition context (SiMPL's sizes: hidden 128, 32 inducing points, 4 heads; `[s, z, Σr, done, s']` rows of Maze2D, dim(e) = 6); threads via RAYON_NUM_THREADS.
+#![allow(clippy::unwrap_used)] // a failed unwrap is a failed test (or benchmark)
 
 use burn::tensor::{Device, Tensor, TensorData};
 use criterion::{Criterion, criterion_group, criterion_main};

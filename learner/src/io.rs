@@ -13,10 +13,7 @@ use sisl_protocol::{
     TrajectorySubscriber, WorkOrder, live_node_names, shutdown,
 };
 
-/// Stopped by SIGINT/SIGTERM while waiting.
-#[derive(Debug, thiserror::Error)]
-#[error("interrupted")]
-pub struct Interrupted;
+pub use sisl_config::cli::Interrupted;
 
 /// How often a collection looks for actors whose processes died.
 const LIVENESS_CHECK: Duration = Duration::from_millis(250);

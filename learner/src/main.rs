@@ -44,28 +44,16 @@ struct Args {
     trace: Option<PathBuf>,
 }
 
-/// Exit code of a run stopped by SIGINT/SIGTERM (128 + SIGINT).
-const INTERRUPTED: u8 = 130;
-
 fn main() -> ExitCode {
-    let args = match sisl_config::cli::parse_or_exit::<Args>() {
-        Ok(a) => a,
-        Err(code) => return code,
-    };
-    sisl_nets::allocator::keep_tensor_memory();
-    shutdown::install();
-    let _trace = sisl_config::trace::init(args.trace.as_deref());
-    match run(&args) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) if e.is::<Interrupted>() => {
-            eprintln!("learner: interrupted");
-            ExitCode::from(INTERRUPTED)
-        }
-        Err(e) => {
-            eprintln!("error: learner: {e:#}");
-            ExitCode::FAILURE
-        }
-    }
+    sisl_config::cli::main(
+        |_: &Args| "learner".into(),
+        |args| {
+            sisl_nets::allocator::keep_tensor_memory();
+            shutdown::install();
+            let _trace = sisl_config::trace::init(args.trace.as_deref());
+            run(&args)
+        },
+    )
 }
 
 fn run(args: &Args) -> anyhow::Result<()> {

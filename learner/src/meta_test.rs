@@ -1,4 +1,4 @@
-//! Meta-test (Algorithm 2) on the unseen tasks: one loop over the algorithm's per-task agents ([`TaskAgents`]) — publish, one episode per task, fine-tune, log — then the final evaluation.
+//! Meta-test (Algorithm 2) on the unseen tasks: one loop over the algorithm's per-task agents (`TaskAgents`) — publish, one episode per task, fine-tune, log — then the final evaluation.
 
 use std::time::Instant;
 

@@ -39,7 +39,7 @@ impl DeviceKind {
             #[cfg(feature = "wgpu")]
             DeviceKind::Wgpu => Device::wgpu(burn::tensor::DeviceKind::DefaultDevice),
             #[cfg(not(feature = "wgpu"))]
-            DeviceKind::Wgpu => panic!("{}", self.check_built().unwrap_err()),
+            DeviceKind::Wgpu => panic!("{}", self.check_built().expect_err("wgpu is not built")),
         }
     }
 

@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::mlp::{Mlp, layers_label};
 
-/// Sizes of π_imp and Q_imp; the defaults are the paper's ([256]×4).
+/// Sizes of π_imp and Q_imp; the defaults are the paper's (`[256]×4`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ImpNetConfig {

@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::mlp::{Mlp, layers_label};
 
-/// Sizes of R̂; the default is the paper's [128]×3.
+/// Sizes of R̂; the default is the paper's `[128]×3`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct RewardModelConfig {

@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::mlp::Mlp;
 
-/// Sizes of the RND networks; the defaults are the paper's ([128]×4 → 10, input dropout 0.7).
+/// Sizes of the RND networks; the defaults are the paper's (`[128]×4` → 10, input dropout 0.7).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct RndConfig {

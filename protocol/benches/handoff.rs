@@ -1,4 +1,5 @@
 //! Actor→learner hand-off of one 2000-step Maze2D episode: iceoryx2 (the actor writes rows into the loaned sample, the learner reads them in place) against a Unix-socket copy of the same bytes.
+#![allow(clippy::unwrap_used)] // a failed unwrap is a failed test (or benchmark)
 
 use std::io::{Read, Write};
 use std::os::unix::net::UnixStream;
@@ -40,6 +41,8 @@ fn handoff(c: &mut Criterion) {
             for t in 0..LEN {
                 staged[t * DIMS.row()..(t + 1) * DIMS.row()].fill(t as f32);
             }
+            // SAFETY: `staged` holds `floats` f32s, so its `floats * 4` bytes are initialised, u8 has
+            // alignment 1, and the slice lives no longer than the borrow of `staged`.
             let bytes: &[u8] = unsafe { std::slice::from_raw_parts(staged.as_ptr().cast(), floats * 4) };
             // 72 KB fit in the socket buffer: write, then read, on one thread.
             tx.write_all(bytes).unwrap();

@@ -1,4 +1,5 @@
 //! Criterion benchmark of one skill-model update (Eq. 1 + Adam) at the paper's sizes, batch 128; threads via RAYON_NUM_THREADS.
+#![allow(clippy::unwrap_used)] // a failed unwrap is a failed test (or benchmark)
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use rand::RngExt;

@@ -50,7 +50,7 @@ fn complete(run_dir: &Path) -> Vec<(u32, PathBuf)> {
     found
 }
 
-/// Writes the checkpoint of `state` and drops all but the newest [`KEEP`].
+/// Writes the checkpoint of `state` and drops all but the newest `KEEP`.
 pub fn save(run_dir: &Path, state: RefinementState, model: &[u8], optim: &[u8], g_hat: &[f64]) -> std::io::Result<()> {
     let dir = iteration_dir(run_dir, state.iteration);
     let st = CheckpointState { step: state.steps, holdout_mse: f64::NAN };

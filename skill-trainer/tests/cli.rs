@@ -1,4 +1,5 @@
 //! The `sisl-skill-trainer` binary on bad input: one error line and a non-zero exit (this test also makes `cargo test` build the binary `sisl run` launches).
+#![allow(clippy::unwrap_used)] // a failed unwrap is a failed test (or benchmark)
 
 use std::process::Command;
 
@@ -10,6 +11,6 @@ fn bad_input_gets_one_line_and_a_nonzero_exit() {
     assert_eq!(String::from_utf8_lossy(&out.stderr).trim().lines().count(), 1);
     let out = Command::new(bin).args(["serve", "/nonexistent/c.toml", "--skills", "/x", "--run", "r1", "--out", "/tmp"]).output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(1));
-    assert!(err.trim().lines().count() == 1 && err.contains("cannot read config"), "{err}");
+    assert_eq!(out.status.code(), Some(2), "a config that cannot be read is bad input");
+    assert!(err.trim().lines().count() == 1 && err.starts_with("error: skill-trainer: ") && err.contains("cannot read config"), "{err}");
 }

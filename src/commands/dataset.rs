@@ -12,7 +12,7 @@ use sisl_envs::atomic_file::AtomicFile;
 use sisl_envs::dataset::{CollectionStats, GenerateOptions, OfflineDataset, generate};
 
 use crate::cli::DatasetArgs;
-use crate::failure::bad_input;
+use sisl_config::cli::bad_input;
 
 /// The flags and the config's preset resolved into what to collect.
 fn resolve(args: &DatasetArgs, config: &Config) -> anyhow::Result<GenerateOptions> {

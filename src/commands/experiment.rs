@@ -4,8 +4,8 @@ use sisl_config::Algo;
 
 use super::{report, run};
 use crate::cli::{ExperimentArgs, RunArgs};
-use crate::failure::bad_input;
 use crate::grid::run_dir;
+use sisl_config::cli::bad_input;
 
 /// One dataset of the grid: `expert` (σ = 0) or a Gaussian action-noise σ (Table 1's rows).
 fn dataset_overrides(label: &str) -> anyhow::Result<Vec<String>> {

@@ -3,9 +3,9 @@
 use anyhow::Context;
 
 use crate::cli::MetaTestArgs;
-use crate::failure::{Interrupted, bad_input};
 use crate::launch::{RunInfo, launch};
 use crate::supervise::Outcome;
+use sisl_config::cli::{Interrupted, bad_input};
 
 pub fn run(args: MetaTestArgs) -> anyhow::Result<()> {
     let info_path = args.run_dir.join("run.json");

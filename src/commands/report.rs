@@ -7,10 +7,10 @@ use std::path::Path;
 use sisl_config::Algo;
 
 use super::report_compare::{Pair, write_comparison};
-use crate::failure::bad_input;
 use crate::grid::NO_DATA;
 use crate::plot::curves::metrics_png;
 use crate::stats::mean_std;
+use sisl_config::cli::bad_input;
 
 /// The paper's Maze2D final test returns (Table 1): (dataset, SPiRL, SiMPL, SISL).
 const PAPER: &[(&str, f64, f64, f64)] =

@@ -2,8 +2,8 @@
 
 use std::path::Path;
 
-use crate::failure::bad_input;
 use crate::launch::{RunInfo, finish, fresh_run_id, launch, with_resume_hint};
+use sisl_config::cli::bad_input;
 
 pub fn resume(run_dir: &Path, actors: Option<usize>, trace: Option<&Path>) -> anyhow::Result<()> {
     let info_path = run_dir.join("run.json");

@@ -9,10 +9,10 @@ use anyhow::Context;
 use sisl_protocol::{clean_dead_nodes, shutdown};
 
 use crate::cli::{RoleArgs, RoleName};
-use crate::failure::bad_input;
 use crate::launch::{RunInfo, actor_role, roles};
 use crate::plot::run_curves;
 use crate::supervise::{Role, progress_message, role_binary};
+use sisl_config::cli::bad_input;
 
 /// Actor ids a run hands out (the learner addresses episodes to ids 0..N).
 const MAX_ACTORS: usize = 64;

@@ -7,8 +7,8 @@ use sisl_config::{Algo, Config};
 
 use super::run_cache;
 use crate::cli::RunArgs;
-use crate::failure::bad_input;
 use crate::launch::{RunInfo, finish, fresh_run_id, launch, with_resume_hint};
+use sisl_config::cli::bad_input;
 
 /// `p` made absolute where it exists (as given where it does not).
 fn absolute(p: &Path) -> PathBuf {

@@ -10,7 +10,7 @@ use sisl_envs::dataset::GenerateOptions;
 use sisl_skill_trainer::{SkillRunOptions, train_skills};
 
 use super::dataset::collect_with_progress;
-use crate::failure::bad_input;
+use sisl_config::cli::bad_input;
 
 /// FNV-1a of a text: a short, stable cache key.
 fn key(text: &str) -> String {

@@ -5,7 +5,7 @@ use sisl_skill_trainer::run::SkillRunError;
 use sisl_skill_trainer::{SkillRunOptions, train_skills};
 
 use crate::cli::SkillsArgs;
-use crate::failure::bad_input;
+use sisl_config::cli::bad_input;
 
 pub fn run(args: SkillsArgs) -> anyhow::Result<()> {
     let config = Config::load_with_overrides(&args.config, &args.set).map_err(bad_input)?;

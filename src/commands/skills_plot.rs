@@ -13,8 +13,8 @@ use sisl_skill_trainer::rollout::{prior_rollout, reconstruct_window};
 use sisl_skill_trainer::{Windows, run::load_dataset};
 
 use crate::cli::SkillsPlotArgs;
-use crate::failure::bad_input;
 use crate::plot::{self, curves, maze};
+use sisl_config::cli::bad_input;
 
 struct SkillRun {
     config: Config,

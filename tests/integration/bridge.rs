@@ -37,8 +37,9 @@ fn wait_all(procs: &mut [Proc], limit: Duration, killed: Option<usize>) {
     let logs = |procs: &[Proc]| procs.iter().map(|p| format!("--- {}\n{}", p.name, p.log())).collect::<Vec<_>>().join("\n");
     // SIGTERM: `sisl role` forwards it to its role process, so nothing is left behind.
     let stop = |procs: &mut [Proc]| {
-        procs.iter().for_each(|p| unsafe {
-            libc::kill(p.child.id() as i32, libc::SIGTERM);
+        procs.iter().for_each(|p| {
+            // SAFETY: kill(2) takes any pid and signal number; the pid is our own child's.
+            unsafe { libc::kill(p.child.id() as i32, libc::SIGTERM) };
         })
     };
     let mut done = vec![false; procs.len()];

@@ -1,4 +1,5 @@
 //! Integration tests: the real `sisl` binary run on the shipped configs, one test binary for all of them.
+#![allow(clippy::unwrap_used)] // a failed unwrap is a failed test (or benchmark)
 
 mod ablations;
 mod bad_input;
