@@ -19,10 +19,10 @@ pub struct NetsCache {
     pub policy_version: u64,
     /// Flat policies by slot (SISL's π_imp in slot 0; SAC's per test task) and the newest version.
     pub improvement: BTreeMap<u32, ImpPolicy>,
-    pub improvement_version: u64,
+    pub flat_version: u64,
     /// Width of what conditions the flat policies: a task one-hot, or PEARL's latent (0: the run has none).
-    pub improvement_tasks: usize,
-    improvement_sub: Option<(BlobSubscriber, ImpPolicy)>,
+    pub flat_tasks: usize,
+    flat_sub: Option<(BlobSubscriber, ImpPolicy)>,
     skill_template: SkillModel,
     policy_template: HighPolicy,
 }
@@ -35,20 +35,20 @@ impl NetsCache {
         let skill_cfg = config.skills.model.clone().for_dims(state_dim, action_dim);
         let net = &config.high_level.net;
         let train_tasks = setup.world.num_tasks(sisl_envs::TaskSet::Train);
-        let improvement_tasks = config.run.algo.flat_policy_tasks(train_tasks, net.e_dim).unwrap_or(0);
-        let improvement_sub = match &layouts.improvement {
+        let flat_tasks = config.run.algo.flat_policy_tasks(train_tasks, net.e_dim).unwrap_or(0);
+        let flat_sub = match &layouts.flat_policy {
             Some(layout) => {
                 let imp = &config.sisl.imp.net;
-                let sub = BlobSubscriber::new(&names.improvement(), BlobKind::Improvement, layout)?;
-                Some((sub, imp.init_policy(state_dim, improvement_tasks, action_dim, device)))
+                let sub = BlobSubscriber::new(&names.flat_policy(), BlobKind::FlatPolicy, layout)?;
+                Some((sub, imp.init_policy(state_dim, flat_tasks, action_dim, device)))
             }
             None => None,
         };
         Ok(NetsCache {
             improvement: BTreeMap::new(),
-            improvement_version: 0,
-            improvement_tasks,
-            improvement_sub,
+            flat_version: 0,
+            flat_tasks,
+            flat_sub,
             skills_sub: BlobSubscriber::new(&names.skills(), BlobKind::Skills, &layouts.skills)?,
             policy_sub: BlobSubscriber::new(&names.policy(), BlobKind::Policy, &layouts.policy)?,
             skills: None,
@@ -75,11 +75,11 @@ impl NetsCache {
             self.policies.insert(b.header.slot, pi);
             self.policy_version = b.header.version;
         }
-        if let Some((sub, template)) = &mut self.improvement_sub {
+        if let Some((sub, template)) = &mut self.flat_sub {
             while let Some(b) = sub.try_receive()? {
                 let pi = load_bytes(template.clone(), &b.bytes).map_err(|e| anyhow::anyhow!("π_imp weights v{}: {e}", b.header.version))?;
                 self.improvement.insert(b.header.slot, pi);
-                self.improvement_version = b.header.version;
+                self.flat_version = b.header.version;
             }
         }
         Ok(())
@@ -87,13 +87,12 @@ impl NetsCache {
 
     /// Whether the weights `order` asks for, for the episodes `mine`, have all arrived.
     pub fn ready(&self, order: &WorkOrder, mine: &[EpisodeOrder]) -> bool {
-        let improvement = PolicyKind::Improvement as u32;
-        let (flat, high): (Vec<&EpisodeOrder>, Vec<&EpisodeOrder>) = mine.iter().partition(|e| e.policy == improvement);
+        let (flat, high): (Vec<&EpisodeOrder>, Vec<&EpisodeOrder>) = mine.iter().partition(|e| e.policy == PolicyKind::Flat);
         // The versions hold for every episode, so that all of an iteration acts under the same skills.
         let versions_ok = self.skill_version >= order.skill_version && self.policy_version >= order.policy_version;
         let high_ok = high.is_empty() || (self.skills.is_some() && high.iter().all(|e| self.policies.contains_key(&e.slot)));
-        let flat_ok = flat.is_empty()
-            || (self.improvement_version >= order.improvement_version && flat.iter().all(|e| self.improvement.contains_key(&e.slot)));
+        let flat_ok =
+            flat.is_empty() || (self.flat_version >= order.flat_version && flat.iter().all(|e| self.improvement.contains_key(&e.slot)));
         versions_ok && high_ok && flat_ok
     }
 }

@@ -49,23 +49,17 @@ pub struct RolloutContext<'a> {
     pub device: &'a Device,
 }
 
-fn is_improvement(o: &EpisodeOrder) -> bool {
-    o.policy == PolicyKind::Improvement as u32
+fn is_flat(o: &EpisodeOrder) -> bool {
+    o.policy == PolicyKind::Flat
 }
 
 /// Actions of the flat-policy episodes `members` of `live`, one batched pass per slot:
 /// tanh(mean + std·ε), ε from each episode's own RNG (or ε = 0 when not stochastic). Written into
 /// `actions` by row. A one-task policy (SAC's, one per test task) sees the one-hot `[1]`, PEARL's
 /// the episode's latent instead of a one-hot.
-fn improvement_actions(
-    live: &mut [Live],
-    members: &[usize],
-    nets: &NetsCache,
-    ctx: &RolloutContext,
-    actions: &mut [f32],
-) -> anyhow::Result<()> {
+fn flat_actions(live: &mut [Live], members: &[usize], nets: &NetsCache, ctx: &RolloutContext, actions: &mut [f32]) -> anyhow::Result<()> {
     let _span = tracing::info_span!("pi_imp", episodes = members.len()).entered();
-    let (s, a, width) = (ctx.dims.state, ctx.dims.action, nets.improvement_tasks);
+    let (s, a, width) = (ctx.dims.state, ctx.dims.action, nets.flat_tasks);
     let mut by_slot: BTreeMap<u32, Vec<usize>> = BTreeMap::new();
     for &i in members {
         by_slot.entry(live[i].order.slot).or_default().push(i);
@@ -161,13 +155,12 @@ pub fn run_order(
     }
     let mut stats = RolloutStats { episodes: episodes.len(), ..Default::default() };
     while !live.is_empty() {
-        let mut at_boundary: Vec<&mut Live> =
-            live.iter_mut().filter(|l| !is_improvement(&l.order) && l.env.elapsed_steps() % h == 0).collect();
+        let mut at_boundary: Vec<&mut Live> = live.iter_mut().filter(|l| !is_flat(&l.order) && l.env.elapsed_steps() % h == 0).collect();
         if !at_boundary.is_empty() {
             choose_skills(&mut at_boundary, nets, ctx)?;
         }
         let n = live.len();
-        let (imp, high): (Vec<usize>, Vec<usize>) = (0..n).partition(|&i| is_improvement(&live[i].order));
+        let (imp, high): (Vec<usize>, Vec<usize>) = (0..n).partition(|&i| is_flat(&live[i].order));
         let mut actions = vec![0.0f32; n * a];
         if !high.is_empty() {
             let skills = nets.skills.as_ref().context("no skill weights")?;
@@ -185,7 +178,7 @@ pub fn run_order(
             }
         }
         if !imp.is_empty() {
-            improvement_actions(&mut live, &imp, nets, ctx, &mut actions)?;
+            flat_actions(&mut live, &imp, nets, ctx, &mut actions)?;
         }
         let env_span = tracing::info_span!("env_step", episodes = n).entered();
         let mut finished = Vec::new();
@@ -218,8 +211,8 @@ pub fn run_order(
                 iteration: ctx.iteration,
                 task: l.order.task,
                 task_set: l.order.task_set,
-                policy: if is_improvement(&l.order) { PolicyKind::Improvement as u32 } else { PolicyKind::High as u32 },
-                policy_version: if is_improvement(&l.order) { nets.improvement_version } else { nets.policy_version },
+                policy: if is_flat(&l.order) { PolicyKind::Flat as u32 } else { PolicyKind::High as u32 },
+                policy_version: if is_flat(&l.order) { nets.flat_version } else { nets.policy_version },
                 skill_version: nets.skill_version,
                 len: len as u32,
                 terminated: terminated as u32,

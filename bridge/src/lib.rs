@@ -11,8 +11,8 @@ use sisl_protocol::{BlobKind, CONTROL_LAYOUT};
 /// The blob services that flow from the learner's host to actor hosts, with their layouts.
 pub fn downstream(layouts: &Layouts) -> Vec<(BlobKind, String)> {
     let mut out = vec![(BlobKind::Skills, layouts.skills.clone()), (BlobKind::Policy, layouts.policy.clone())];
-    if let Some(l) = &layouts.improvement {
-        out.push((BlobKind::Improvement, l.clone()));
+    if let Some(l) = &layouts.flat_policy {
+        out.push((BlobKind::FlatPolicy, l.clone()));
     }
     out.push((BlobKind::Control, CONTROL_LAYOUT.to_string()));
     out

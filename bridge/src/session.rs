@@ -61,7 +61,7 @@ impl Keys {
         match kind {
             BlobKind::Skills => self.names.skills(),
             BlobKind::Policy => self.names.policy(),
-            BlobKind::Improvement => self.names.improvement(),
+            BlobKind::FlatPolicy => self.names.flat_policy(),
             BlobKind::Control => self.names.control(),
             BlobKind::RewardModel => self.names.reward_model(),
         }

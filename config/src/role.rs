@@ -35,7 +35,7 @@ pub struct Layouts {
     pub skills: String,
     pub policy: String,
     /// Flat policies (SISL's π_imp, SAC's and PEARL's): `None` when the run has none.
-    pub improvement: Option<String>,
+    pub flat_policy: Option<String>,
     /// SISL's reward model R̂.
     pub reward_model: Option<String>,
 }
@@ -47,7 +47,7 @@ impl Layouts {
         Layouts {
             skills: config.skills.model.clone().for_dims(dims.state, dims.action).layout(),
             policy: config.high_level.net.policy_layout(dims.state, dims.z),
-            improvement: tasks.map(|t| config.sisl.imp.net.policy_layout(dims.state, t, dims.action)),
+            flat_policy: tasks.map(|t| config.sisl.imp.net.policy_layout(dims.state, t, dims.action)),
             reward_model: (config.run.algo == crate::Algo::Sisl)
                 .then(|| config.sisl.reward_model.layout(dims.state, dims.action, train_tasks)),
         }

@@ -44,7 +44,8 @@ pub enum Ablation {
     NoReinit,
 }
 
-/// π_imp's SAC.
+/// The flat SAC: SISL's π_imp, and the same network, settings and buffer size for the SAC,
+/// SAC+RND, PEARL and PEARL+RND baselines (`[sisl.imp]` configures them too).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ImpConfig {
@@ -98,6 +99,7 @@ impl Default for ImpConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SislConfig {
+    /// `[sisl.imp]`: π_imp's SAC, shared by the flat baselines.
     pub imp: ImpConfig,
     pub reward_model: RewardModelConfig,
     /// Learning rate of R̂.

@@ -5,10 +5,10 @@ use burn::tensor::Device;
 use criterion::{Criterion, criterion_group, criterion_main};
 use rand::RngExt;
 use sisl_envs::rng::seeded;
-use sisl_learner::imp_sac::{ImpBatch, ImpSac, ImpSettings, ImpShape};
+use sisl_learner::flat_sac::{FlatBatch, FlatSac, FlatSettings, FlatShape};
 use sisl_nets::{ImpNetConfig, KlCoefficient, RndConfig, TwinQ};
 
-const SHAPE: ImpShape = ImpShape { state: 4, action: 2, tasks: 1 };
+const SHAPE: FlatShape = FlatShape { state: 4, action: 2, tasks: 1 };
 const BATCH: usize = 1024;
 
 fn update(c: &mut Criterion) {
@@ -23,8 +23,8 @@ fn update(c: &mut Criterion) {
         let net = ImpNetConfig::default();
         let input = SHAPE.state + SHAPE.tasks + SHAPE.action;
         let settings =
-            ImpSettings { gamma: 0.99, tau: 0.005, lr: 3e-4, extrinsic: 1.0, intrinsic: 0.0, bc: 0.0, grad_shards, noise_seed: 0 };
-        let mut sac = ImpSac::new(
+            FlatSettings { gamma: 0.99, tau: 0.005, lr: 3e-4, extrinsic: 1.0, intrinsic: 0.0, bc: 0.0, grad_shards, noise_seed: 0 };
+        let mut sac = FlatSac::new(
             net.init_policy(SHAPE.state, SHAPE.tasks, SHAPE.action, &device),
             TwinQ::new(input, &net.hidden, &device),
             TwinQ::new(input, &net.hidden, &device),
@@ -38,7 +38,7 @@ fn update(c: &mut Criterion) {
         let tasks = vec![0; BATCH];
         g.bench_function(name, |b| {
             b.iter(|| {
-                let batch = ImpBatch::from_rows(&rows, &tasks, SHAPE, &device);
+                let batch = FlatBatch::from_rows(&rows, &tasks, SHAPE, &device);
                 sac.update(&batch, None)
             })
         });

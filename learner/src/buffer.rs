@@ -5,12 +5,12 @@ use sisl_envs::frames::{Reader, put_f32s};
 
 /// Row layout of one high-level transition.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct HlLayout {
+pub struct RowLayout {
     pub state: usize,
     pub z: usize,
 }
 
-impl HlLayout {
+impl RowLayout {
     /// Floats per row: `s, z, r, done, s'` (also the Set Transformer's input width).
     pub fn width(&self) -> usize {
         2 * self.state + self.z + 2
@@ -19,21 +19,21 @@ impl HlLayout {
 
 /// A fixed-capacity ring of rows.
 #[derive(Debug, Clone)]
-pub struct HlBuffer {
-    layout: HlLayout,
+pub struct TransitionRing {
+    layout: RowLayout,
     data: Vec<f32>,
     capacity: usize,
     len: usize,
     next: usize,
 }
 
-impl HlBuffer {
-    pub fn new(layout: HlLayout, capacity: usize) -> Self {
-        HlBuffer { layout, data: vec![0.0; capacity * layout.width()], capacity, len: 0, next: 0 }
+impl TransitionRing {
+    pub fn new(layout: RowLayout, capacity: usize) -> Self {
+        TransitionRing { layout, data: vec![0.0; capacity * layout.width()], capacity, len: 0, next: 0 }
     }
 
     /// The layout of its rows.
-    pub fn layout(&self) -> HlLayout {
+    pub fn layout(&self) -> RowLayout {
         self.layout
     }
 
@@ -81,7 +81,7 @@ impl HlBuffer {
     }
 }
 
-impl HlBuffer {
+impl TransitionRing {
     /// The rows, oldest first, as little-endian f32 bytes (a checkpoint's copy).
     pub fn to_bytes(&self) -> Vec<u8> {
         let mut out = Vec::new();
@@ -91,13 +91,13 @@ impl HlBuffer {
 
     /// A buffer of `capacity` holding the rows of [`Self::to_bytes`] (the newest `capacity` if
     /// there are more).
-    pub fn from_bytes(layout: HlLayout, capacity: usize, bytes: &[u8]) -> Result<Self, String> {
+    pub fn from_bytes(layout: RowLayout, capacity: usize, bytes: &[u8]) -> Result<Self, String> {
         let row_bytes = 4 * layout.width();
         if !bytes.len().is_multiple_of(row_bytes) {
             return Err(format!("{} bytes are not whole rows of {} floats", bytes.len(), layout.width()));
         }
         let values = Reader::new(bytes).f32s(bytes.len() / 4)?;
-        let mut buffer = HlBuffer::new(layout, capacity);
+        let mut buffer = TransitionRing::new(layout, capacity);
         for row in values.chunks_exact(layout.width()) {
             buffer.push(row);
         }
@@ -111,22 +111,22 @@ mod tests {
 
     #[test]
     fn rows_survive_the_bytes_in_order_and_a_full_ring_keeps_its_newest() {
-        let layout = HlLayout { state: 1, z: 1 };
-        let mut b = HlBuffer::new(layout, 3);
+        let layout = RowLayout { state: 1, z: 1 };
+        let mut b = TransitionRing::new(layout, 3);
         for k in 0..5 {
             b.push(&[k as f32; 5]);
         }
-        let back = HlBuffer::from_bytes(layout, 3, &b.to_bytes()).unwrap();
+        let back = TransitionRing::from_bytes(layout, 3, &b.to_bytes()).unwrap();
         assert_eq!(back.len(), 3);
         assert_eq!(back.newest(3), b.newest(3));
         assert_eq!(back.newest(1), vec![4.0; 5]);
-        assert!(HlBuffer::from_bytes(layout, 3, &[0u8; 7]).unwrap_err().contains("not whole rows"));
+        assert!(TransitionRing::from_bytes(layout, 3, &[0u8; 7]).unwrap_err().contains("not whole rows"));
     }
 
     #[test]
     fn the_ring_keeps_the_newest_rows() {
-        let layout = HlLayout { state: 1, z: 1 };
-        let mut b = HlBuffer::new(layout, 3);
+        let layout = RowLayout { state: 1, z: 1 };
+        let mut b = TransitionRing::new(layout, 3);
         for i in 0..5 {
             b.push(&[i as f32; 5]);
         }

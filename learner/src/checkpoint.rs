@@ -7,7 +7,7 @@ use sisl_envs::atomic_file::write_atomic;
 use sisl_envs::frames::{read_frames, write_frames};
 use sisl_nets::KlCoefficient;
 
-use crate::buffer::{HlBuffer, HlLayout};
+use crate::buffer::{RowLayout, TransitionRing};
 
 /// What a checkpoint says about itself.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -64,24 +64,24 @@ const BUFFERS_MAGIC: &[u8; 8] = b"SISLBUF1";
 
 /// Writes the per-task buffers (RL buffers, then encoder buffers) beside the weights, so that
 /// `sisl run --resume` continues with what the learner had collected.
-pub fn save_buffers(dir: &Path, buffers: &[&HlBuffer]) -> std::io::Result<()> {
+pub fn save_buffers(dir: &Path, buffers: &[&TransitionRing]) -> std::io::Result<()> {
     save_buffer_file(&dir.join(BUFFERS), buffers)
 }
 
 /// Reads `count` buffers of `layout` and `capacity` written by [`save_buffers`].
-pub fn load_buffers(dir: &Path, layout: HlLayout, capacity: usize, count: usize) -> Result<Vec<HlBuffer>, String> {
+pub fn load_buffers(dir: &Path, layout: RowLayout, capacity: usize, count: usize) -> Result<Vec<TransitionRing>, String> {
     load_buffer_file(&dir.join(BUFFERS), layout, capacity, count)
 }
 
 /// Writes `buffers` to the file `path`.
-pub fn save_buffer_file(path: &Path, buffers: &[&HlBuffer]) -> std::io::Result<()> {
+pub fn save_buffer_file(path: &Path, buffers: &[&TransitionRing]) -> std::io::Result<()> {
     write_frames(path, BUFFERS_MAGIC, &buffers.iter().map(|b| b.to_bytes()).collect::<Vec<_>>())
 }
 
 /// Reads the `count` buffers of [`save_buffer_file`].
-pub fn load_buffer_file(path: &Path, layout: HlLayout, capacity: usize, count: usize) -> Result<Vec<HlBuffer>, String> {
+pub fn load_buffer_file(path: &Path, layout: RowLayout, capacity: usize, count: usize) -> Result<Vec<TransitionRing>, String> {
     let frames = read_frames(path, BUFFERS_MAGIC, "sisl buffer", count)?;
-    frames.iter().map(|f| HlBuffer::from_bytes(layout, capacity, f).map_err(|e| format!("{}: {e}", path.display()))).collect()
+    frames.iter().map(|f| TransitionRing::from_bytes(layout, capacity, f).map_err(|e| format!("{}: {e}", path.display()))).collect()
 }
 
 /// Keeps the header and the `train` rows of iterations up to `iteration` of a run's CSV
@@ -100,9 +100,9 @@ mod tests {
     fn buffers_come_back_as_written_and_a_damaged_file_is_an_error() {
         let dir = std::env::temp_dir().join(format!("sisl-buffers-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
-        let layout = HlLayout { state: 1, z: 2 };
-        let mut a = HlBuffer::new(layout, 4);
-        let b = HlBuffer::new(layout, 4);
+        let layout = RowLayout { state: 1, z: 2 };
+        let mut a = TransitionRing::new(layout, 4);
+        let b = TransitionRing::new(layout, 4);
         for k in 0..3 {
             a.push(&[k as f32; 6]);
         }

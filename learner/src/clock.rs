@@ -13,7 +13,7 @@ use sisl_envs::rng::SislRng;
 use sisl_nets::SkillModel;
 use sisl_protocol::{EpisodeOrder, PolicyKind, TrajectoryDims, WorkOrder};
 
-use crate::buffer::HlLayout;
+use crate::buffer::RowLayout;
 use crate::io::{Collected, LearnerIo};
 use crate::report::{UpdateMetrics, improvement_cells, report_progress};
 use crate::transitions::{high_level_rows, low_level_rows, online_trajectory};
@@ -57,7 +57,7 @@ pub struct Clock {
     pub dims: TrajectoryDims,
     /// Rows of the high-level buffers: `[s, z, Σr, done, s']`, or `z` = the action where the
     /// algorithm learns from env steps (PEARL; the flat test agents).
-    pub layout: HlLayout,
+    pub layout: RowLayout,
     pub device: Device,
     /// Training tasks of the world.
     pub train_tasks: usize,
@@ -114,7 +114,7 @@ impl Clock {
             latent,
             stochastic,
             slot,
-            policy: PolicyKind::High as u32,
+            policy: PolicyKind::High,
         }
     }
 
@@ -155,7 +155,7 @@ impl Clock {
         it: IterationLog,
     ) -> anyhow::Result<()> {
         use std::io::Write;
-        let imp = PolicyKind::Improvement as u32;
+        let imp = PolicyKind::Flat as u32;
         let (imp_results, high): (Vec<EpisodeResult>, Vec<EpisodeResult>) = results.iter().partition(|r| r.policy == imp);
         // The return of π_h's episodes; in SAC runs, where only flat policies act, theirs.
         let high = if high.is_empty() { imp_results.clone() } else { high };

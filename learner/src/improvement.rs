@@ -13,16 +13,16 @@ use sisl_envs::dataset::{OfflineDataset, OnlineBuffer, OnlineTrajectory, load_on
 use sisl_envs::rng::SislRng;
 use sisl_nets::imp_policy::with_task_one_hot;
 use sisl_nets::weights::{load_bytes, to_bytes};
-use sisl_nets::{KlCoefficient, RewardModel, TwinQ};
+use sisl_nets::{KlCoefficient, RewardModel};
 use sisl_protocol::TrajectoryDims;
 
-use crate::buffer::{HlBuffer, HlLayout};
-use crate::imp_sac::{BcBatch, ImpBatch, ImpMetrics, ImpSac, ImpSettings, ImpShape};
+use crate::buffer::{RowLayout, TransitionRing};
+use crate::flat_sac::{BcBatch, FlatBatch, FlatMetrics, FlatSac, FlatShape};
 
 /// Averages over an iteration's π_imp and R̂ updates, and the state of the online buffers.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct ImprovementMetrics {
-    pub imp: ImpMetrics,
+    pub imp: FlatMetrics,
     pub imp_updates: usize,
     pub reward_mse: f64,
     /// Mean over tasks with data of the mean return in `B_on^i` (Ḡ_on), NaN when all are empty.
@@ -34,8 +34,8 @@ pub struct ImprovementMetrics {
 impl ImprovementMetrics {
     /// Means of `n` flat-SAC updates summed in `sum`, for the π_imp columns (no R̂, no `B_on`):
     /// what PEARL's meta-training and the flat test agents report.
-    pub fn flat(sum: ImpMetrics, n: usize) -> Self {
-        let mut mean = ImpMetrics::default();
+    pub fn flat(sum: FlatMetrics, n: usize) -> Self {
+        let mut mean = FlatMetrics::default();
         add(&mut mean, &sum, 1.0 / n.max(1) as f64);
         ImprovementMetrics { imp: mean, imp_updates: n, reward_mse: f64::NAN, online_return: f64::NAN, online_size: f64::NAN }
     }
@@ -43,14 +43,14 @@ impl ImprovementMetrics {
 
 /// π_imp, `B_imp^i`, `B_on^i`, R̂.
 pub struct Improvement {
-    pub sac: ImpSac,
-    imp: Vec<HlBuffer>,
+    pub sac: FlatSac,
+    imp: Vec<TransitionRing>,
     pub online: Vec<OnlineBuffer>,
     pub reward: RewardModel,
     reward_optim: ModuleOptimizer,
     /// R̂ updates taken so far (0: not pre-trained yet).
     pub reward_steps: u64,
-    shape: ImpShape,
+    shape: FlatShape,
     config: Config,
     device: Device,
 }
@@ -60,48 +60,21 @@ fn pick(rng: &mut SislRng, ready: &[usize], k: usize) -> Vec<usize> {
     (0..k).map(|_| ready[rng.random_range(0..ready.len())]).collect()
 }
 
-/// A freshly initialised flat SAC with π_imp's sizes and settings over `tasks` tasks (SISL's π_imp,
-/// or SAC's per-test-task policy with `tasks` = 1), with weights `intrinsic` (δ_int) and `bc` (λ_kld_imp).
-pub(crate) fn flat_sac(config: &Config, dims: TrajectoryDims, tasks: usize, intrinsic: f64, bc: f64, device: &Device) -> ImpSac {
-    let i = &config.sisl.imp;
-    let (sd, ad) = (dims.state, dims.action);
-    let input = sd + tasks + ad;
-    let settings = ImpSettings {
-        gamma: i.gamma,
-        tau: i.tau,
-        lr: i.lr,
-        extrinsic: i.extrinsic,
-        intrinsic,
-        bc,
-        grad_shards: config.run.threads,
-        noise_seed: config.run.seed,
-    };
-    let alpha = KlCoefficient::entropy(i.entropy_init, i.target_entropy_per_dim * ad as f64, config.high_level.coefficient_lr);
-    ImpSac::new(
-        i.net.init_policy(sd, tasks, ad, device),
-        TwinQ::new(input, &i.net.hidden, device),
-        TwinQ::new(input, &i.net.hidden, device),
-        i.rnd.init(sd, device),
-        alpha,
-        settings,
-    )
-}
-
 impl Improvement {
     pub fn new(config: &Config, dims: TrajectoryDims, tasks: usize, device: &Device) -> Self {
         let c = &config.sisl;
         let (sd, ad) = (dims.state, dims.action);
         let bc = if c.has(Ablation::NoOnline) { 0.0 } else { c.imp.bc };
-        let sac = flat_sac(config, dims, tasks, c.intrinsic(), bc, device);
-        let layout = HlLayout { state: sd, z: ad };
+        let sac = FlatSac::for_tasks(config, dims, tasks, c.intrinsic(), bc, device);
+        let layout = RowLayout { state: sd, z: ad };
         Improvement {
             sac,
-            imp: (0..tasks).map(|_| HlBuffer::new(layout, c.imp.buffer_size)).collect(),
+            imp: (0..tasks).map(|_| TransitionRing::new(layout, c.imp.buffer_size)).collect(),
             online: (0..tasks).map(|_| OnlineBuffer::new(c.online_capacity, sd, ad)).collect(),
             reward: c.reward_model.init(sd, ad, tasks, device),
             reward_optim: AdamConfig::new().init(),
             reward_steps: 0,
-            shape: ImpShape { state: sd, action: ad, tasks },
+            shape: FlatShape { state: sd, action: ad, tasks },
             config: config.clone(),
             device: device.clone(),
         }
@@ -165,7 +138,7 @@ impl Improvement {
         m
     }
 
-    fn update_once(&mut self, ready: &[usize], rng: &mut SislRng) -> ImpMetrics {
+    fn update_once(&mut self, ready: &[usize], rng: &mut SislRng) -> FlatMetrics {
         let i = &self.config.sisl.imp;
         let tasks = pick(rng, ready, i.tasks_per_update);
         let (mut rows, mut row_tasks) = (Vec::new(), Vec::new());
@@ -177,7 +150,7 @@ impl Improvement {
             self.online[t].sample_into(i.batch_size, rng, &mut bs, &mut ba, &mut unused);
             bt.extend(std::iter::repeat_n(t, (ba.len() - before) / self.shape.action));
         }
-        let batch = ImpBatch::from_rows(&rows, &row_tasks, self.shape, &self.device);
+        let batch = FlatBatch::from_rows(&rows, &row_tasks, self.shape, &self.device);
         let bc = (!bt.is_empty()).then(|| {
             let x = with_task_one_hot(&bs, self.shape.state, &bt, self.shape.tasks);
             let n = bt.len();
@@ -273,7 +246,7 @@ impl Improvement {
         self.reward = load_bytes(self.reward.clone(), &read(m)?).map_err(bad(m))?;
         self.sac.alpha = alpha;
         let (tasks, s) = (self.shape.tasks, &self.config.sisl);
-        let layout = HlLayout { state: self.shape.state, z: self.shape.action };
+        let layout = RowLayout { state: self.shape.state, z: self.shape.action };
         self.imp = crate::checkpoint::load_buffer_file(&dir.join(IMP_BUFFERS), layout, s.imp.buffer_size, tasks)?;
         self.online = load_online_buffers(&dir.join(ONLINE_BUFFERS), tasks, s.online_capacity, self.shape.state, self.shape.action)?;
         Ok(())
@@ -281,7 +254,7 @@ impl Improvement {
 }
 
 /// Adds `w` · `m` into `acc` (α: the newest).
-pub(crate) fn add(acc: &mut ImpMetrics, m: &ImpMetrics, w: f64) {
+pub(crate) fn add(acc: &mut FlatMetrics, m: &FlatMetrics, w: f64) {
     acc.critic_loss += w * m.critic_loss;
     acc.policy_loss += w * m.policy_loss;
     acc.q_mean += w * m.q_mean;

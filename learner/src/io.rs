@@ -26,8 +26,8 @@ fn actor_of(order: &WorkOrder, episode: u64) -> Option<u32> {
 /// Ports of the learner.
 pub struct LearnerIo {
     pub policy: BlobPublisher,
-    /// Flat policies' weights (SISL's π_imp, SAC's per test task) and R̂'s (SISL).
-    improvement: Option<BlobPublisher>,
+    /// Flat policies' weights (SISL's π_imp, SAC's per test task, PEARL's) and R̂'s (SISL).
+    flat_policy: Option<BlobPublisher>,
     reward_model: Option<BlobPublisher>,
     control: BlobPublisher,
     trajectories: TrajectorySubscriber,
@@ -55,8 +55,8 @@ impl LearnerIo {
     /// `train_tasks` sizes π_imp's task one-hot (SISL runs).
     pub fn open(config: &Config, names: &ServiceNames, dims: TrajectoryDims, train_tasks: usize) -> anyhow::Result<Self> {
         let layouts = Layouts::new(config, &dims, train_tasks);
-        let improvement = match &layouts.improvement {
-            Some(layout) => Some(BlobPublisher::new(&names.improvement(), BlobKind::Improvement, layout)?),
+        let flat_policy = match &layouts.flat_policy {
+            Some(layout) => Some(BlobPublisher::new(&names.flat_policy(), BlobKind::FlatPolicy, layout)?),
             None => None,
         };
         let reward_model = match &layouts.reward_model {
@@ -64,7 +64,7 @@ impl LearnerIo {
             None => None,
         };
         Ok(LearnerIo {
-            improvement,
+            flat_policy,
             reward_model,
             policy: BlobPublisher::new(&names.policy(), BlobKind::Policy, &layouts.policy)?,
             control: BlobPublisher::new(&names.control(), BlobKind::Control, sisl_protocol::CONTROL_LAYOUT)?,
@@ -140,8 +140,8 @@ impl LearnerIo {
     }
 
     /// Publishes flat-policy weights in `slot` (π_imp: 0); returns the new version.
-    pub fn publish_improvement(&mut self, step: u64, slot: u32, bytes: &[u8]) -> anyhow::Result<u64> {
-        let p = self.improvement.as_mut().ok_or_else(|| anyhow::anyhow!("this run has no flat-policy service"))?;
+    pub fn publish_flat(&mut self, step: u64, slot: u32, bytes: &[u8]) -> anyhow::Result<u64> {
+        let p = self.flat_policy.as_mut().ok_or_else(|| anyhow::anyhow!("this run has no flat-policy service"))?;
         Ok(p.publish_slot(step, slot, bytes)?)
     }
 
@@ -190,7 +190,7 @@ impl LearnerIo {
                     // A well-formed trajectory that is not the episode ordered under that id (a rogue
                     // or confused publisher) is dropped; the real one is still awaited.
                     let ordered = order.episodes.iter().find(|e| e.episode == h.episode);
-                    if ordered.is_none_or(|e| (e.task, e.task_set, e.policy) != (h.task, h.task_set, h.policy)) {
+                    if ordered.is_none_or(|e| (e.task, e.task_set, e.policy as u32) != (h.task, h.task_set, h.policy)) {
                         self.mismatched += 1;
                         continue;
                     }
@@ -253,7 +253,7 @@ impl LearnerIo {
     fn refresh(&self) -> anyhow::Result<()> {
         self.policy.refresh()?;
         self.control.refresh()?;
-        for p in [&self.improvement, &self.reward_model].into_iter().flatten() {
+        for p in [&self.flat_policy, &self.reward_model].into_iter().flatten() {
             p.refresh()?;
         }
         Ok(())

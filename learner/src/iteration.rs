@@ -21,9 +21,8 @@ impl Learner {
             k => k.min(n_train),
         });
         let episodes = algo.orders(c, tasks);
-        let (policy_version, improvement_version) = algo.publish(c)?;
-        let order =
-            WorkOrder { iteration: c.iteration as u32 + 1, policy_version, skill_version: c.skill_version, improvement_version, episodes };
+        let (policy_version, flat_version) = algo.publish(c)?;
+        let order = WorkOrder { iteration: c.iteration as u32 + 1, policy_version, skill_version: c.skill_version, flat_version, episodes };
         let (collected, arrived) = c.collect_in_order(order)?;
         let results = algo.observe(c, arrived)?;
         let started = Instant::now();

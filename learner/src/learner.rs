@@ -11,7 +11,7 @@ use sisl_nets::SkillModel;
 use sisl_protocol::TrajectoryDims;
 
 use crate::algos::{self, MetaTrainer, Saved};
-use crate::buffer::HlLayout;
+use crate::buffer::RowLayout;
 use crate::checkpoint::{self, LearnerState};
 use crate::clock::Clock;
 use crate::io::LearnerIo;
@@ -45,7 +45,7 @@ impl Learner {
         // where the algorithm acts with flat actions low-level ones `[s, a, r, done, s']`.
         let z = if s.config.run.algo.uses_skills() { s.dims.z } else { s.dims.action };
         let mut clock = Clock {
-            layout: HlLayout { state: s.dims.state, z },
+            layout: RowLayout { state: s.dims.state, z },
             skills: s.skills.no_grad(),
             skill_version: s.skill_version,
             rng: seeded(s.config.run.seed, 0x1ea2),

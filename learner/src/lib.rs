@@ -5,7 +5,7 @@ pub mod buffer;
 pub mod checkpoint;
 pub mod clock;
 pub mod final_eval;
-pub mod imp_sac;
+pub mod flat_sac;
 pub mod improvement;
 pub mod io;
 pub mod iteration;

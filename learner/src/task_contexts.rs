@@ -11,7 +11,7 @@ use rand_distr::StandardNormal;
 use sisl_nets::{KlCoefficient, TaskEncoder};
 use sisl_protocol::{EpisodeOrder, PolicyKind};
 
-use crate::buffer::HlBuffer;
+use crate::buffer::TransitionRing;
 use crate::checkpoint;
 use crate::clock::{Arrived, Clock};
 use crate::sac::SacBatch;
@@ -23,8 +23,8 @@ pub struct TaskContexts {
     pub encoder: TaskEncoder,
     encoder_optim: ModuleOptimizer,
     pub beta: KlCoefficient,
-    pub rl: Vec<HlBuffer>,
-    pub enc: Vec<HlBuffer>,
+    pub rl: Vec<TransitionRing>,
+    pub enc: Vec<TransitionRing>,
     capacity: usize,
 }
 
@@ -37,8 +37,8 @@ impl TaskContexts {
             encoder: hl.encoder.init(c.layout.width(), hl.net.e_dim, &c.device),
             encoder_optim: AdamConfig::new().init(),
             beta: KlCoefficient::new(hl.encoder_kl_init, hl.encoder_target_kl, hl.coefficient_lr),
-            rl: (0..tasks).map(|_| HlBuffer::new(c.layout, capacity)).collect(),
-            enc: (0..tasks).map(|_| HlBuffer::new(c.layout, capacity)).collect(),
+            rl: (0..tasks).map(|_| TransitionRing::new(c.layout, capacity)).collect(),
+            enc: (0..tasks).map(|_| TransitionRing::new(c.layout, capacity)).collect(),
             capacity,
         }
     }
@@ -49,7 +49,7 @@ impl TaskContexts {
 
     /// The RL buffers start over (SISL's refresh).
     pub fn clear_rl(&mut self) {
-        self.rl = (0..self.rl.len()).map(|_| HlBuffer::new(self.rl[0].layout(), self.capacity)).collect();
+        self.rl = (0..self.rl.len()).map(|_| TransitionRing::new(self.rl[0].layout(), self.capacity)).collect();
     }
 
     /// e ~ q_e(· | c) with c the task's newest `context_size` encoder transitions; e ~ N(0, I)
@@ -87,7 +87,7 @@ impl TaskContexts {
             episodes.push(c.order(0, task, latent, true, 0));
         }
         for o in &mut episodes {
-            o.policy = policy as u32;
+            o.policy = policy;
         }
         (episodes, prior_ids)
     }

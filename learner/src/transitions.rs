@@ -3,10 +3,10 @@
 use sisl_envs::dataset::OnlineTrajectory;
 use sisl_protocol::ReceivedTrajectory;
 
-use crate::buffer::HlLayout;
+use crate::buffer::RowLayout;
 
 /// The rows `[s, z, Σr, done, s']` of `traj`, appended to `out`; returns how many.
-pub fn high_level_rows(traj: &ReceivedTrajectory, layout: HlLayout, horizon: usize, action_dim: usize, out: &mut Vec<f32>) -> usize {
+pub fn high_level_rows(traj: &ReceivedTrajectory, layout: RowLayout, horizon: usize, action_dim: usize, out: &mut Vec<f32>) -> usize {
     let len = traj.len();
     let s = layout.state;
     let skills = len.div_ceil(horizon);

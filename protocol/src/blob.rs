@@ -18,8 +18,8 @@ pub enum BlobKind {
     Policy = 2,
     /// A control message of the learner (postcard bytes of [`crate::Control`]).
     Control = 3,
-    /// SISL's skill-improvement policy π_imp (burn record bytes), published by the learner.
-    Improvement = 4,
+    /// A flat policy's weights (burn record bytes: SISL's π_imp, SAC's, PEARL's), published by the learner.
+    FlatPolicy = 4,
     /// SISL's reward model R̂ (burn record bytes), learner → skill-trainer.
     RewardModel = 5,
 }
@@ -30,7 +30,7 @@ impl BlobKind {
     fn buffer(self) -> usize {
         match self {
             BlobKind::Skills => 4,
-            BlobKind::Policy | BlobKind::Improvement => 64,
+            BlobKind::Policy | BlobKind::FlatPolicy => 64,
             BlobKind::Control => 16,
             BlobKind::RewardModel => 4,
         }
@@ -73,7 +73,7 @@ fn kind_name(kind: BlobKind) -> &'static str {
         BlobKind::Skills => "skills",
         BlobKind::Policy => "policy",
         BlobKind::Control => "control",
-        BlobKind::Improvement => "improvement",
+        BlobKind::FlatPolicy => "flat_policy",
         BlobKind::RewardModel => "reward_model",
     }
 }

@@ -23,8 +23,8 @@ pub struct EpisodeOrder {
     pub stochastic: bool,
     /// Which policy slot acts (0: the meta-trained π_h; 1 + i: the one fine-tuned on test task i).
     pub slot: u32,
-    /// Which policy acts: [`crate::PolicyKind`] as a number (π_imp ignores `latent` and `slot`).
-    pub policy: u32,
+    /// Which policy acts (SISL's π_imp ignores `latent` and `slot`).
+    pub policy: crate::PolicyKind,
 }
 
 /// One batch of work: the episodes of an iteration (or a part of meta-test) and the weight
@@ -37,7 +37,7 @@ pub struct WorkOrder {
     /// ... and skills of at least this version.
     pub skill_version: u64,
     /// ... and, when an episode runs π_imp, π_imp weights of at least this version (0: none needed).
-    pub improvement_version: u64,
+    pub flat_version: u64,
     pub episodes: Vec<EpisodeOrder>,
 }
 
@@ -75,7 +75,7 @@ mod tests {
             iteration: 3,
             policy_version: 4,
             skill_version: 1,
-            improvement_version: 2,
+            flat_version: 2,
             episodes: vec![EpisodeOrder {
                 episode: 9,
                 actor: 1,
@@ -85,7 +85,7 @@ mod tests {
                 latent: vec![0.5, -1.0],
                 stochastic: true,
                 slot: 0,
-                policy: 1,
+                policy: crate::PolicyKind::Flat,
             }],
         });
         assert_eq!(Control::from_bytes(&order.to_bytes()).unwrap(), order);

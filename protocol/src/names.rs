@@ -47,9 +47,9 @@ impl ServiceNames {
         format!("sisl/{}/policy", self.run.as_str())
     }
 
-    /// π_imp weights (SISL), published by the learner.
-    pub fn improvement(&self) -> String {
-        format!("sisl/{}/improvement", self.run.as_str())
+    /// Flat policies' weights (SISL's π_imp, SAC's, PEARL's), published by the learner.
+    pub fn flat_policy(&self) -> String {
+        format!("sisl/{}/flat_policy", self.run.as_str())
     }
 
     /// Reward-model weights (SISL), published by the learner for the skill-trainer.

@@ -10,14 +10,14 @@ use iceoryx2::sample_mut::SampleMut;
 use crate::service::{Attributes, open_pubsub_as};
 use crate::{PROTOCOL_VERSION, ProtocolError};
 
-/// Which policy acted.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// Which policy acts (in a work order) or acted (a trajectory header carries it as its `u32`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[repr(u32)]
 pub enum PolicyKind {
     /// π_h picking skills decoded by π_l.
     High = 0,
-    /// The skill-improvement policy π_imp (SISL).
-    Improvement = 1,
+    /// A flat policy acting every step: SISL's π_imp, SAC's and PEARL's policies.
+    Flat = 1,
 }
 
 /// The shapes of one world's trajectories; they are a service attribute, so an actor of another

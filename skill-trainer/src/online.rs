@@ -48,7 +48,7 @@ impl OnlineCopies {
     /// learner) and stages those that arrived before it was read.
     pub fn note_order(&mut self, order: &WorkOrder) -> anyhow::Result<()> {
         for e in order.episodes.iter().filter(|e| e.task_set == 0 && !self.seen.contains(&e.episode)) {
-            self.ordered.insert(e.episode, (e.task, e.policy));
+            self.ordered.insert(e.episode, (e.task, e.policy as u32));
         }
         for (id, claim, traj) in std::mem::take(&mut self.parked) {
             self.accept(id, claim, traj)?;

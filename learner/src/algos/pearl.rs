@@ -12,8 +12,8 @@ use sisl_protocol::{EpisodeOrder, PolicyKind};
 use super::{MetaTrainer, Saved};
 use crate::checkpoint::{LearnerState, LearnerWeights};
 use crate::clock::{Arrived, Clock, EpisodeResult, check_interrupt};
-use crate::imp_sac::{ImpBatch, ImpMetrics, ImpSac};
-use crate::improvement::{ImprovementMetrics, add, flat_sac};
+use crate::flat_sac::{FlatBatch, FlatMetrics, FlatSac};
+use crate::improvement::{ImprovementMetrics, add};
 use crate::report::UpdateMetrics;
 use crate::sac::SacMetrics;
 use crate::task_contexts::{TaskContexts, context_updates};
@@ -22,7 +22,7 @@ use crate::test_agents::{PolicyService, TaskAgents, posterior_means};
 
 /// The flat policy π(a | s, e) with its critics, the task encoder and the per-task buffers of env steps.
 pub struct Pearl {
-    flat: ImpSac,
+    flat: FlatSac,
     ctx: TaskContexts,
     prior_ids: BTreeSet<u64>,
     new_rows: usize,
@@ -31,19 +31,19 @@ pub struct Pearl {
 impl Pearl {
     pub fn new(c: &Clock, tasks: usize) -> Self {
         let intrinsic = if c.config.run.algo.flat_rnd() { c.config.sisl.imp.intrinsic } else { 0.0 };
-        let flat = flat_sac(&c.config, c.dims, c.config.high_level.net.e_dim, intrinsic, 0.0, &c.device);
+        let flat = FlatSac::for_tasks(&c.config, c.dims, c.config.high_level.net.e_dim, intrinsic, 0.0, &c.device);
         Pearl { flat, ctx: TaskContexts::new(c, tasks, c.config.sisl.imp.buffer_size), prior_ids: BTreeSet::new(), new_rows: 0 }
     }
 
     /// One update: the flat SAC on rows conditioned on e, the encoder's KL term in the critic's
     /// loss. `kl` is NaN (there is no prior to be close to); `alpha` is the entropy temperature.
-    fn update_once(&mut self, c: &mut Clock) -> (SacMetrics, f64, ImpMetrics) {
+    fn update_once(&mut self, c: &mut Clock) -> (SacMetrics, f64, FlatMetrics) {
         let b = self.ctx.task_batch(c);
         let (t_all, t_post) = (b.tasks(), b.posterior_tasks());
         let enc = b.encode(&self.ctx.encoder, 0..t_all);
         let kl = enc.kl_sum.div_scalar(t_all as f64);
         let posterior_kl = if t_post > 0 { enc.posterior_kl_value / t_post as f64 } else { enc.kl_value / t_all as f64 };
-        let batch = ImpBatch::with_latent(&b.raw_rows, enc.e, c.layout.state, c.layout.z, &c.device);
+        let batch = FlatBatch::with_latent(&b.raw_rows, enc.e, c.layout.state, c.layout.z, &c.device);
         let extra = kl.clone().mul_scalar(self.ctx.beta.value());
         let _span = tracing::info_span!("flat_sac_and_encoder").entered();
         let (m, mut grads) = self.flat.update_with(&batch, None, Some(extra));
@@ -67,14 +67,14 @@ impl MetaTrainer for Pearl {
     /// SiMPL's episodes, every one under the flat policy (slot 0 of the flat-policy service).
     fn orders(&mut self, c: &mut Clock, mut tasks: Vec<usize>) -> Vec<EpisodeOrder> {
         tasks.sort_unstable();
-        let (episodes, prior_ids) = self.ctx.orders(c, &tasks, PolicyKind::Improvement);
+        let (episodes, prior_ids) = self.ctx.orders(c, &tasks, PolicyKind::Flat);
         self.prior_ids = prior_ids;
         self.new_rows = 0;
         episodes
     }
 
     fn publish(&mut self, c: &mut Clock) -> anyhow::Result<(u64, u64)> {
-        Ok((c.io.policy_version, c.io.publish_improvement(c.updates, 0, &to_bytes(&self.flat.policy))?))
+        Ok((c.io.policy_version, c.io.publish_flat(c.updates, 0, &to_bytes(&self.flat.policy))?))
     }
 
     /// Every episode's low-level rows into the task's buffers.
@@ -93,7 +93,7 @@ impl MetaTrainer for Pearl {
     fn update(&mut self, c: &mut Clock) -> anyhow::Result<(UpdateMetrics, usize)> {
         let n = context_updates(&c.config, self.new_rows, self.new_rows.div_ceil(c.dims.horizon));
         let mut m = UpdateMetrics::default();
-        let mut flat_sum = ImpMetrics::default();
+        let mut flat_sum = FlatMetrics::default();
         for _ in 0..n {
             check_interrupt()?;
             let _span = tracing::info_span!("update").entered();

@@ -79,7 +79,7 @@ impl MetaTrainer for Sisl {
         let mut episodes = self.simpl.orders(c, tasks);
         for task in imp_tasks {
             let o = c.order(0, task, Vec::new(), true, 0);
-            episodes.push(EpisodeOrder { policy: PolicyKind::Improvement as u32, ..o });
+            episodes.push(EpisodeOrder { policy: PolicyKind::Flat, ..o });
         }
         self.new_imp_rows = 0;
         episodes
@@ -87,8 +87,8 @@ impl MetaTrainer for Sisl {
 
     fn publish(&mut self, c: &mut Clock) -> anyhow::Result<(u64, u64)> {
         let (policy, _) = self.simpl.publish(c)?;
-        let _span = tracing::info_span!("publish_improvement").entered();
-        Ok((policy, c.io.publish_improvement(c.updates, 0, &to_bytes(&self.imp.sac.policy))?))
+        let _span = tracing::info_span!("publish_flat").entered();
+        Ok((policy, c.io.publish_flat(c.updates, 0, &to_bytes(&self.imp.sac.policy))?))
     }
 
     /// π_imp's episodes into `B_imp`, every episode offered to `B_on`, π_h's into SiMPL's
@@ -98,7 +98,7 @@ impl MetaTrainer for Sisl {
         let mut imp_results = Vec::new();
         for mut a in arrived {
             let task = a.result.task as usize;
-            let is_imp = a.policy == PolicyKind::Improvement as u32;
+            let is_imp = a.policy == PolicyKind::Flat as u32;
             if let Some((low, traj)) = a.low.take() {
                 if is_imp {
                     self.new_imp_rows += self.imp.store_improvement_rows(task, &low);

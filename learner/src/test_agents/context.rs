@@ -28,12 +28,12 @@ pub fn posterior_means(
         for _ in 0..context_episodes {
             let latent = c.prior_latent();
             let o = c.order(1, task, latent, true, 0);
-            episodes.push(EpisodeOrder { policy: service.kind() as u32, ..o });
+            episodes.push(EpisodeOrder { policy: service.kind(), ..o });
         }
     }
     let version = match service {
         PolicyService::High => c.io.publish_policy(c.updates, 0, policy)?,
-        PolicyService::Flat => c.io.publish_improvement(c.updates, 0, policy)?,
+        PolicyService::Flat => c.io.publish_flat(c.updates, 0, policy)?,
     };
     let (collected, arrived) = c.collect_in_order(work_order(c, service, 0, version, episodes))?;
     let mut results = Vec::new();

@@ -3,21 +3,21 @@
 use burn::tensor::{Tensor, TensorData};
 
 use super::{PolicyService, TaskAgents};
-use crate::buffer::{HlBuffer, HlLayout};
+use crate::buffer::{RowLayout, TransitionRing};
 use crate::clock::check_interrupt;
 
 use crate::clock::{Arrived, Clock};
-use crate::imp_sac::{ImpBatch, ImpMetrics, ImpSac, ImpShape};
-use crate::improvement::{ImprovementMetrics, add, flat_sac};
+use crate::flat_sac::{FlatBatch, FlatMetrics, FlatSac, FlatShape};
+use crate::improvement::{ImprovementMetrics, add};
 use crate::report::UpdateMetrics;
 
 /// Per test task: a flat SAC, its buffer of `[s, a, r, done, s']` rows, and its latent (empty for
 /// SAC, whose policy takes a one-task one-hot instead).
 pub struct FlatAgents {
-    sacs: Vec<ImpSac>,
-    buffers: Vec<HlBuffer>,
+    sacs: Vec<FlatSac>,
+    buffers: Vec<TransitionRing>,
     latents: Vec<Vec<f32>>,
-    shape: ImpShape,
+    shape: FlatShape,
 }
 
 /// Gradient updates per task for `new_rows` low-level transitions: `updates_per_transition` per
@@ -32,21 +32,21 @@ impl FlatAgents {
     /// δ_int, SAC the same δ_ext without the bonus).
     pub fn from_scratch(l: &Clock, n_tasks: usize, rnd: bool) -> Self {
         let intrinsic = if rnd { l.config.sisl.imp.intrinsic } else { 0.0 };
-        let sacs = (0..n_tasks).map(|_| flat_sac(&l.config, l.dims, 1, intrinsic, 0.0, &l.device)).collect();
+        let sacs = (0..n_tasks).map(|_| FlatSac::for_tasks(&l.config, l.dims, 1, intrinsic, 0.0, &l.device)).collect();
         Self::new(l, sacs, vec![Vec::new(); n_tasks])
     }
 
     /// PEARL: a copy of the meta-trained flat SAC per task (fresh optimizers), conditioned on
     /// `latents[task]`.
-    pub fn from_meta_trained(l: &Clock, meta: &ImpSac, latents: Vec<Vec<f32>>) -> Self {
+    pub fn from_meta_trained(l: &Clock, meta: &FlatSac, latents: Vec<Vec<f32>>) -> Self {
         let sacs = latents.iter().map(|_| meta.fork()).collect();
         Self::new(l, sacs, latents)
     }
 
-    fn new(l: &Clock, sacs: Vec<ImpSac>, latents: Vec<Vec<f32>>) -> Self {
-        let shape = ImpShape { state: l.dims.state, action: l.dims.action, tasks: 1 };
-        let layout = HlLayout { state: shape.state, z: shape.action };
-        let buffers = latents.iter().map(|_| HlBuffer::new(layout, l.config.sisl.imp.buffer_size)).collect();
+    fn new(l: &Clock, sacs: Vec<FlatSac>, latents: Vec<Vec<f32>>) -> Self {
+        let shape = FlatShape { state: l.dims.state, action: l.dims.action, tasks: 1 };
+        let layout = RowLayout { state: shape.state, z: shape.action };
+        let buffers = latents.iter().map(|_| TransitionRing::new(layout, l.config.sisl.imp.buffer_size)).collect();
         FlatAgents { sacs, buffers, latents, shape }
     }
 }
@@ -77,8 +77,8 @@ impl TaskAgents for FlatAgents {
     /// [`updates_for`] updates per task, each on a `meta_test.batch_size` batch of its buffer.
     fn fine_tune(&mut self, l: &mut Clock, new_rows: &[usize]) -> anyhow::Result<(UpdateMetrics, usize)> {
         let mt = l.config.meta_test.clone();
-        let w = HlLayout { state: self.shape.state, z: self.shape.action }.width();
-        let mut sum = ImpMetrics::default();
+        let w = RowLayout { state: self.shape.state, z: self.shape.action }.width();
+        let mut sum = FlatMetrics::default();
         let mut n_updates = 0;
         for (task, &new) in new_rows.iter().enumerate() {
             for _ in 0..updates_for(mt.updates_per_transition, new, l.dims.horizon) {
@@ -88,11 +88,11 @@ impl TaskAgents for FlatAgents {
                 let n = rows.len() / w;
                 let latent = &self.latents[task];
                 let batch = if latent.is_empty() {
-                    ImpBatch::from_rows(&rows, &vec![0; n], self.shape, &l.device)
+                    FlatBatch::from_rows(&rows, &vec![0; n], self.shape, &l.device)
                 } else {
                     let e: Vec<f32> = latent.iter().copied().cycle().take(n * latent.len()).collect();
                     let e = Tensor::<2>::from_data(TensorData::new(e, [n, latent.len()]), &l.device);
-                    ImpBatch::with_latent(&rows, e, self.shape.state, self.shape.action, &l.device)
+                    FlatBatch::with_latent(&rows, e, self.shape.state, self.shape.action, &l.device)
                 };
                 let _span = tracing::info_span!("sac_update").entered();
                 add(&mut sum, &self.sacs[task].update(&batch, None), 1.0);
@@ -107,7 +107,7 @@ impl TaskAgents for FlatAgents {
 /// The iteration's averages in the metrics columns: the SAC columns hold the flat SAC's critic
 /// and policy losses, Q and α (`kl` is NaN: there is no prior), the π_imp columns the same plus
 /// log π and RND's numbers.
-fn metrics(sum: ImpMetrics, n: usize) -> UpdateMetrics {
+fn metrics(sum: FlatMetrics, n: usize) -> UpdateMetrics {
     let improvement = ImprovementMetrics::flat(sum, n);
     let mean = improvement.imp;
     let mut m = UpdateMetrics::default();

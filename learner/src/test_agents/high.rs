@@ -4,7 +4,7 @@ use burn::tensor::{Tensor, TensorData};
 use sisl_nets::KlCoefficient;
 
 use super::{PolicyService, TaskAgents};
-use crate::buffer::HlBuffer;
+use crate::buffer::TransitionRing;
 use crate::clock::check_interrupt;
 
 use crate::clock::{Arrived, Clock};
@@ -14,7 +14,7 @@ use crate::sac::{HighLevelSac, SacBatch, SacSettings};
 /// Per test task: π_h, Q_h, Q̄_h and λ, its buffer, and its fixed latent e.
 pub struct HighAgents {
     sacs: Vec<HighLevelSac>,
-    buffers: Vec<HlBuffer>,
+    buffers: Vec<TransitionRing>,
     latents: Vec<Vec<f32>>,
 }
 
@@ -40,7 +40,7 @@ impl HighAgents {
     }
 
     fn new(c: &Clock, sacs: Vec<HighLevelSac>, latents: Vec<Vec<f32>>) -> Self {
-        let buffers = latents.iter().map(|_| HlBuffer::new(c.layout, c.config.meta_test.buffer_size)).collect();
+        let buffers = latents.iter().map(|_| TransitionRing::new(c.layout, c.config.meta_test.buffer_size)).collect();
         HighAgents { sacs, buffers, latents }
     }
 }

@@ -45,7 +45,7 @@ impl PolicyService {
     pub fn kind(self) -> PolicyKind {
         match self {
             PolicyService::High => PolicyKind::High,
-            PolicyService::Flat => PolicyKind::Improvement,
+            PolicyService::Flat => PolicyKind::Flat,
         }
     }
 }
@@ -58,7 +58,7 @@ pub fn publish_task_policies(l: &mut Clock, service: PolicyService, weights: &[V
         let slot = 1 + task as u32;
         version = match service {
             PolicyService::High => l.io.publish_policy(l.updates, slot, bytes)?,
-            PolicyService::Flat => l.io.publish_improvement(l.updates, slot, bytes)?,
+            PolicyService::Flat => l.io.publish_flat(l.updates, slot, bytes)?,
         };
     }
     Ok(version)
@@ -67,15 +67,15 @@ pub fn publish_task_policies(l: &mut Clock, service: PolicyService, weights: &[V
 /// Test task `task`'s episode under its own policy (slot `1 + task` of `service`).
 pub(crate) fn test_order(l: &mut Clock, service: PolicyService, task: usize, latent: Vec<f32>) -> EpisodeOrder {
     let o = l.order(1, task, latent, true, 1 + task as u32);
-    EpisodeOrder { policy: service.kind() as u32, ..o }
+    EpisodeOrder { policy: service.kind(), ..o }
 }
 
 /// A work order whose episodes run on `service` at weight version `version` (the other
 /// service's version is the one the actors already hold).
 pub(crate) fn work_order(l: &Clock, service: PolicyService, iteration: u32, version: u64, episodes: Vec<EpisodeOrder>) -> WorkOrder {
-    let (policy_version, improvement_version) = match service {
+    let (policy_version, flat_version) = match service {
         PolicyService::High => (version, 0),
         PolicyService::Flat => (l.io.policy_version, version),
     };
-    WorkOrder { iteration, policy_version, skill_version: l.skill_version, improvement_version, episodes }
+    WorkOrder { iteration, policy_version, skill_version: l.skill_version, flat_version, episodes }
 }

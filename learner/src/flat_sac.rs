@@ -11,7 +11,7 @@ use sisl_nets::{GradShards, ImpPolicy, KlCoefficient, Rnd, Shard, TwinQ, polyak}
 
 /// Hyper-parameters of π_imp's SAC (SPEC §2 per world).
 #[derive(Debug, Clone, Copy)]
-pub struct ImpSettings {
+pub struct FlatSettings {
     pub gamma: f64,
     pub tau: f64,
     pub lr: f64,
@@ -34,7 +34,7 @@ const NOISE_STREAM: u64 = 0x5AC;
 ///
 /// # Shapes
 /// `x`, `x2`: `[n, state + tasks]`; `s2`: `[n, state]`; `a`: `[n, action]`; `r`, `done`: `[n, 1]`
-pub struct ImpBatch {
+pub struct FlatBatch {
     pub x: Tensor<2>,
     pub a: Tensor<2>,
     pub r: Tensor<2>,
@@ -45,7 +45,7 @@ pub struct ImpBatch {
 
 /// Row geometry of `[s, a, r, done, s']` transitions.
 #[derive(Debug, Clone, Copy)]
-pub struct ImpShape {
+pub struct FlatShape {
     pub state: usize,
     pub action: usize,
     pub tasks: usize,
@@ -64,9 +64,9 @@ fn columns(rows: &[f32], state: usize, action: usize) -> [Vec<f32>; 5] {
     [s, a, r, d, s2]
 }
 
-impl ImpBatch {
+impl FlatBatch {
     /// From rows `[s, a, r, done, s']` and the training-task index of each row.
-    pub fn from_rows(rows: &[f32], tasks: &[usize], shape: ImpShape, device: &Device) -> Self {
+    pub fn from_rows(rows: &[f32], tasks: &[usize], shape: FlatShape, device: &Device) -> Self {
         let (sd, ad) = (shape.state, shape.action);
         let n = rows.len() / (2 * sd + ad + 2);
         assert_eq!(n, tasks.len(), "one task index per row");
@@ -74,7 +74,7 @@ impl ImpBatch {
         let tensor = |v: Vec<f32>, cols: usize| Tensor::<2>::from_data(TensorData::new(v, [n, cols]), device);
         let x = with_task_one_hot(&s, sd, tasks, shape.tasks);
         let x2 = with_task_one_hot(&s2, sd, tasks, shape.tasks);
-        ImpBatch {
+        FlatBatch {
             x: tensor(x, sd + shape.tasks),
             a: tensor(a, ad),
             r: tensor(r, 1),
@@ -91,7 +91,7 @@ impl ImpBatch {
         let [s, a, r, d, s2] = columns(rows, state, action);
         let tensor = |v: Vec<f32>, cols: usize| Tensor::<2>::from_data(TensorData::new(v, [n, cols]), device);
         let (s, s2) = (tensor(s, state), tensor(s2, state));
-        ImpBatch {
+        FlatBatch {
             x: Tensor::cat(vec![s, e.clone()], 1),
             x2: Tensor::cat(vec![s2.clone(), e.detach()], 1),
             a: tensor(a, action),
@@ -110,7 +110,7 @@ pub struct BcBatch {
 
 /// The numbers of one π_imp update.
 #[derive(Debug, Clone, Copy, Default)]
-pub struct ImpMetrics {
+pub struct FlatMetrics {
     pub critic_loss: f64,
     pub policy_loss: f64,
     pub q_mean: f64,
@@ -125,13 +125,13 @@ pub struct ImpMetrics {
 }
 
 /// π_imp, Q_imp, Q̄_imp, RND and their optimizers, and α.
-pub struct ImpSac {
+pub struct FlatSac {
     pub policy: ImpPolicy,
     pub critic: TwinQ,
     pub target: TwinQ,
     pub rnd: Rnd,
     pub alpha: KlCoefficient,
-    pub settings: ImpSettings,
+    pub settings: FlatSettings,
     policy_optim: ModuleOptimizer,
     critic_optim: ModuleOptimizer,
     rnd_optim: ModuleOptimizer,
@@ -145,11 +145,46 @@ fn scalar(t: Tensor<1>) -> f64 {
     t.into_scalar::<f32>() as f64
 }
 
-impl ImpSac {
+impl FlatSac {
+    /// A freshly initialised flat SAC with `[sisl.imp]`'s sizes and settings over `tasks` tasks
+    /// (SISL's π_imp; SAC's per-test-task policy with `tasks` = 1; PEARL's with `tasks` = dim(e)),
+    /// with weights `intrinsic` (δ_int) and `bc` (λ_kld_imp).
+    pub fn for_tasks(
+        config: &sisl_config::Config,
+        dims: sisl_protocol::TrajectoryDims,
+        tasks: usize,
+        intrinsic: f64,
+        bc: f64,
+        device: &Device,
+    ) -> Self {
+        let i = &config.sisl.imp;
+        let (sd, ad) = (dims.state, dims.action);
+        let input = sd + tasks + ad;
+        let settings = FlatSettings {
+            gamma: i.gamma,
+            tau: i.tau,
+            lr: i.lr,
+            extrinsic: i.extrinsic,
+            intrinsic,
+            bc,
+            grad_shards: config.run.threads,
+            noise_seed: config.run.seed,
+        };
+        let alpha = KlCoefficient::entropy(i.entropy_init, i.target_entropy_per_dim * ad as f64, config.high_level.coefficient_lr);
+        FlatSac::new(
+            i.net.init_policy(sd, tasks, ad, device),
+            TwinQ::new(input, &i.net.hidden, device),
+            TwinQ::new(input, &i.net.hidden, device),
+            i.rnd.init(sd, device),
+            alpha,
+            settings,
+        )
+    }
+
     /// `target` is a second, independently made critic (see `HighLevelSac::new` for why).
-    pub fn new(policy: ImpPolicy, critic: TwinQ, target: TwinQ, rnd: Rnd, alpha: KlCoefficient, settings: ImpSettings) -> Self {
+    pub fn new(policy: ImpPolicy, critic: TwinQ, target: TwinQ, rnd: Rnd, alpha: KlCoefficient, settings: FlatSettings) -> Self {
         let target = polyak(target, &critic, 1.0);
-        ImpSac {
+        FlatSac {
             policy,
             critic,
             target,
@@ -167,7 +202,7 @@ impl ImpSac {
     /// A copy for fine-tuning on one task (PEARL at meta-test): the same networks, RND and α,
     /// fresh optimizers.
     pub fn fork(&self) -> Self {
-        ImpSac {
+        FlatSac {
             policy: self.policy.clone(),
             critic: self.critic.clone(),
             target: self.target.clone(),
@@ -185,13 +220,13 @@ impl ImpSac {
     /// One update of critic, target, policy, α and the RND predictor. A batch without a graph
     /// (every caller but PEARL's meta-training) has its critic and policy gradients computed in
     /// `grad_shards` shards, one thread each ([`GradShards`]).
-    pub fn update(&mut self, b: &ImpBatch, bc: Option<&BcBatch>) -> ImpMetrics {
+    pub fn update(&mut self, b: &FlatBatch, bc: Option<&BcBatch>) -> FlatMetrics {
         if b.x.is_tracked() || self.shards.count() == 1 {
             return self.update_with(b, bc, None).0;
         }
         let st = self.settings;
         let n = b.x.dims()[0];
-        let mut m = ImpMetrics::default();
+        let mut m = FlatMetrics::default();
         let r_int = self.intrinsic_reward(b);
         m.intrinsic = scalar(r_int.clone().mean());
         let eps2 = self.noise(b);
@@ -226,9 +261,9 @@ impl ImpSac {
     /// term) joins the critic's loss; returns the critic step's gradients too, for whatever else is
     /// in its graph (PEARL: the encoder that made the latent half of `b.x`). The policy sees `b.x`
     /// detached.
-    pub fn update_with(&mut self, b: &ImpBatch, bc: Option<&BcBatch>, extra: Option<Tensor<1>>) -> (ImpMetrics, Gradients) {
+    pub fn update_with(&mut self, b: &FlatBatch, bc: Option<&BcBatch>, extra: Option<Tensor<1>>) -> (FlatMetrics, Gradients) {
         let st = self.settings;
-        let mut m = ImpMetrics::default();
+        let mut m = FlatMetrics::default();
         let r_int = self.intrinsic_reward(b);
         m.intrinsic = scalar(r_int.clone().mean());
         let eps2 = self.noise(b);
@@ -261,12 +296,12 @@ impl ImpSac {
     }
 
     /// δ_int's reward of the batch's next states (zeros without RND).
-    fn intrinsic_reward(&self, b: &ImpBatch) -> Tensor<2> {
+    fn intrinsic_reward(&self, b: &FlatBatch) -> Tensor<2> {
         if self.settings.intrinsic != 0.0 { self.rnd.intrinsic_reward(b.s2.clone()) } else { b.r.zeros_like() }
     }
 
     /// Standard-normal noise for one reparameterised action per row, drawn for the whole batch.
-    fn noise(&mut self, b: &ImpBatch) -> Tensor<2> {
+    fn noise(&mut self, b: &FlatBatch) -> Tensor<2> {
         standard_normal(&mut self.noise, b.a.dims(), &b.a.device())
     }
 
@@ -306,7 +341,7 @@ impl ImpSac {
     }
 
     /// α's step from the batch's log π, and the RND predictor's on the next states.
-    fn finish_update(&mut self, b: &ImpBatch, m: &mut ImpMetrics) {
+    fn finish_update(&mut self, b: &FlatBatch, m: &mut FlatMetrics) {
         let st = self.settings;
         m.alpha = self.alpha.update(m.log_pi);
         if st.intrinsic != 0.0 {
@@ -321,7 +356,7 @@ impl ImpSac {
 
 /// One shard's critic inputs: the transitions, their intrinsic reward and the target's noise.
 struct CriticInputs {
-    b: ImpBatch,
+    b: FlatBatch,
     r_int: Tensor<2>,
     eps: Tensor<2>,
 }
@@ -335,10 +370,10 @@ struct PolicyTerms {
     bc_nll: f64,
 }
 
-impl ImpBatch {
+impl FlatBatch {
     /// The rows of one shard.
-    fn shard(&self, s: Shard) -> ImpBatch {
-        ImpBatch {
+    fn shard(&self, s: Shard) -> FlatBatch {
+        FlatBatch {
             x: s.take(&self.x),
             a: s.take(&self.a),
             r: s.take(&self.r),
@@ -358,5 +393,5 @@ impl BcBatch {
 }
 
 #[cfg(test)]
-#[path = "imp_sac_tests.rs"]
+#[path = "flat_sac_tests.rs"]
 mod tests;

@@ -5,12 +5,12 @@ use rand::RngExt;
 use sisl_envs::rng::seeded;
 use sisl_nets::{ImpNetConfig, RndConfig};
 
-const SHAPE: ImpShape = ImpShape { state: 1, action: 1, tasks: 2 };
+const SHAPE: FlatShape = FlatShape { state: 1, action: 1, tasks: 2 };
 
-fn sac(device: &Device, settings: ImpSettings) -> ImpSac {
+fn sac(device: &Device, settings: FlatSettings) -> FlatSac {
     let net = ImpNetConfig { hidden: vec![32, 32] };
     let input = SHAPE.state + SHAPE.tasks + SHAPE.action;
-    ImpSac::new(
+    FlatSac::new(
         net.init_policy(SHAPE.state, SHAPE.tasks, SHAPE.action, device),
         TwinQ::new(input, &net.hidden, device),
         TwinQ::new(input, &net.hidden, device),
@@ -25,18 +25,18 @@ fn a_sharded_update_is_the_whole_batch_update_up_to_rounding() {
     // Every term on: critic with RND's reward, policy with the BC pull (9 pairs over 2 shards).
     let device = Device::flex().autodiff();
     device.seed(8);
-    let settings = ImpSettings { gamma: 0.9, tau: 0.05, lr: 3e-3, extrinsic: 1.0, intrinsic: 0.5, bc: 0.7, grad_shards: 1, noise_seed: 8 };
+    let settings = FlatSettings { gamma: 0.9, tau: 0.05, lr: 3e-3, extrinsic: 1.0, intrinsic: 0.5, bc: 0.7, grad_shards: 1, noise_seed: 8 };
     let first = sac(&device, settings);
     // Both start from the same networks and noise generator (a fork), one on the whole batch.
-    let run = |mut s: ImpSac, grad_shards: usize| {
+    let run = |mut s: FlatSac, grad_shards: usize| {
         s.settings.grad_shards = grad_shards;
         s.shards = GradShards::new(grad_shards);
         let mut rng = seeded(8, 0);
         let bc = BcBatch { x: task_inputs(1, 9, &device), a: Tensor::<2>::ones([9, 1], &device).mul_scalar(0.3) };
-        let mut m = ImpMetrics::default();
+        let mut m = FlatMetrics::default();
         for _ in 0..3 {
             let (rows, tasks) = bandit(101, &mut rng);
-            m = s.update(&ImpBatch::from_rows(&rows, &tasks, SHAPE, &device), Some(&bc));
+            m = s.update(&FlatBatch::from_rows(&rows, &tasks, SHAPE, &device), Some(&bc));
         }
         let x = Tensor::cat(vec![task_inputs(0, 1, &device), task_inputs(1, 1, &device)], 0);
         let q = s.critic.min(Tensor::cat(vec![x.clone(), Tensor::zeros([2, 1], &device)], 1));
@@ -79,7 +79,7 @@ fn task_inputs(task: usize, n: usize, device: &Device) -> Tensor<2> {
     Tensor::<2>::from_data(TensorData::new(x, [n, 3]), device)
 }
 
-fn mean_action(s: &ImpSac, task: usize, device: &Device) -> f32 {
+fn mean_action(s: &FlatSac, task: usize, device: &Device) -> f32 {
     s.policy.forward(task_inputs(task, 1, device)).mode().into_scalar::<f32>()
 }
 
@@ -89,12 +89,12 @@ fn learns_the_task_conditioned_bandit() {
     device.seed(5);
     let mut rng = seeded(5, 0);
     let settings =
-        ImpSettings { gamma: 0.99, tau: 0.05, lr: 3e-3, extrinsic: 1.0, intrinsic: 0.01, bc: 0.0, grad_shards: 2, noise_seed: 0 };
+        FlatSettings { gamma: 0.99, tau: 0.05, lr: 3e-3, extrinsic: 1.0, intrinsic: 0.01, bc: 0.0, grad_shards: 2, noise_seed: 0 };
     let mut s = sac(&device, settings);
-    let mut last = ImpMetrics::default();
+    let mut last = FlatMetrics::default();
     for _ in 0..300 {
         let (rows, tasks) = bandit(128, &mut rng);
-        last = s.update(&ImpBatch::from_rows(&rows, &tasks, SHAPE, &device), None);
+        last = s.update(&FlatBatch::from_rows(&rows, &tasks, SHAPE, &device), None);
     }
     let (a0, a1) = (mean_action(&s, 0, &device), mean_action(&s, 1, &device));
     assert!(a0 > 0.5 && a1 < -0.5, "task 0 → {a0}, task 1 → {a1}");
@@ -107,14 +107,15 @@ fn the_bc_term_pulls_toward_online_actions() {
     let device = Device::flex().autodiff();
     device.seed(6);
     let mut rng = seeded(6, 0);
-    let settings = ImpSettings { gamma: 0.99, tau: 0.05, lr: 3e-3, extrinsic: 0.0, intrinsic: 0.0, bc: 1.0, grad_shards: 2, noise_seed: 0 };
+    let settings =
+        FlatSettings { gamma: 0.99, tau: 0.05, lr: 3e-3, extrinsic: 0.0, intrinsic: 0.0, bc: 1.0, grad_shards: 2, noise_seed: 0 };
     let mut s = sac(&device, settings);
     let bc = BcBatch { x: task_inputs(1, 64, &device), a: Tensor::<2>::ones([64, 1], &device).mul_scalar(0.6) };
     let before = share_of_samples_near(&s, 1, 0.6, &device);
     let mut nll = Vec::new();
     for _ in 0..200 {
         let (rows, tasks) = bandit(64, &mut rng);
-        nll.push(s.update(&ImpBatch::from_rows(&rows, &tasks, SHAPE, &device), Some(&bc)).bc_nll);
+        nll.push(s.update(&FlatBatch::from_rows(&rows, &tasks, SHAPE, &device), Some(&bc)).bc_nll);
     }
     let a1 = mean_action(&s, 1, &device);
     assert!((a1 - 0.6).abs() < 0.15, "task 1 → {a1}");
@@ -127,7 +128,7 @@ fn the_bc_term_pulls_toward_online_actions() {
 }
 
 /// The share of 1,000 sampled actions for `task` within 0.15 of `target`.
-fn share_of_samples_near(s: &ImpSac, task: usize, target: f32, device: &Device) -> f32 {
+fn share_of_samples_near(s: &FlatSac, task: usize, target: f32, device: &Device) -> f32 {
     let a = s.policy.forward(task_inputs(task, 1000, device)).rsample().0.into_data().try_to_vec::<f32>().unwrap();
     a.iter().filter(|v| (*v - target).abs() < 0.15).count() as f32 / a.len() as f32
 }
@@ -138,9 +139,10 @@ fn a_latent_conditioned_policy_learns_the_bandit_and_passes_gradients_to_the_lat
     let device = Device::flex().autodiff();
     device.seed(7);
     let mut rng = seeded(7, 0);
-    let settings = ImpSettings { gamma: 0.99, tau: 0.05, lr: 3e-3, extrinsic: 1.0, intrinsic: 0.0, bc: 0.0, grad_shards: 1, noise_seed: 0 };
+    let settings =
+        FlatSettings { gamma: 0.99, tau: 0.05, lr: 3e-3, extrinsic: 1.0, intrinsic: 0.0, bc: 0.0, grad_shards: 1, noise_seed: 0 };
     let net = ImpNetConfig { hidden: vec![32, 32] };
-    let mut s = ImpSac::new(
+    let mut s = FlatSac::new(
         net.init_policy(1, 1, 1, &device),
         TwinQ::new(3, &net.hidden, &device),
         TwinQ::new(3, &net.hidden, &device),
@@ -153,7 +155,7 @@ fn a_latent_conditioned_policy_learns_the_bandit_and_passes_gradients_to_the_lat
         let (rows, tasks) = bandit(128, &mut rng);
         let e: Vec<f32> = tasks.iter().map(|&t| if t == 0 { 1.0 } else { -1.0 }).collect();
         let e = Tensor::<2>::from_data(TensorData::new(e, [128, 1]), &device).require_grad();
-        let batch = ImpBatch::with_latent(&rows, e.clone(), 1, 1, &device);
+        let batch = FlatBatch::with_latent(&rows, e.clone(), 1, 1, &device);
         let (_, grads) = s.update_with(&batch, None, None);
         reached += e.grad(&grads).is_some_and(|g| g.abs().sum().into_scalar::<f32>() > 0.0) as usize;
     }
