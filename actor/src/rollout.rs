@@ -7,7 +7,7 @@ use anyhow::Context;
 use burn::tensor::{Device, Tensor, TensorData};
 use rand::RngExt;
 use rand_distr::StandardNormal;
-use sisl_envs::rng::{SislRng, seeded};
+use sisl_core::rng::{SislRng, seeded};
 use sisl_envs::{Env, LoadedWorld, TaskSet};
 use sisl_nets::imp_policy::with_task_one_hot;
 use sisl_protocol::{EpisodeOrder, PolicyKind, TrajectoryDims, TrajectoryHeader, TrajectoryPublisher, TrajectoryWriter};

@@ -57,7 +57,7 @@ pub fn keep_rows(path: &Path, keep: impl Fn(&[&str]) -> bool) -> Result<(), Stri
         kept.push_str(line);
         kept.push('\n');
     }
-    sisl_envs::atomic_file::write_atomic(path, kept.as_bytes()).map_err(|e| format!("cannot rewrite {}: {e}", path.display()))
+    sisl_core::atomic_file::write_atomic(path, kept.as_bytes()).map_err(|e| format!("cannot rewrite {}: {e}", path.display()))
 }
 
 /// Parses a metrics file back: the header and the rows.

@@ -7,8 +7,8 @@ use std::sync::Arc;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use rand::RngExt;
+use sisl_core::rng::seeded;
 use sisl_envs::maze2d::{Maze2d, Maze2dConfig, Maze2dWorld, WaypointOracle};
-use sisl_envs::rng::seeded;
 use sisl_envs::{Env, TaskSet};
 
 fn world() -> Arc<Maze2dWorld> {

@@ -11,6 +11,9 @@ pub enum EnvError {
     /// A file could not be written.
     #[error("cannot write {path}: {source}")]
     Write { path: PathBuf, source: std::io::Error },
+    /// An output file could not be written whole.
+    #[error(transparent)]
+    Output(#[from] sisl_core::atomic_file::WriteError),
     /// A data file was read but its content is malformed.
     #[error("{path}: {message}")]
     Malformed { path: PathBuf, message: String },

@@ -1,7 +1,7 @@
 //! The `Expert` trait: a scripted controller that produces a world's offline data.
 
-use crate::rng::SislRng;
 use crate::{EnvError, TaskSet};
+use sisl_core::rng::SislRng;
 
 /// A scripted expert for one world.
 ///

@@ -1,14 +1,11 @@
 //! sisl's worlds on rapier3d behind one [`Env`] trait, their scripted oracles, action-noise models and the offline datasets they produce.
 
-pub mod atomic_file;
 pub mod dataset;
 pub mod env;
 pub mod error;
 pub mod expert;
-pub mod frames;
 pub mod maze2d;
 pub mod noise;
-pub mod rng;
 pub mod world;
 
 pub use env::{Env, EnvSpec, Step, TaskSet};

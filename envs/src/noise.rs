@@ -5,7 +5,7 @@ use rand_distr::StandardNormal;
 use serde::Serialize;
 
 use crate::EnvError;
-use crate::rng::SislRng;
+use sisl_core::rng::SislRng;
 
 /// How the expert's action is corrupted before it is executed and recorded.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -71,7 +71,7 @@ impl NoiseModel {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::rng::seeded;
+    use sisl_core::rng::seeded;
 
     #[test]
     fn rejects_bad_parameters() {

@@ -4,7 +4,7 @@
 use burn::tensor::Device;
 use criterion::{Criterion, criterion_group, criterion_main};
 use rand::RngExt;
-use sisl_envs::rng::seeded;
+use sisl_core::rng::seeded;
 use sisl_learner::flat_sac::{FlatBatch, FlatSac, FlatSettings, FlatShape};
 use sisl_nets::{ImpNetConfig, KlCoefficient, RndConfig, TwinQ};
 

@@ -4,7 +4,7 @@
 use burn::tensor::{Device, Tensor, TensorData};
 use criterion::{Criterion, criterion_group, criterion_main};
 use rand::RngExt;
-use sisl_envs::rng::seeded;
+use sisl_core::rng::seeded;
 use sisl_nets::TaskEncoderConfig;
 
 const CONTEXT: usize = 8192;

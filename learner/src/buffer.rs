@@ -1,7 +1,7 @@
 //! Per-task ring buffers of high-level transitions `[s, z, Σr, done, s']`, allocated once, sampled uniformly.
 
 use rand::RngExt;
-use sisl_envs::frames::{Reader, put_f32s};
+use sisl_core::frames::{Reader, put_f32s};
 
 /// Row layout of one high-level transition.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -133,7 +133,7 @@ mod tests {
         assert_eq!(b.len(), 3);
         assert_eq!(b.newest(10), [[2.0f32; 5], [3.0; 5], [4.0; 5]].concat());
         assert_eq!(b.newest(1), vec![4.0; 5]);
-        let mut rng = sisl_envs::rng::seeded(0, 0);
+        let mut rng = sisl_core::rng::seeded(0, 0);
         let mut out = Vec::new();
         b.sample_into(50, &mut rng, &mut out);
         assert!(out.iter().all(|&v| (2.0..=4.0).contains(&v)));

@@ -3,8 +3,8 @@
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
-use sisl_envs::atomic_file::write_atomic;
-use sisl_envs::frames::{read_frames, write_frames};
+use sisl_core::atomic_file::write_atomic;
+use sisl_core::frames::{read_frames, write_frames};
 use sisl_nets::KlCoefficient;
 
 use crate::buffer::{RowLayout, TransitionRing};

@@ -8,8 +8,8 @@ use rand::RngExt;
 use rand_distr::StandardNormal;
 use sisl_config::Config;
 use sisl_config::metrics_csv::MetricsCsv;
-use sisl_envs::dataset::OnlineTrajectory;
-use sisl_envs::rng::SislRng;
+use sisl_core::replay::OnlineTrajectory;
+use sisl_core::rng::SislRng;
 use sisl_nets::SkillModel;
 use sisl_protocol::{EpisodeOrder, PolicyKind, TrajectoryDims, WorkOrder};
 

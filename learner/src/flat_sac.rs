@@ -3,7 +3,7 @@
 use burn::module::Module;
 use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
 use burn::tensor::{Device, Gradients, Tensor, TensorData};
-use sisl_envs::rng::{SislRng, seeded};
+use sisl_core::rng::{SislRng, seeded};
 use sisl_nets::gaussian::standard_normal;
 use sisl_nets::imp_policy::with_task_one_hot;
 use sisl_nets::shards::sum_parts;
@@ -26,7 +26,7 @@ pub struct FlatSettings {
     pub noise_seed: u64,
 }
 
-/// The stream of [`sisl_envs::rng::seeded`] the SAC noise draws from.
+/// The stream of [`sisl_core::rng::seeded`] the SAC noise draws from.
 const NOISE_STREAM: u64 = 0x5AC;
 
 /// A batch of low-level transitions of several tasks, the task one-hot already appended to the

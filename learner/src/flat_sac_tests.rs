@@ -2,7 +2,7 @@
 
 use super::*;
 use rand::RngExt;
-use sisl_envs::rng::seeded;
+use sisl_core::rng::seeded;
 use sisl_nets::{ImpNetConfig, RndConfig};
 
 const SHAPE: FlatShape = FlatShape { state: 1, action: 1, tasks: 2 };

@@ -8,9 +8,10 @@ use burn::tensor::{Device, Tensor, TensorData};
 use rand::RngExt;
 use sisl_config::run_dir::ONLINE_BUFFERS;
 use sisl_config::{Ablation, Config};
-use sisl_envs::atomic_file::write_atomic;
-use sisl_envs::dataset::{OfflineDataset, OnlineBuffer, OnlineTrajectory, load_online_buffers, offline_start, save_online_buffers};
-use sisl_envs::rng::SislRng;
+use sisl_core::atomic_file::write_atomic;
+use sisl_core::replay::{OnlineBuffer, OnlineTrajectory, load_online_buffers, save_online_buffers};
+use sisl_core::rng::SislRng;
+use sisl_envs::dataset::{OfflineDataset, offline_start};
 use sisl_nets::imp_policy::with_task_one_hot;
 use sisl_nets::weights::{load_bytes, to_bytes};
 use sisl_nets::{KlCoefficient, RewardModel};
@@ -282,10 +283,10 @@ mod tests {
         let c = &role.config.sisl;
         let (sd, ad) = (role.dims.state, role.dims.action);
         let mut imp = Improvement::new(&role.config, role.dims, 2, &role.config.run.device.training());
-        let mut rng = sisl_envs::rng::seeded(0, 1);
+        let mut rng = sisl_core::rng::seeded(0, 1);
         // B_on holding only an offline trajectory: nothing with a reward to learn from yet.
         let offline = OnlineTrajectory {
-            episode: sisl_envs::dataset::OFFLINE_ORIGIN | 3,
+            episode: sisl_core::replay::OFFLINE_ORIGIN | 3,
             ret: 0.0,
             states: vec![0.1; 5 * sd],
             actions: vec![0.2; 5 * ad],
@@ -309,7 +310,7 @@ mod tests {
         let (device, tasks) = (role.config.run.device.training(), 3);
         let (sd, ad) = (role.dims.state, role.dims.action);
         let mut saved = Improvement::new(&role.config, role.dims, tasks, &device);
-        let mut rng = sisl_envs::rng::seeded(0, 1);
+        let mut rng = sisl_core::rng::seeded(0, 1);
         let row: Vec<f32> = (0..2 * sd + ad + 2).map(|k| k as f32 / 10.0).collect();
         assert_eq!(saved.store_improvement_rows(1, &[row.clone(), row.clone()].concat()), 2);
         let traj = |episode: u64, ret: f64| OnlineTrajectory {

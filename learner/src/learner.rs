@@ -6,7 +6,7 @@ use std::time::{Duration, Instant};
 use burn::module::Module;
 use sisl_config::Config;
 use sisl_config::metrics_csv::MetricsCsv;
-use sisl_envs::rng::seeded;
+use sisl_core::rng::seeded;
 use sisl_nets::SkillModel;
 use sisl_protocol::TrajectoryDims;
 

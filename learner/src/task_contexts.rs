@@ -8,14 +8,16 @@ use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
 use burn::tensor::{Distribution, Tensor, TensorData};
 use rand::RngExt;
 use rand_distr::StandardNormal;
-use sisl_nets::{KlCoefficient, TaskEncoder};
+use sisl_nets::weights::load_bytes;
+use sisl_nets::{KlCoefficient, NetsError, TaskEncoder};
 use sisl_protocol::{EpisodeOrder, PolicyKind};
 
 use crate::buffer::TransitionRing;
-use crate::checkpoint;
+use crate::checkpoint::{self, LearnerState, LearnerWeights};
 use crate::clock::{Arrived, Clock};
 use crate::sac::SacBatch;
 use crate::task_batch::{TaskBatch, TaskGroup, TaskRows};
+use crate::test_agents::{PolicyService, posterior_means};
 
 /// The task encoder, its optimizer and β, and per training task an RL buffer and an encoder
 /// buffer (the prior-e episodes' transitions, what contexts are drawn from).
@@ -156,6 +158,19 @@ impl TaskContexts {
     pub fn step_encoder(&mut self, lr: f64, params: GradientsParams, posterior_kl: f64) {
         self.encoder = self.encoder_optim.step(lr, self.encoder.clone(), params);
         self.beta.update(posterior_kl);
+    }
+
+    /// The encoder's weights and β from a checkpoint (`load` says which file failed).
+    pub fn restore(&mut self, w: &LearnerWeights, state: &LearnerState, load: impl Fn(NetsError) -> anyhow::Error) -> anyhow::Result<()> {
+        self.encoder = load_bytes(self.encoder.clone(), &w.encoder).map_err(load)?;
+        self.beta = state.beta;
+        Ok(())
+    }
+
+    /// Meta-test's latents: context episodes under the meta-trained `policy` (slot 0 of
+    /// `service`), then each test task's posterior mean ([`posterior_means`]).
+    pub fn test_latents(&self, c: &mut Clock, n_tasks: usize, service: PolicyService, policy: &[u8]) -> anyhow::Result<Vec<Vec<f32>>> {
+        posterior_means(c, &self.encoder, self.beta.value(), n_tasks, service, policy)
     }
 
     /// Writes the RL and encoder buffers into the checkpoint directory `dir`.

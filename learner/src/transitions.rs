@@ -1,6 +1,6 @@
 //! Cuts a received episode into high-level transitions (one per skill, the reward summed over its H_s steps, done only on a true terminal), low-level transitions for π_imp, and the trajectory `B_on` keeps.
 
-use sisl_envs::dataset::OnlineTrajectory;
+use sisl_core::replay::OnlineTrajectory;
 use sisl_protocol::ReceivedTrajectory;
 
 use crate::buffer::RowLayout;

@@ -4,7 +4,7 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use rand::RngExt;
 use sisl_config::SkillTrainConfig;
-use sisl_envs::rng::seeded;
+use sisl_core::rng::seeded;
 use sisl_nets::SkillBatch;
 use sisl_skill_trainer::SkillTrainer;
 

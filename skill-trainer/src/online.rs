@@ -4,7 +4,7 @@ use std::collections::{BTreeSet, HashMap, VecDeque};
 use std::path::Path;
 
 use rand::RngExt;
-use sisl_envs::dataset::{OnlineBuffer, OnlineTrajectory};
+use sisl_core::replay::{OnlineBuffer, OnlineTrajectory};
 use sisl_protocol::{TrajectoryDims, TrajectorySubscriber, WorkOrder};
 
 /// Trajectories kept while their work order has not been read yet (the two services race); the

@@ -4,8 +4,8 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 use sisl_config::run_dir::refinement_checkpoints;
-use sisl_envs::atomic_file::write_atomic;
-use sisl_envs::frames::{Reader, read_frames, write_frames};
+use sisl_core::atomic_file::write_atomic;
+use sisl_core::frames::{Reader, read_frames, write_frames};
 
 use crate::checkpoint::{self, CheckpointState};
 
@@ -82,7 +82,7 @@ pub fn load_latest(run_dir: &Path, at_most: u32) -> Result<Option<Refinement>, S
     let (model, _) = checkpoint::load(&dir)?;
     let frames = read_frames(&dir.join("priorities.bin"), PRIORITIES_MAGIC, "sisl priorities", 1)?;
     let mut r = Reader::new(&frames[0]);
-    let g_hat = (0..frames[0].len() / 8).map(|_| r.f64()).collect::<Result<Vec<f64>, String>>()?;
+    let g_hat = (0..frames[0].len() / 8).map(|_| r.f64()).collect::<Result<Vec<f64>, _>>()?;
     Ok(Some(Refinement { state, model, g_hat }))
 }
 

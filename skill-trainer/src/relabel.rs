@@ -171,7 +171,7 @@ mod tests {
         assert_eq!(p.len(), 2, "the 5-step episode holds no window");
         // Ĝ = (1, 0) at T = 0.5: P = (e², 1)/(e² + 1) ≈ (0.881, 0.119).
         p.g_hat = vec![1.0, 0.0];
-        let mut rng = sisl_envs::rng::seeded(3, 0);
+        let mut rng = sisl_core::rng::seeded(3, 0);
         let starts = p.sample_starts(20_000, 0.5, false, &mut rng);
         assert!(starts.iter().all(|&s| s <= 10 || (20..=30).contains(&s)));
         let first = starts.iter().filter(|&&s| s < 20).count() as f64 / 20_000.0;

@@ -7,8 +7,8 @@ use burn::module::Module;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 use sisl_config::Config;
+use sisl_core::rng::seeded;
 use sisl_envs::dataset::OfflineDataset;
-use sisl_envs::rng::seeded;
 
 use crate::broadcast::SkillBroadcaster;
 use crate::checkpoint::{self, CheckpointState};

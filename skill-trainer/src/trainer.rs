@@ -4,14 +4,14 @@ use burn::module::{Module, ModuleVisitor, Param};
 use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
 use burn::tensor::{Device, Tensor};
 use sisl_config::SkillTrainConfig;
-use sisl_envs::rng::{SislRng, seeded};
+use sisl_core::rng::{SislRng, seeded};
 use sisl_nets::gaussian::standard_normal;
 use sisl_nets::shards::sum_parts;
 use sisl_nets::{GradShards, SkillBatch, SkillModel};
 
 use crate::windows::Windows;
 
-/// The stream of [`sisl_envs::rng::seeded`] the reparameterisation noise draws from.
+/// The stream of [`sisl_core::rng::seeded`] the reparameterisation noise draws from.
 const NOISE_STREAM: u64 = 0x5C1;
 
 /// The numbers of one update.

@@ -1,8 +1,8 @@
 //! Every H_s-step window that fits inside an episode, split by episode into training and held-out sets.
 
 use rand::{Rng, RngExt};
+use sisl_core::rng::seeded;
 use sisl_envs::dataset::OfflineDataset;
-use sisl_envs::rng::seeded;
 
 /// The windows of a dataset. Held-out episodes are chosen by the seed, never by position, so
 /// they cover every offline pair in expectation.

@@ -6,9 +6,9 @@ use std::time::{Duration, Instant};
 use anyhow::Context;
 use indicatif::{ProgressBar, ProgressStyle};
 use sisl_config::Config;
+use sisl_core::atomic_file::AtomicFile;
 use sisl_envs::LoadedWorld;
 use sisl_envs::NoiseModel;
-use sisl_envs::atomic_file::AtomicFile;
 use sisl_envs::dataset::{CollectionStats, GenerateOptions, OfflineDataset, generate};
 
 use crate::cli::DatasetArgs;

@@ -4,8 +4,8 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use sisl_config::Config;
+use sisl_core::atomic_file::AtomicFile;
 use sisl_envs::LoadedWorld;
-use sisl_envs::atomic_file::AtomicFile;
 use sisl_envs::dataset::GenerateOptions;
 use sisl_skill_trainer::{SkillRunOptions, train_skills};
 

@@ -6,7 +6,7 @@ use std::path::Path;
 
 use super::npz::{NpzReader, NpzWriter};
 use crate::EnvError;
-use crate::atomic_file::AtomicFile;
+use sisl_core::atomic_file::AtomicFile;
 
 /// Reward-free transitions, row-major, episodes stored contiguously.
 ///
@@ -123,7 +123,7 @@ impl OfflineDataset {
             w.add_str("metadata", &self.metadata.to_string())?;
             w.finish()?.flush().map_err(|source| EnvError::Write { path: path.into(), source })?;
         }
-        out.commit()
+        Ok(out.commit()?)
     }
 
     /// Reads and validates a dataset written by [`OfflineDataset::write_npz`] (or by numpy with the same arrays).

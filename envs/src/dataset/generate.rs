@@ -6,9 +6,9 @@ use rand::Rng;
 use serde::Serialize;
 
 use super::OfflineDataset;
-use crate::rng::seeded;
 use crate::world::LoadedWorld;
 use crate::{EnvError, NoiseModel, TaskSet};
+use sisl_core::rng::seeded;
 
 /// What to collect.
 #[derive(Debug, Clone, PartialEq)]

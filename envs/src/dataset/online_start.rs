@@ -3,8 +3,8 @@
 use rand::RngExt;
 
 use super::format::OfflineDataset;
-use super::online::{OFFLINE_ORIGIN, OnlineBuffer, OnlineTrajectory};
-use crate::rng::seeded;
+use sisl_core::replay::{OFFLINE_ORIGIN, OnlineBuffer, OnlineTrajectory};
+use sisl_core::rng::seeded;
 
 /// The random stream of task i's pick is this plus i.
 const STREAM: u64 = 0x0ff1_0000;

@@ -20,8 +20,8 @@ pub use physics::PointMass;
 pub use tasks::{MazeTask, MazeTasks};
 
 use crate::expert::Expert;
-use crate::rng::{SislRng, seeded};
 use crate::{Env, EnvError, EnvSpec, Step, TaskSet};
+use sisl_core::rng::{SislRng, seeded};
 
 /// Everything about the world that episodes share: settings, layout, wall boxes, task lists.
 #[derive(Debug, Clone)]

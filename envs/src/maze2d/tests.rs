@@ -8,7 +8,7 @@ use rand::RngExt;
 use super::physics::free_space_step;
 use super::*;
 use crate::NoiseModel;
-use crate::rng::seeded;
+use sisl_core::rng::seeded;
 
 fn world() -> Arc<Maze2dWorld> {
     let configs = Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs");

@@ -18,7 +18,7 @@ use crate::report::UpdateMetrics;
 use crate::sac::SacMetrics;
 use crate::task_contexts::{TaskContexts, context_updates};
 use crate::test_agents::flat::FlatAgents;
-use crate::test_agents::{PolicyService, TaskAgents, posterior_means};
+use crate::test_agents::{PolicyService, TaskAgents};
 
 /// The flat policy π(a | s, e) with its critics, the task encoder and the per-task buffers of env steps.
 pub struct Pearl {
@@ -135,9 +135,7 @@ impl MetaTrainer for Pearl {
         f.critic = load_bytes(f.critic.clone(), &w.critic).map_err(load)?;
         f.target = load_bytes(f.target.clone(), &w.target).map_err(load)?.no_grad();
         f.alpha = state.alpha;
-        self.ctx.encoder = load_bytes(self.ctx.encoder.clone(), &w.encoder).map_err(load)?;
-        self.ctx.beta = state.beta;
-        Ok(())
+        self.ctx.restore(w, state, load)
     }
 
     fn resume(&mut self, _c: &mut Clock, dir: &Path, _state: &LearnerState) -> anyhow::Result<String> {
@@ -149,8 +147,7 @@ impl MetaTrainer for Pearl {
     /// and α per task fine-tuned on its own episodes.
     fn test_agents(&mut self, c: &mut Clock, n_tasks: usize) -> anyhow::Result<Box<dyn TaskAgents>> {
         let policy = to_bytes(&self.flat.policy);
-        let latents = posterior_means(c, &self.ctx.encoder, self.ctx.beta.value(), n_tasks, PolicyService::Flat, &policy)?;
-        let agents = FlatAgents::from_meta_trained(c, &self.flat, latents);
-        Ok(Box::new(agents))
+        let latents = self.ctx.test_latents(c, n_tasks, PolicyService::Flat, &policy)?;
+        Ok(Box::new(FlatAgents::from_meta_trained(c, &self.flat, latents)))
     }
 }

@@ -15,7 +15,7 @@ use crate::report::UpdateMetrics;
 use crate::sac::HighLevelSac;
 use crate::task_contexts::{TaskContexts, context_updates};
 use crate::test_agents::high::HighAgents;
-use crate::test_agents::{PolicyService, TaskAgents, posterior_means};
+use crate::test_agents::{PolicyService, TaskAgents};
 use crate::update::high_level_update;
 
 /// π_h, Q_h, Q̄_h and λ, the task encoder and the per-task buffers.
@@ -108,9 +108,7 @@ impl MetaTrainer for Simpl {
         self.sac.critic = load_bytes(self.sac.critic.clone(), &w.critic).map_err(load)?;
         self.sac.target = load_bytes(self.sac.target.clone(), &w.target).map_err(load)?.no_grad();
         self.sac.alpha = state.alpha;
-        self.ctx.encoder = load_bytes(self.ctx.encoder.clone(), &w.encoder).map_err(load)?;
-        self.ctx.beta = state.beta;
-        Ok(())
+        self.ctx.restore(w, state, load)
     }
 
     fn resume(&mut self, _c: &mut Clock, dir: &Path, _state: &LearnerState) -> anyhow::Result<String> {
@@ -122,8 +120,7 @@ impl MetaTrainer for Simpl {
     /// context episodes.
     fn test_agents(&mut self, c: &mut Clock, n_tasks: usize) -> anyhow::Result<Box<dyn TaskAgents>> {
         let policy = to_bytes(&self.sac.policy);
-        let latents = posterior_means(c, &self.ctx.encoder, self.ctx.beta.value(), n_tasks, PolicyService::High, &policy)?;
-        let agents = HighAgents::from_meta_trained(c, &self.sac, latents);
-        Ok(Box::new(agents))
+        let latents = self.ctx.test_latents(c, n_tasks, PolicyService::High, &policy)?;
+        Ok(Box::new(HighAgents::from_meta_trained(c, &self.sac, latents)))
     }
 }

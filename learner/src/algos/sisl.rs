@@ -146,7 +146,7 @@ impl MetaTrainer for Sisl {
 
     /// Writes the episode ids of the learner's `B_on` copies, to compare with the skill-trainer's.
     fn end_training(&self, c: &Clock) -> anyhow::Result<()> {
-        let ids: Vec<Vec<u64>> = self.imp.online.iter().map(sisl_envs::dataset::OnlineBuffer::episode_ids).collect();
+        let ids: Vec<Vec<u64>> = self.imp.online.iter().map(sisl_core::replay::OnlineBuffer::episode_ids).collect();
         std::fs::write(c.run_dir.join("online-learner.json"), serde_json::to_vec(&ids)?)?;
         Ok(())
     }
@@ -156,7 +156,7 @@ impl MetaTrainer for Sisl {
     fn save(&self, c: &Clock, dir: &Path) -> anyhow::Result<Saved> {
         let mut saved = self.simpl.save(c, dir)?;
         self.imp.save(dir)?;
-        sisl_envs::atomic_file::write_atomic(&dir.join(sisl_config::run_dir::ACTING_SKILLS), &to_bytes(&c.skills))?;
+        sisl_core::atomic_file::write_atomic(&dir.join(sisl_config::run_dir::ACTING_SKILLS), &to_bytes(&c.skills))?;
         saved.imp_alpha = Some(self.imp.sac.alpha);
         saved.refresh_due = self.refresh_due;
         saved.reward_steps = Some(self.imp.reward_steps);

@@ -3,7 +3,14 @@
 use std::fs::File;
 use std::path::{Path, PathBuf};
 
-use crate::EnvError;
+/// A file could not be written.
+#[derive(Debug, thiserror::Error)]
+#[error("cannot write {path}: {source}")]
+pub struct WriteError {
+    pub path: PathBuf,
+    #[source]
+    pub source: std::io::Error,
+}
 
 /// A file being written to `dest`. Until [`AtomicFile::commit`] nothing is visible at `dest`;
 /// if the process dies first — even by SIGKILL — no file is left behind on Linux, where the data
@@ -15,13 +22,13 @@ pub struct AtomicFile {
     named: bool,
 }
 
-fn write_err(path: &Path, source: std::io::Error) -> EnvError {
-    EnvError::Write { path: path.into(), source }
+fn write_err(path: &Path, source: std::io::Error) -> WriteError {
+    WriteError { path: path.into(), source }
 }
 
 impl AtomicFile {
     /// Prepares to write `dest`; fails at once if its directory is missing or not writable, or `dest` is a directory.
-    pub fn create(dest: &Path) -> Result<Self, EnvError> {
+    pub fn create(dest: &Path) -> Result<Self, WriteError> {
         if dest.is_dir() {
             return Err(write_err(dest, std::io::Error::other("it is a directory")));
         }
@@ -47,7 +54,7 @@ impl AtomicFile {
     }
 
     /// Flushes the data to disk and makes the file appear at its destination, replacing any old one.
-    pub fn commit(mut self) -> Result<(), EnvError> {
+    pub fn commit(mut self) -> Result<(), WriteError> {
         self.file.sync_all().map_err(|e| write_err(&self.dest, e))?;
         if !self.named {
             link_unnamed(&self.file, &self.tmp).map_err(|e| write_err(&self.dest, e))?;

@@ -1,4 +1,4 @@
-//! The one random-number generator of the worlds and datasets, and how seeds are derived from (seed, stream).
+//! The one random-number generator of sisl (worlds, datasets, every role's draws), and how seeds are derived from (seed, stream).
 
 use rand::SeedableRng;
 
