@@ -4,11 +4,12 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use sisl_config::Algo;
+use sisl_config::cli::Interrupted;
+use sisl_config::run_dir::{Pass, RunDir};
 use sisl_protocol::{RunId, ServiceNames, clean_dead_nodes, services_with_prefix};
 
 use crate::plot::run_curves;
 use crate::supervise::{Outcome, Role, role_binary, supervise};
-use sisl_config::cli::Interrupted;
 
 /// What a run directory records about how it was launched (`sisl meta-test` reads it back).
 #[derive(Debug, serde::Serialize, serde::Deserialize)]
@@ -33,7 +34,7 @@ fn trace_part(run_dir: &Path, name: &str) -> PathBuf {
 
 /// Actor `id` of a run.
 pub fn actor_role(run_dir: &Path, info: &RunInfo, id: usize) -> anyhow::Result<Role> {
-    let config = run_dir.join("config.toml").display().to_string();
+    let config = RunDir::new(run_dir).config().display().to_string();
     Ok(Role {
         name: format!("actor-{id}"),
         program: role_binary("sisl-actor")?,
@@ -45,11 +46,12 @@ pub fn actor_role(run_dir: &Path, info: &RunInfo, id: usize) -> anyhow::Result<R
 /// The roles of a run: skill-trainer (not in SAC runs, which have no skills), learner (the clock),
 /// actors; with `trace`, the learner and actors write trace parts.
 pub fn roles(run_dir: &Path, info: &RunInfo, learner_extra: &[&str], trace: bool) -> anyhow::Result<Vec<Role>> {
-    let config = run_dir.join("config.toml").display().to_string();
+    let dir = RunDir::new(run_dir);
+    let config = dir.config().display().to_string();
     let out = run_dir.display().to_string();
     let meta_test_only = learner_extra.contains(&"--meta-test-only");
     // SISL: the skill-trainer refines during meta-training; a meta-test serves the last refined skills.
-    let refined = run_dir.join("skills");
+    let refined = dir.refined_skills();
     let skills = if meta_test_only && refined.join("checkpoints/model.bpk").exists() { refined } else { info.skills.clone() };
     let mut serve_args = vec!["serve".into(), config.clone(), "--skills".into(), skills.display().to_string()];
     serve_args.extend(["--run".into(), info.run_id.clone(), "--out".into(), out.clone()]);
@@ -112,7 +114,7 @@ pub fn launch(run_dir: &Path, info: &RunInfo, learner_extra: &[&str], log_name: 
 
 /// A failed run that left a learner checkpoint says how to continue it.
 pub fn with_resume_hint(e: anyhow::Error, run_dir: &Path) -> anyhow::Error {
-    if run_dir.join("checkpoints/learner/state.json").exists() {
+    if RunDir::new(run_dir).learner_state().exists() {
         anyhow::anyhow!("{e:#}; continue it with `sisl run --resume {}`", run_dir.display())
     } else {
         e
@@ -125,7 +127,7 @@ pub fn finish(run_dir: &Path, outcome: Outcome) -> anyhow::Result<()> {
     if outcome == Outcome::Interrupted {
         return Err(Interrupted.into());
     }
-    let summary: serde_json::Value = serde_json::from_slice(&std::fs::read(run_dir.join("summary.json"))?)?;
+    let summary: serde_json::Value = serde_json::from_slice(&std::fs::read(RunDir::new(run_dir).summary(Pass::Run))?)?;
     println!(
         "run complete: final test return {:.3} after {} iterations, {:.0} s; results in {}",
         summary["final_test_return"].as_f64().unwrap_or(f64::NAN),

@@ -1,8 +1,88 @@
-//! What a run directory holds that more than one role reads: the learner checkpoint's place and the files of it a resumed skill-trainer starts from.
+//! A `sisl run` directory's layout, spelled in one place: [`RunDir`] names every file that more than one role or command reads, and the learner checkpoint's files a resumed skill-trainer starts from.
 
 use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
+
+/// Which pass of a run wrote a file: the run itself, or a `sisl meta-test` rerun of its meta-test.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Pass {
+    Run,
+    MetaTest,
+}
+
+impl Pass {
+    fn name(self, stem: &str, ext: &str) -> String {
+        match self {
+            Pass::Run => format!("{stem}.{ext}"),
+            Pass::MetaTest => format!("{stem}-meta-test.{ext}"),
+        }
+    }
+}
+
+/// A run directory (`runs/{world}__{algo}__{seed}__{time}/` or `--out`).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct RunDir(PathBuf);
+
+impl RunDir {
+    pub fn new(path: impl Into<PathBuf>) -> Self {
+        RunDir(path.into())
+    }
+
+    pub fn path(&self) -> &Path {
+        &self.0
+    }
+
+    /// `config.toml`: the resolved config every role reads.
+    pub fn config(&self) -> PathBuf {
+        self.0.join("config.toml")
+    }
+
+    /// `run.json`: how the run was launched (`RunInfo`).
+    pub fn info(&self) -> PathBuf {
+        self.0.join("run.json")
+    }
+
+    /// `summary.json` (or `summary-meta-test.json`): the final numbers; present once a pass is complete.
+    pub fn summary(&self, pass: Pass) -> PathBuf {
+        self.0.join(pass.name("summary", "json"))
+    }
+
+    /// `metrics.csv` (or `metrics-meta-test.csv`): one row per iteration and phase.
+    pub fn metrics(&self, pass: Pass) -> PathBuf {
+        self.0.join(pass.name("metrics", "csv"))
+    }
+
+    /// `returns.csv` (or `returns-meta-test.csv`): every episode.
+    pub fn returns(&self, pass: Pass) -> PathBuf {
+        self.0.join(pass.name("returns", "csv"))
+    }
+
+    /// The learner checkpoint's directory.
+    pub fn learner_checkpoint(&self) -> PathBuf {
+        learner_checkpoint(&self.0)
+    }
+
+    /// The learner checkpoint's `state.json`, written last: a checkpoint exists once it does.
+    pub fn learner_state(&self) -> PathBuf {
+        self.learner_checkpoint().join("state.json")
+    }
+
+    /// SISL: the skill-trainer's refined skills (a skill run directory), the newest published version.
+    pub fn refined_skills(&self) -> PathBuf {
+        self.0.join("skills")
+    }
+
+    /// SISL: the episode ids of one role's `B_on` copies at the end of meta-training.
+    pub fn online_digest(&self, role: &str) -> PathBuf {
+        self.0.join(format!("online-{role}.json"))
+    }
+
+    /// SISL: the skill-trainer's refinement rows (β, Ḡ_on, Ḡ_off, losses, skill version).
+    pub fn skills_online(&self) -> PathBuf {
+        self.0.join("skills-online.csv")
+    }
+}
 
 /// The learner checkpoint of a run directory.
 pub fn learner_checkpoint(run_dir: &Path) -> PathBuf {
@@ -38,6 +118,15 @@ pub fn learner_progress(run_dir: &Path) -> Result<LearnerProgress, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_layout_is_spelled_once() {
+        let d = RunDir::new("r");
+        assert_eq!(d.metrics(Pass::Run), Path::new("r/metrics.csv"));
+        assert_eq!(d.summary(Pass::MetaTest), Path::new("r/summary-meta-test.json"));
+        assert_eq!(d.learner_state(), Path::new("r/checkpoints/learner/state.json"));
+        assert_eq!(d.online_digest("learner"), Path::new("r/online-learner.json"));
+    }
 
     #[test]
     fn progress_is_read_from_the_state_file_and_a_bad_one_is_named() {

@@ -7,6 +7,7 @@ use std::time::Duration;
 use clap::Parser;
 use sisl_config::metrics_csv::MetricsCsv;
 use sisl_config::role::RoleSetup;
+use sisl_config::run_dir::{Pass, RunDir};
 use sisl_envs::TaskSet;
 use sisl_learner::checkpoint;
 use sisl_learner::io::{Interrupted, LearnerIo};
@@ -65,19 +66,20 @@ fn run(args: &Args) -> anyhow::Result<()> {
     // SAC runs have no skill-trainer: the (unused) skill model stays at its initial weights, version 0.
     let (skills, skill_version) =
         if config.run.algo.uses_skills() { io.wait_for_skills(template, Duration::from_secs(600))? } else { (template, 0) };
-    let (metrics_name, returns_name) =
-        if args.meta_test_only { ("metrics-meta-test.csv", "returns-meta-test.csv") } else { ("metrics.csv", "returns.csv") };
+    let dir = RunDir::new(&args.out);
+    let pass = if args.meta_test_only { Pass::MetaTest } else { Pass::Run };
+    let (metrics_path, returns_path) = (dir.metrics(pass), dir.returns(pass));
     let (metrics, returns) = if args.resume {
-        let (_, state) = checkpoint::load(&sisl_config::run_dir::learner_checkpoint(&args.out)).map_err(anyhow::Error::msg)?;
-        for name in [metrics_name, returns_name] {
-            checkpoint::keep_train_rows_up_to(&args.out.join(name), state.iteration).map_err(anyhow::Error::msg)?;
+        let (_, state) = checkpoint::load(&dir.learner_checkpoint()).map_err(anyhow::Error::msg)?;
+        for path in [&metrics_path, &returns_path] {
+            checkpoint::keep_train_rows_up_to(path, state.iteration).map_err(anyhow::Error::msg)?;
         }
-        let returns = std::fs::OpenOptions::new().append(true).open(args.out.join(returns_name))?;
-        (MetricsCsv::append(&args.out.join(metrics_name), COLUMNS)?, returns)
+        let returns = std::fs::OpenOptions::new().append(true).open(&returns_path)?;
+        (MetricsCsv::append(&metrics_path, COLUMNS)?, returns)
     } else {
-        let mut returns = std::fs::File::create(args.out.join(returns_name))?;
+        let mut returns = std::fs::File::create(&returns_path)?;
         std::io::Write::write_all(&mut returns, b"phase,iteration,task,return,success,policy\n")?;
-        (MetricsCsv::create(&args.out.join(metrics_name), COLUMNS)?, returns)
+        (MetricsCsv::create(&metrics_path, COLUMNS)?, returns)
     };
     let setup = LearnerSetup {
         config,
@@ -133,7 +135,7 @@ fn drive(learner: &mut Learner, meta_test_only: bool, test_tasks: usize) -> anyh
         "reassigned_episodes": c.io.reassigned,
         "duplicate_episodes": c.io.duplicates,
     });
-    let name = if meta_test_only { "summary-meta-test.json" } else { "summary.json" };
-    std::fs::write(c.run_dir.join(name), serde_json::to_vec_pretty(&summary)?)?;
+    let pass = if meta_test_only { Pass::MetaTest } else { Pass::Run };
+    std::fs::write(RunDir::new(&c.run_dir).summary(pass), serde_json::to_vec_pretty(&summary)?)?;
     Ok(())
 }

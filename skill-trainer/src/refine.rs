@@ -7,7 +7,7 @@ use std::time::Duration;
 use anyhow::Context;
 use sisl_config::metrics_csv::{MetricsCsv, keep_rows};
 use sisl_config::role::RoleSetup;
-use sisl_config::run_dir::{ACTING_SKILLS, ONLINE_BUFFERS, learner_checkpoint, learner_progress};
+use sisl_config::run_dir::{ACTING_SKILLS, ONLINE_BUFFERS, RunDir, learner_checkpoint, learner_progress};
 use sisl_config::{Ablation, Config};
 use sisl_core::replay::load_online_buffers;
 use sisl_core::rng::{SislRng, seeded};
@@ -227,7 +227,7 @@ pub fn refine_skills(role: &RoleSetup, skills_dir: &Path, dataset: &Path, run_di
     }
     let mut control = BlobSubscriber::new(&names.control(), BlobKind::Control, sisl_protocol::CONTROL_LAYOUT)?;
     let mut broadcaster = SkillBroadcaster::new(run, r.trainer.model(), run_dir).map_err(anyhow::Error::msg)?;
-    let csv = run_dir.join("skills-online.csv");
+    let csv = RunDir::new(run_dir).skills_online();
     let (mut iteration, mut version, mut metrics) = if resumed {
         let (done, learner, version) = resume(&mut r, &mut broadcaster, tasks)?;
         keep_rows(&csv, |cells| cells.first().and_then(|c| c.parse::<f64>().ok()).is_some_and(|i| i <= done as f64))
@@ -254,7 +254,7 @@ pub fn refine_skills(role: &RoleSetup, skills_dir: &Path, dataset: &Path, run_di
                     finish_steps(&mut r, &mut pending, &mut metrics, iteration, version)?;
                     r.online.drain()?;
                     r.online.commit()?;
-                    r.online.write_digest(&run_dir.join("online-skill-trainer.json"))?;
+                    r.online.write_digest(&RunDir::new(run_dir).online_digest("skill-trainer"))?;
                     return Ok(());
                 }
                 Ok(Control::Work(order)) if order.episodes.iter().any(|e| e.task_set == 0) && order.iteration > iteration => {

@@ -77,7 +77,7 @@ impl OfflinePriorities {
                 }
             }
             let input = Tensor::<2>::from_data(TensorData::new(x, [len * tasks, width]), device);
-            let r = model.forward(input).into_data().try_into_vec::<f32>().unwrap_or_default();
+            let r = model.forward(input).into_data().try_into_vec::<f32>().expect("R̂ outputs f32");
             self.g_hat[self.cursor] = r.chunks(len).map(|task_r| score.of(task_r)).fold(f64::NEG_INFINITY, f64::max);
             self.cursor = (self.cursor + 1) % self.episodes.len();
         }

@@ -9,7 +9,7 @@ fn row(values: &[f32], device: &Device) -> Tensor<2> {
 }
 
 fn to_vec(t: Tensor<2>) -> Vec<f32> {
-    t.into_data().try_to_vec::<f32>().unwrap_or_default()
+    t.into_data().try_to_vec::<f32>().expect("f32 tensors")
 }
 
 /// Runs `skills` skills from the env's current state, each z drawn from p(z | s) at its first

@@ -152,7 +152,7 @@ impl SkillTrainer {
 
     /// Optimizer state as bytes.
     pub fn optimizer_bytes(&self) -> Vec<u8> {
-        self.optim.into_bytes().map(|b| b.to_vec()).unwrap_or_default()
+        self.optim.into_bytes().map(|b| b.to_vec()).expect("the optimizer's record serialises")
     }
 }
 

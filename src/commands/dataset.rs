@@ -6,13 +6,12 @@ use std::time::{Duration, Instant};
 use anyhow::Context;
 use indicatif::{ProgressBar, ProgressStyle};
 use sisl_config::Config;
+use sisl_config::cli::bad_input;
 use sisl_core::atomic_file::AtomicFile;
-use sisl_envs::LoadedWorld;
-use sisl_envs::NoiseModel;
 use sisl_envs::dataset::{CollectionStats, GenerateOptions, OfflineDataset, generate};
+use sisl_envs::{LoadedWorld, NoiseModel};
 
 use crate::cli::DatasetArgs;
-use sisl_config::cli::bad_input;
 
 /// The flags and the config's preset resolved into what to collect.
 fn resolve(args: &DatasetArgs, config: &Config) -> anyhow::Result<GenerateOptions> {

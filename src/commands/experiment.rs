@@ -1,11 +1,12 @@
 //! `sisl experiment`: the grid of runs behind a Table-1-style comparison (algorithms × datasets × seeds), run one after another in one directory, sharing cached datasets and skills, resumable; then the report.
 
 use sisl_config::Algo;
+use sisl_config::cli::bad_input;
+use sisl_config::run_dir::{Pass, RunDir};
 
 use super::{report, run};
 use crate::cli::{ExperimentArgs, RunArgs};
 use crate::grid::run_dir;
-use sisl_config::cli::bad_input;
 
 /// One dataset of the grid: `expert` (σ = 0) or a Gaussian action-noise σ (Table 1's rows).
 fn dataset_overrides(label: &str) -> anyhow::Result<Vec<String>> {
@@ -35,7 +36,7 @@ pub fn run_experiment(args: ExperimentArgs) -> anyhow::Result<()> {
             for algo in &args.algos {
                 k += 1;
                 let dir = run_dir(&args.out, label, algo, seed);
-                if dir.join("summary.json").exists() {
+                if RunDir::new(&dir).summary(Pass::Run).exists() {
                     eprintln!("experiment: [{k}/{total}] {algo} on {label}, seed {seed}: done before, kept ({})", dir.display());
                     continue;
                 }

@@ -1,19 +1,21 @@
 //! `sisl meta-test RUN_DIR`: re-runs meta-test (Algorithm 2) from a run's learner checkpoint with fresh actors, writing `metrics-meta-test.csv`.
 
 use anyhow::Context;
+use sisl_config::cli::{Interrupted, bad_input};
+use sisl_config::run_dir::{Pass, RunDir};
 
 use crate::cli::MetaTestArgs;
 use crate::launch::{RunInfo, launch};
 use crate::supervise::Outcome;
-use sisl_config::cli::{Interrupted, bad_input};
 
 pub fn run(args: MetaTestArgs) -> anyhow::Result<()> {
-    let info_path = args.run_dir.join("run.json");
+    let dir = RunDir::new(&args.run_dir);
+    let info_path = dir.info();
     let text = std::fs::read(&info_path)
         .map_err(|e| bad_input(format!("cannot read {}: {e} (is it a `sisl run` directory?)", info_path.display())))?;
     let mut info: RunInfo = serde_json::from_slice(&text).map_err(|e| bad_input(format!("{}: {e}", info_path.display())))?;
     // SPiRL and SAC have nothing meta-trained to load: their meta-test trains every policy from scratch.
-    if info.algo.meta_trains() && !args.run_dir.join("checkpoints/learner/state.json").exists() {
+    if info.algo.meta_trains() && !dir.learner_state().exists() {
         return Err(bad_input(format!("{} has no learner checkpoint", args.run_dir.display())));
     }
     if let Some(n) = args.actors {
@@ -24,7 +26,7 @@ pub fn run(args: MetaTestArgs) -> anyhow::Result<()> {
     if outcome == Outcome::Interrupted {
         return Err(Interrupted.into());
     }
-    let summary: serde_json::Value = serde_json::from_slice(&std::fs::read(args.run_dir.join("summary-meta-test.json"))?)?;
+    let summary: serde_json::Value = serde_json::from_slice(&std::fs::read(dir.summary(Pass::MetaTest))?)?;
     println!("meta-test complete: final test return {:.3}", summary["final_test_return"].as_f64().unwrap_or(f64::NAN));
     Ok(())
 }

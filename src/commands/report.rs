@@ -5,12 +5,13 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use sisl_config::Algo;
+use sisl_config::cli::bad_input;
+use sisl_config::run_dir::{Pass, RunDir};
 
 use super::report_compare::{Pair, write_comparison};
 use crate::grid::NO_DATA;
 use crate::plot::curves::metrics_png;
 use crate::stats::mean_std;
-use sisl_config::cli::bad_input;
 
 /// The paper's Maze2D final test returns (Table 1): (dataset, SPiRL, SiMPL, SISL).
 const PAPER: &[(&str, f64, f64, f64)] =
@@ -50,13 +51,14 @@ struct RunResult {
 }
 
 fn read_run(dir: &Path) -> anyhow::Result<Option<RunResult>> {
-    let Ok(summary) = std::fs::read(dir.join("summary.json")) else { return Ok(None) };
+    let run = RunDir::new(dir);
+    let Ok(summary) = std::fs::read(run.summary(Pass::Run)) else { return Ok(None) };
     let summary: serde_json::Value =
-        serde_json::from_slice(&summary).map_err(|e| bad_input(format!("{}: {e}", dir.join("summary.json").display())))?;
+        serde_json::from_slice(&summary).map_err(|e| bad_input(format!("{}: {e}", run.summary(Pass::Run).display())))?;
     let final_return =
         summary["final_test_return"].as_f64().ok_or_else(|| bad_input(format!("{}: no final_test_return", dir.display())))?;
     let eval_return = summary["final_eval_return"].as_f64();
-    let metrics = std::fs::read_to_string(dir.join("metrics.csv"))?;
+    let metrics = std::fs::read_to_string(run.metrics(Pass::Run))?;
     let mut lines = metrics.lines();
     let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
     let col = |name: &str| header.iter().position(|h| *h == name);
@@ -71,7 +73,7 @@ fn read_run(dir: &Path) -> anyhow::Result<Option<RunResult>> {
             _ => {}
         }
     }
-    let beta = std::fs::read_to_string(dir.join("skills-online.csv"))
+    let beta = std::fs::read_to_string(run.skills_online())
         .map(|t| {
             t.lines()
                 .skip(1)

@@ -2,21 +2,24 @@
 
 use std::path::Path;
 
-use crate::launch::{RunInfo, finish, fresh_run_id, launch, with_resume_hint};
 use sisl_config::cli::bad_input;
+use sisl_config::run_dir::{Pass, RunDir};
+
+use crate::launch::{RunInfo, finish, fresh_run_id, launch, with_resume_hint};
 
 pub fn resume(run_dir: &Path, actors: Option<usize>, trace: Option<&Path>) -> anyhow::Result<()> {
-    let info_path = run_dir.join("run.json");
+    let dir = RunDir::new(run_dir);
+    let info_path = dir.info();
     let text = std::fs::read(&info_path)
         .map_err(|e| bad_input(format!("cannot read {}: {e} (is it a `sisl run` directory?)", info_path.display())))?;
     let mut info: RunInfo = serde_json::from_slice(&text).map_err(|e| bad_input(format!("{}: {e}", info_path.display())))?;
-    if run_dir.join("summary.json").exists() {
+    if dir.summary(Pass::Run).exists() {
         return Err(bad_input(format!("{} is complete (summary.json): nothing to resume", run_dir.display())));
     }
     if !info.algo.meta_trains() {
         return Err(bad_input(format!("{} is a {} run: it has no meta-training to resume; rerun it", run_dir.display(), info.algo.name())));
     }
-    let state = run_dir.join("checkpoints/learner/state.json");
+    let state = dir.learner_state();
     if !state.exists() {
         return Err(bad_input(format!("{} has no learner checkpoint to resume from ({})", run_dir.display(), state.display())));
     }

@@ -6,13 +6,14 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use anyhow::Context;
+use sisl_config::cli::bad_input;
+use sisl_config::run_dir::RunDir;
 use sisl_protocol::{clean_dead_nodes, shutdown};
 
 use crate::cli::{RoleArgs, RoleName};
 use crate::launch::{RunInfo, actor_role, roles};
 use crate::plot::run_curves;
 use crate::supervise::{Role, progress_message, role_binary};
-use sisl_config::cli::bad_input;
 
 /// Actor ids a run hands out (the learner addresses episodes to ids 0..N).
 const MAX_ACTORS: usize = 64;
@@ -49,7 +50,7 @@ fn claim_actor_id(run_dir: &Path, first: usize) -> anyhow::Result<(usize, std::f
 
 pub fn run(args: RoleArgs) -> anyhow::Result<()> {
     let run_dir = resolve(&args.run)?;
-    let info_path = run_dir.join("run.json");
+    let info_path = RunDir::new(&run_dir).info();
     let text = std::fs::read(&info_path).map_err(|e| {
         bad_input(format!("cannot read {}: {e} (prepare it with `sisl run CONFIG --prepare-only FILE`)", info_path.display()))
     })?;
@@ -106,7 +107,7 @@ pub fn run(args: RoleArgs) -> anyhow::Result<()> {
 
 /// The bridge of this host: `--listen` on the learner's host, `--connect` on an actor host.
 fn bridge_role(run_dir: &Path, info: &RunInfo, args: &RoleArgs) -> anyhow::Result<Role> {
-    let mut bridge_args = vec![run_dir.join("config.toml").display().to_string(), "--run".into(), info.run_id.clone()];
+    let mut bridge_args = vec![RunDir::new(run_dir).config().display().to_string(), "--run".into(), info.run_id.clone()];
     match (args.listen.is_empty(), args.connect.is_empty()) {
         (false, _) => args.listen.iter().for_each(|e| bridge_args.extend(["--listen".into(), e.clone()])),
         (true, false) => args.connect.iter().for_each(|e| bridge_args.extend(["--connect".into(), e.clone()])),

@@ -3,12 +3,13 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
+use sisl_config::cli::bad_input;
+use sisl_config::run_dir::RunDir;
 use sisl_config::{Algo, Config};
 
 use super::run_cache;
 use crate::cli::RunArgs;
 use crate::launch::{RunInfo, finish, fresh_run_id, launch, with_resume_hint};
-use sisl_config::cli::bad_input;
 
 /// `p` made absolute where it exists (as given where it does not).
 fn absolute(p: &Path) -> PathBuf {
@@ -55,7 +56,8 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
             PathBuf::from("runs").join(format!("{}__{}__{}__{secs}", world.name(), config.run.algo.name(), config.run.seed))
         }
     };
-    if run_dir.join("config.toml").exists() {
+    let dir = RunDir::new(&run_dir);
+    if dir.config().exists() {
         return Err(bad_input(format!("{} already holds a run: choose another --out", run_dir.display())));
     }
     // SAC and SAC+RND learn from their own episodes only: no offline data, no skills.
@@ -67,9 +69,9 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         (PathBuf::new(), PathBuf::new())
     };
     std::fs::create_dir_all(&run_dir).with_context(|| format!("creating {}", run_dir.display()))?;
-    std::fs::write(run_dir.join("config.toml"), &config.text).with_context(|| format!("writing {}", run_dir.display()))?;
+    std::fs::write(dir.config(), &config.text).with_context(|| format!("writing {}", run_dir.display()))?;
     let info = RunInfo { run_id: fresh_run_id().as_str().to_string(), algo: config.run.algo, actors: config.run.actors, dataset, skills };
-    std::fs::write(run_dir.join("run.json"), serde_json::to_vec_pretty(&info)?)?;
+    std::fs::write(dir.info(), serde_json::to_vec_pretty(&info)?)?;
     if let Some(pointer) = &args.prepare_only {
         write_pointer(pointer, &absolute(&run_dir))?;
         eprintln!(

@@ -4,13 +4,13 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use sisl_config::Config;
+use sisl_config::cli::bad_input;
 use sisl_core::atomic_file::AtomicFile;
 use sisl_envs::LoadedWorld;
 use sisl_envs::dataset::GenerateOptions;
 use sisl_skill_trainer::{SkillRunOptions, train_skills};
 
 use super::dataset::collect_with_progress;
-use sisl_config::cli::bad_input;
 
 /// FNV-1a of a text: a short, stable cache key.
 fn key(text: &str) -> String {

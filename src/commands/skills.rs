@@ -1,11 +1,11 @@
 //! `sisl skills`: SPiRL skill pre-training in-process, with the skill-trainer's own code.
 
 use sisl_config::Config;
+use sisl_config::cli::bad_input;
 use sisl_skill_trainer::run::SkillRunError;
 use sisl_skill_trainer::{SkillRunOptions, train_skills};
 
 use crate::cli::SkillsArgs;
-use sisl_config::cli::bad_input;
 
 pub fn run(args: SkillsArgs) -> anyhow::Result<()> {
     let config = Config::load_with_overrides(&args.config, &args.set).map_err(bad_input)?;

@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 use anyhow::Context;
 use plotters::prelude::*;
 use sisl_config::Config;
+use sisl_config::cli::bad_input;
 use sisl_config::metrics_csv as metrics;
 use sisl_envs::maze2d::Maze2d;
 use sisl_envs::{Env, LoadedWorld, TaskSet};
@@ -14,7 +15,6 @@ use sisl_skill_trainer::{Windows, run::load_dataset};
 
 use crate::cli::SkillsPlotArgs;
 use crate::plot::{self, curves, maze};
-use sisl_config::cli::bad_input;
 
 struct SkillRun {
     config: Config,

@@ -3,10 +3,10 @@
 use std::time::{Duration, Instant};
 
 use sisl_config::Config;
+use sisl_config::cli::bad_input;
 use sisl_skill_trainer::broadcast::SkillReceiver;
 
 use crate::cli::SkillsWatchArgs;
-use sisl_config::cli::bad_input;
 
 pub fn run(args: SkillsWatchArgs) -> anyhow::Result<()> {
     let config = Config::load_with_overrides(&args.config, &args.set).map_err(bad_input)?;

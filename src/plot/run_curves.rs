@@ -2,6 +2,8 @@
 
 use std::path::Path;
 
+use sisl_config::run_dir::{Pass, RunDir};
+
 use crate::plot::curves::metrics_png;
 
 /// Splits `metrics.csv` (first column the phase) into the numeric rows of one phase.
@@ -20,8 +22,9 @@ fn phase_rows(text: &str, phase: &str) -> (Vec<String>, Vec<Vec<f64>>) {
 /// from `metrics-meta-test.csv` when a meta-test was re-run).
 pub fn learning_curves(run_dir: &Path) -> anyhow::Result<()> {
     let plots = run_dir.join("plots");
-    for (file, suffix) in [("metrics.csv", ""), ("metrics-meta-test.csv", "-rerun")] {
-        let Ok(text) = std::fs::read_to_string(run_dir.join(file)) else { continue };
+    let dir = RunDir::new(run_dir);
+    for (pass, suffix) in [(Pass::Run, ""), (Pass::MetaTest, "-rerun")] {
+        let Ok(text) = std::fs::read_to_string(dir.metrics(pass)) else { continue };
         std::fs::create_dir_all(&plots)?;
         let (header, train) = phase_rows(&text, "train");
         if !train.is_empty() {

@@ -4,6 +4,7 @@ use std::path::Path;
 
 use burn::module::Module;
 use sisl_config::Ablation;
+use sisl_config::run_dir::RunDir;
 use sisl_nets::weights::to_bytes;
 use sisl_protocol::{EpisodeOrder, PolicyKind};
 
@@ -147,7 +148,7 @@ impl MetaTrainer for Sisl {
     /// Writes the episode ids of the learner's `B_on` copies, to compare with the skill-trainer's.
     fn end_training(&self, c: &Clock) -> anyhow::Result<()> {
         let ids: Vec<Vec<u64>> = self.imp.online.iter().map(sisl_core::replay::OnlineBuffer::episode_ids).collect();
-        std::fs::write(c.run_dir.join("online-learner.json"), serde_json::to_vec(&ids)?)?;
+        std::fs::write(RunDir::new(&c.run_dir).online_digest("learner"), serde_json::to_vec(&ids)?)?;
         Ok(())
     }
 
