@@ -35,9 +35,7 @@ fn main() -> ExitCode {
     sisl_config::cli::main(
         |args: &Args| format!("actor {}", args.id),
         |args| {
-            sisl_nets::allocator::keep_tensor_memory();
-            shutdown::install();
-            let _trace = sisl_config::trace::init(args.trace.as_deref());
+            let _trace = sisl_config::cli::start_role(args.trace.as_deref());
             run(&args)
         },
     )

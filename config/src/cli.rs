@@ -84,6 +84,15 @@ pub fn parse_or_exit<T: clap::Parser>() -> Result<T, ExitCode> {
     }
 }
 
+/// What a role process does before its work: keep freed tensor memory in the heap
+/// (`sisl_nets::allocator`), answer SIGINT/SIGTERM by a clean stop, and record its spans to
+/// `trace` when given (keep the guard alive for the run).
+pub fn start_role(trace: Option<&std::path::Path>) -> Option<crate::trace::TraceGuard> {
+    sisl_nets::allocator::keep_tensor_memory();
+    sisl_protocol::shutdown::install();
+    crate::trace::init(trace)
+}
+
 /// clap's message as one line: its first, plus the names it lists below when that ends with ':'
 /// ("the following required arguments were not provided:" / "  `<CONFIG>`").
 pub fn one_line(message: &str) -> String {

@@ -60,6 +60,46 @@ pub fn keep_rows(path: &Path, keep: impl Fn(&[&str]) -> bool) -> Result<(), Stri
     sisl_core::atomic_file::write_atomic(path, kept.as_bytes()).map_err(|e| format!("cannot rewrite {}: {e}", path.display()))
 }
 
+/// A metrics file whose first column is a label (the learner's `phase`), parsed back.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LabeledRows {
+    /// The names of the numeric columns (the label's is not among them).
+    pub header: Vec<String>,
+    /// Per row its label and values; a cell that is not a number (a NaN written as `NaN` parses)
+    /// reads as NaN.
+    pub rows: Vec<(String, Vec<f64>)>,
+}
+
+impl LabeledRows {
+    /// The position of column `name` among the values.
+    pub fn column(&self, name: &str) -> Option<usize> {
+        self.header.iter().position(|h| h == name)
+    }
+
+    /// The values of the rows labelled `label`, in file order.
+    pub fn labelled<'a>(&'a self, label: &'a str) -> impl Iterator<Item = &'a [f64]> + 'a {
+        self.rows.iter().filter(move |(l, _)| l == label).map(|(_, v)| v.as_slice())
+    }
+
+    /// Column `name` of the rows labelled `label` (NaN where the row is short or the column absent).
+    pub fn series(&self, label: &str, name: &str) -> Vec<f64> {
+        let c = self.column(name);
+        self.labelled(label).map(|v| c.and_then(|c| v.get(c)).copied().unwrap_or(f64::NAN)).collect()
+    }
+}
+
+/// Parses a labelled metrics file (first column a label) back.
+pub fn read_labeled(path: &Path) -> Result<LabeledRows, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let mut lines = text.lines();
+    let header = lines.next().ok_or(format!("{} is empty", path.display()))?.split(',').skip(1).map(String::from).collect();
+    let rows = lines
+        .filter_map(|l| l.split_once(','))
+        .map(|(label, rest)| (label.to_string(), rest.split(',').map(|c| c.parse::<f64>().unwrap_or(f64::NAN)).collect()))
+        .collect();
+    Ok(LabeledRows { header, rows })
+}
+
 /// Parses a metrics file back: the header and the rows.
 pub fn read(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>), String> {
     let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
@@ -74,4 +114,26 @@ pub fn read(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>), String> {
         })
         .collect::<Result<Vec<Vec<f64>>, String>>()?;
     Ok((header, rows))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_labelled_file_reads_back_by_label_and_column_name() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("m.csv");
+        let mut csv = MetricsCsv::create(&path, &["phase", "iteration", "return"]).unwrap();
+        csv.labeled_row("train", &[1.0, 0.5]).unwrap();
+        csv.labeled_row("test", &[1.0, f64::NAN]).unwrap();
+        csv.labeled_row("train", &[2.0, 0.25]).unwrap();
+        drop(csv);
+        let m = read_labeled(&path).unwrap();
+        assert_eq!(m.header, ["iteration", "return"]);
+        assert_eq!(m.series("train", "return"), [0.5, 0.25]);
+        assert!(m.series("test", "return")[0].is_nan());
+        assert!(m.series("train", "absent").iter().all(|v| v.is_nan()));
+        assert!(read_labeled(&dir.path().join("none.csv")).unwrap_err().contains("cannot read"));
+    }
 }

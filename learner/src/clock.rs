@@ -15,7 +15,7 @@ use sisl_protocol::{EpisodeOrder, PolicyKind, TrajectoryDims, WorkOrder};
 
 use crate::buffer::RowLayout;
 use crate::io::{Collected, LearnerIo};
-use crate::report::{UpdateMetrics, improvement_cells, report_progress};
+use crate::report::{RowInputs, UpdateMetrics, report_progress, row_cells};
 use crate::transitions::{high_level_rows, low_level_rows, online_trajectory};
 
 /// A collected episode.
@@ -165,32 +165,25 @@ impl Clock {
         let c = it.collected;
         let steps_per_s = c.env_steps as f64 / c.seconds.max(1e-9);
         let updates_per_s = it.updates as f64 / it.update_s.max(1e-9);
-        self.metrics.labeled_row(
-            phase,
-            &[
-                iteration as f64,
-                high.len() as f64,
-                ret,
-                success,
-                m.sac.critic_loss,
-                m.sac.policy_loss,
-                m.sac.q_mean,
-                m.sac.kl,
-                m.sac.alpha,
-                it.beta,
-                m.encoder_kl,
-                it.updates as f64,
-                c.env_steps as f64,
-                steps_per_s,
-                updates_per_s,
-                c.policy_lag,
-                self.io.rejected() as f64,
-                self.started.elapsed().as_secs_f64(),
-            ]
-            .into_iter()
-            .chain(improvement_cells(m.improvement.as_ref(), mean_return(&imp_results), self.skill_version))
-            .collect::<Vec<f64>>(),
-        )?;
+        let row = RowInputs {
+            iteration,
+            episodes: high.len(),
+            ret,
+            success,
+            m,
+            updates: it.updates,
+            env_steps: c.env_steps,
+            env_steps_per_s: steps_per_s,
+            updates_per_s,
+            policy_lag: c.policy_lag,
+            beta: it.beta,
+            rejected: self.io.rejected(),
+            wall_s: self.started.elapsed().as_secs_f64(),
+            imp_return: mean_return(&imp_results),
+            skill_version: self.skill_version,
+        };
+        let values: Vec<f64> = row_cells(&row).into_iter().map(|(_, v)| v).collect();
+        self.metrics.labeled_row(phase, &values)?;
         for r in results {
             let policy = if r.policy == imp { "imp" } else { "high" };
             writeln!(self.returns, "{phase},{iteration},{},{},{},{policy}", r.task, r.ret, r.success as u8)?;

@@ -11,9 +11,8 @@ use sisl_config::run_dir::{Pass, RunDir};
 use sisl_envs::TaskSet;
 use sisl_learner::checkpoint;
 use sisl_learner::io::{Interrupted, LearnerIo};
-use sisl_learner::report::COLUMNS;
+use sisl_learner::report::columns;
 use sisl_learner::{Learner, LearnerSetup};
-use sisl_protocol::shutdown;
 
 /// Meta-train and meta-test the high level of run RUN_ID.
 #[derive(Debug, Parser)]
@@ -49,9 +48,7 @@ fn main() -> ExitCode {
     sisl_config::cli::main(
         |_: &Args| "learner".into(),
         |args| {
-            sisl_nets::allocator::keep_tensor_memory();
-            shutdown::install();
-            let _trace = sisl_config::trace::init(args.trace.as_deref());
+            let _trace = sisl_config::cli::start_role(args.trace.as_deref());
             run(&args)
         },
     )
@@ -75,11 +72,11 @@ fn run(args: &Args) -> anyhow::Result<()> {
             checkpoint::keep_train_rows_up_to(path, state.iteration).map_err(anyhow::Error::msg)?;
         }
         let returns = std::fs::OpenOptions::new().append(true).open(&returns_path)?;
-        (MetricsCsv::append(&metrics_path, COLUMNS)?, returns)
+        (MetricsCsv::append(&metrics_path, &columns())?, returns)
     } else {
         let mut returns = std::fs::File::create(&returns_path)?;
         std::io::Write::write_all(&mut returns, b"phase,iteration,task,return,success,policy\n")?;
-        (MetricsCsv::create(&metrics_path, COLUMNS)?, returns)
+        (MetricsCsv::create(&metrics_path, &columns())?, returns)
     };
     let setup = LearnerSetup {
         config,

@@ -1,66 +1,93 @@
-//! What the learner reports: the columns of `metrics.csv`, the `@progress` line `sisl run` shows, and the averages of an iteration's updates.
+//! What the learner reports: `metrics.csv`'s rows (names and values from one list), the `@progress` line `sisl run` shows, and the averages of an iteration's updates.
 
 use crate::improvement::ImprovementMetrics;
 use crate::sac::SacMetrics;
 
-/// Columns of `metrics.csv`: one row per iteration and phase.
-pub const COLUMNS: &[&str] = &[
-    "phase",
-    "iteration",
-    "episodes",
-    "return",
-    "success",
-    "critic_loss",
-    "policy_loss",
-    "q_mean",
-    "kl",
-    "alpha",
-    "beta",
-    "encoder_kl",
-    "updates",
-    "env_steps",
-    "env_steps_per_s",
-    "updates_per_s",
-    "policy_lag",
-    "rejected",
-    "wall_s",
-    // SISL (NaN in other runs): π_imp's return and updates, its SAC, RND and R̂, the online buffers.
-    "return_imp",
-    "imp_updates",
-    "imp_critic_loss",
-    "imp_alpha",
-    "imp_log_pi",
-    "imp_bc_nll",
-    "rnd_loss",
-    "intrinsic_reward",
-    "reward_mse",
-    "online_return",
-    "online_size",
-    "skill_version",
-];
+/// The named cells of one `metrics.csv` row after its `phase` label: the header is the names of
+/// this same list ([`columns`]), so a column and its value cannot drift apart.
+pub struct RowInputs<'a> {
+    pub iteration: usize,
+    /// π_h's episodes (a flat policy's where only flat policies act).
+    pub episodes: usize,
+    pub ret: f64,
+    pub success: f64,
+    pub m: &'a UpdateMetrics,
+    pub updates: usize,
+    pub env_steps: usize,
+    pub env_steps_per_s: f64,
+    pub updates_per_s: f64,
+    pub policy_lag: f64,
+    pub beta: f64,
+    pub rejected: u64,
+    pub wall_s: f64,
+    /// The mean return of π_imp's episodes (NaN without).
+    pub imp_return: f64,
+    pub skill_version: u64,
+}
 
-/// The SISL columns' values of an iteration (NaN where a run has no π_imp).
-pub fn improvement_cells(m: Option<&ImprovementMetrics>, imp_return: f64, skill_version: u64) -> [f64; 12] {
-    let Some(m) = m else {
-        let mut nan = [f64::NAN; 12];
-        nan[11] = skill_version as f64;
-        return nan;
-    };
-    let i = &m.imp;
-    [
-        imp_return,
-        m.imp_updates as f64,
-        i.critic_loss,
-        i.alpha,
-        i.log_pi,
-        i.bc_nll,
-        i.rnd_loss,
-        i.intrinsic,
-        m.reward_mse,
-        m.online_return,
-        m.online_size,
-        skill_version as f64,
+/// One row's cells, in column order.
+pub fn row_cells(r: &RowInputs) -> Vec<(&'static str, f64)> {
+    let (m, nan) = (r.m, f64::NAN);
+    let imp = m.improvement.as_ref();
+    let i = imp.map(|x| x.imp);
+    let flat = |f: fn(&crate::flat_sac::FlatMetrics) -> f64| i.as_ref().map_or(nan, f);
+    vec![
+        ("iteration", r.iteration as f64),
+        ("episodes", r.episodes as f64),
+        ("return", r.ret),
+        ("success", r.success),
+        ("critic_loss", m.sac.critic_loss),
+        ("policy_loss", m.sac.policy_loss),
+        ("q_mean", m.sac.q_mean),
+        ("kl", m.sac.kl),
+        ("alpha", m.sac.alpha),
+        ("beta", r.beta),
+        ("encoder_kl", m.encoder_kl),
+        ("updates", r.updates as f64),
+        ("env_steps", r.env_steps as f64),
+        ("env_steps_per_s", r.env_steps_per_s),
+        ("updates_per_s", r.updates_per_s),
+        ("policy_lag", r.policy_lag),
+        ("rejected", r.rejected as f64),
+        ("wall_s", r.wall_s),
+        // A flat policy's numbers (SISL's π_imp; SAC's and PEARL's too), R̂ and the online buffers
+        // (SISL): NaN where a run has none.
+        ("return_imp", if imp.is_some() { r.imp_return } else { nan }),
+        ("imp_updates", imp.map_or(nan, |x| x.imp_updates as f64)),
+        ("imp_critic_loss", flat(|f| f.critic_loss)),
+        ("imp_alpha", flat(|f| f.alpha)),
+        ("imp_log_pi", flat(|f| f.log_pi)),
+        ("imp_bc_nll", flat(|f| f.bc_nll)),
+        ("rnd_loss", flat(|f| f.rnd_loss)),
+        ("intrinsic_reward", flat(|f| f.intrinsic)),
+        ("reward_mse", imp.map_or(nan, |x| x.reward_mse)),
+        ("online_return", imp.map_or(nan, |x| x.online_return)),
+        ("online_size", imp.map_or(nan, |x| x.online_size)),
+        ("skill_version", r.skill_version as f64),
     ]
+}
+
+/// The header of `metrics.csv`: `phase`, then [`row_cells`]' names.
+pub fn columns() -> Vec<&'static str> {
+    let m = UpdateMetrics::default();
+    let empty = RowInputs {
+        iteration: 0,
+        episodes: 0,
+        ret: 0.0,
+        success: 0.0,
+        m: &m,
+        updates: 0,
+        env_steps: 0,
+        env_steps_per_s: 0.0,
+        updates_per_s: 0.0,
+        policy_lag: 0.0,
+        beta: 0.0,
+        rejected: 0,
+        wall_s: 0.0,
+        imp_return: 0.0,
+        skill_version: 0,
+    };
+    std::iter::once("phase").chain(row_cells(&empty).into_iter().map(|(name, _)| name)).collect()
 }
 
 /// Progress as one machine-readable line on stdout; `sisl run` turns it into its progress bar.

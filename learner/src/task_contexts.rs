@@ -28,6 +28,10 @@ pub struct TaskContexts {
     pub rl: Vec<TransitionRing>,
     pub enc: Vec<TransitionRing>,
     capacity: usize,
+    /// This iteration's prior-e episodes (their rows feed the encoder buffers too).
+    prior_ids: BTreeSet<u64>,
+    /// Rows this iteration added to the RL buffers.
+    new_rows: usize,
 }
 
 impl TaskContexts {
@@ -42,6 +46,8 @@ impl TaskContexts {
             rl: (0..tasks).map(|_| TransitionRing::new(c.layout, capacity)).collect(),
             enc: (0..tasks).map(|_| TransitionRing::new(c.layout, capacity)).collect(),
             capacity,
+            prior_ids: BTreeSet::new(),
+            new_rows: 0,
         }
     }
 
@@ -74,13 +80,14 @@ impl TaskContexts {
         mean.iter().zip(&std).zip(&eps).map(|((m, s), e)| m + s * e).collect()
     }
 
-    /// SiMPL's episodes of an iteration: per task one with e ~ N(0, I) (its transitions feed the
-    /// task's encoder buffer too) and one with e ~ q_e(· | c), under `policy`; and the ids of the
-    /// prior-e ones.
-    pub fn orders(&self, c: &mut Clock, tasks: &[usize], policy: PolicyKind) -> (Vec<EpisodeOrder>, BTreeSet<u64>) {
+    /// SiMPL's episodes of an iteration, the tasks in index order: per task one with e ~ N(0, I)
+    /// (its transitions feed the task's encoder buffer too) and one with e ~ q_e(· | c), under
+    /// `policy`. Starts the iteration's count of new rows.
+    pub fn orders(&mut self, c: &mut Clock, mut tasks: Vec<usize>, policy: PolicyKind) -> Vec<EpisodeOrder> {
+        tasks.sort_unstable();
         let mut episodes = Vec::new();
         let mut prior_ids = BTreeSet::new();
-        for &task in tasks {
+        for task in tasks {
             let latent = c.prior_latent();
             let o = c.order(0, task, latent, true, 0);
             prior_ids.insert(o.episode);
@@ -91,22 +98,28 @@ impl TaskContexts {
         for o in &mut episodes {
             o.policy = policy;
         }
-        (episodes, prior_ids)
+        self.prior_ids = prior_ids;
+        self.new_rows = 0;
+        episodes
     }
 
-    /// Stores `rows` of an episode of `task` in its RL buffer, and in its encoder buffer when the
-    /// episode ran with e ~ N(0, I); returns how many.
-    pub fn push(&mut self, task: usize, rows: &[f32], prior: bool) -> usize {
+    /// Stores `rows` of `episode` of `task` in its RL buffer, and in its encoder buffer when the
+    /// episode ran with e ~ N(0, I).
+    pub fn push(&mut self, episode: u64, task: usize, rows: &[f32]) {
+        let prior = self.prior_ids.contains(&episode);
         let w = self.rl[task].layout().width();
-        let mut n = 0;
         for r in rows.chunks(w) {
             self.rl[task].push(r);
             if prior {
                 self.enc[task].push(r);
             }
-            n += 1;
+            self.new_rows += 1;
         }
-        n
+    }
+
+    /// Rows the iteration's episodes added to the RL buffers so far.
+    pub fn new_rows(&self) -> usize {
+        self.new_rows
     }
 
     /// An episode's rows: the high-level ones, or its low-level ones where the buffers hold env

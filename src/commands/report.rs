@@ -6,6 +6,7 @@ use std::path::Path;
 
 use sisl_config::Algo;
 use sisl_config::cli::bad_input;
+use sisl_config::metrics_csv::read_labeled;
 use sisl_config::run_dir::{Pass, RunDir};
 
 use super::report_compare::{Pair, write_comparison};
@@ -58,21 +59,9 @@ fn read_run(dir: &Path) -> anyhow::Result<Option<RunResult>> {
     let final_return =
         summary["final_test_return"].as_f64().ok_or_else(|| bad_input(format!("{}: no final_test_return", dir.display())))?;
     let eval_return = summary["final_eval_return"].as_f64();
-    let metrics = std::fs::read_to_string(run.metrics(Pass::Run))?;
-    let mut lines = metrics.lines();
-    let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
-    let col = |name: &str| header.iter().position(|h| *h == name);
-    let (ret, imp) = (col("return"), col("return_imp"));
-    let (mut test, mut train) = (Vec::new(), Vec::new());
-    for line in lines {
-        let cells: Vec<&str> = line.split(',').collect();
-        let num = |c: Option<usize>| c.and_then(|c| cells.get(c)).and_then(|v| v.parse::<f64>().ok()).unwrap_or(f64::NAN);
-        match cells[0] {
-            "test" => test.push(num(ret)),
-            "train" => train.push((num(ret), num(imp))),
-            _ => {}
-        }
-    }
+    let metrics = read_labeled(&run.metrics(Pass::Run)).map_err(anyhow::Error::msg)?;
+    let test = metrics.series("test", "return");
+    let train = metrics.series("train", "return").into_iter().zip(metrics.series("train", "return_imp")).collect();
     let beta = std::fs::read_to_string(run.skills_online())
         .map(|t| {
             t.lines()

@@ -2,21 +2,10 @@
 
 use std::path::Path;
 
+use sisl_config::metrics_csv::read_labeled;
 use sisl_config::run_dir::{Pass, RunDir};
 
 use crate::plot::curves::metrics_png;
-
-/// Splits `metrics.csv` (first column the phase) into the numeric rows of one phase.
-fn phase_rows(text: &str, phase: &str) -> (Vec<String>, Vec<Vec<f64>>) {
-    let mut lines = text.lines();
-    let header: Vec<String> = lines.next().unwrap_or_default().split(',').skip(1).map(String::from).collect();
-    let rows = lines
-        .filter_map(|l| l.split_once(','))
-        .filter(|(p, _)| *p == phase)
-        .map(|(_, rest)| rest.split(',').map(|c| c.parse::<f64>().unwrap_or(f64::NAN)).collect())
-        .collect();
-    (header, rows)
-}
 
 /// Writes `plots/meta-train.png` and `plots/meta-test.png` from `metrics.csv` (and the same
 /// from `metrics-meta-test.csv` when a meta-test was re-run).
@@ -24,9 +13,10 @@ pub fn learning_curves(run_dir: &Path) -> anyhow::Result<()> {
     let plots = run_dir.join("plots");
     let dir = RunDir::new(run_dir);
     for (pass, suffix) in [(Pass::Run, ""), (Pass::MetaTest, "-rerun")] {
-        let Ok(text) = std::fs::read_to_string(dir.metrics(pass)) else { continue };
+        let Ok(m) = read_labeled(&dir.metrics(pass)) else { continue };
         std::fs::create_dir_all(&plots)?;
-        let (header, train) = phase_rows(&text, "train");
+        let header = &m.header;
+        let train: Vec<Vec<f64>> = m.labelled("train").map(<[f64]>::to_vec).collect();
         if !train.is_empty() {
             let groups: &[(&str, &[&str])] = &[
                 ("return", &["return"]),
@@ -35,12 +25,12 @@ pub fn learning_curves(run_dir: &Path) -> anyhow::Result<()> {
                 ("KL and λ", &["kl", "alpha"]),
                 ("env steps/s", &["env_steps_per_s"]),
             ];
-            metrics_png(&plots.join(format!("meta-train{suffix}.png")), "meta-training (train tasks)", &header, &train, groups)?;
+            metrics_png(&plots.join(format!("meta-train{suffix}.png")), "meta-training (train tasks)", header, &train, groups)?;
         }
-        let (header, test) = phase_rows(&text, "test");
+        let test: Vec<Vec<f64>> = m.labelled("test").map(<[f64]>::to_vec).collect();
         if !test.is_empty() {
             let groups: &[(&str, &[&str])] = &[("return", &["return"]), ("success rate", &["success"]), ("KL", &["kl"])];
-            metrics_png(&plots.join(format!("meta-test{suffix}.png")), "meta-test fine-tuning (unseen tasks)", &header, &test, groups)?;
+            metrics_png(&plots.join(format!("meta-test{suffix}.png")), "meta-test fine-tuning (unseen tasks)", header, &test, groups)?;
         }
     }
     Ok(())

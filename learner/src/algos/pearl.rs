@@ -1,6 +1,5 @@
 //! PEARL (and PEARL+RND): context-based meta-RL without skills — SiMPL's task sampling, episodes, buffers and Set Transformer encoder, with a flat SAC π(a | s, e) on low-level transitions in place of π_h.
 
-use std::collections::BTreeSet;
 use std::path::Path;
 
 use burn::module::Module;
@@ -24,15 +23,13 @@ use crate::test_agents::{PolicyService, TaskAgents};
 pub struct Pearl {
     flat: FlatSac,
     ctx: TaskContexts,
-    prior_ids: BTreeSet<u64>,
-    new_rows: usize,
 }
 
 impl Pearl {
     pub fn new(c: &Clock, tasks: usize) -> Self {
         let intrinsic = if c.config.run.algo.flat_rnd() { c.config.sisl.imp.intrinsic } else { 0.0 };
         let flat = FlatSac::for_tasks(&c.config, c.dims, c.config.high_level.net.e_dim, intrinsic, 0.0, &c.device);
-        Pearl { flat, ctx: TaskContexts::new(c, tasks, c.config.sisl.imp.buffer_size), prior_ids: BTreeSet::new(), new_rows: 0 }
+        Pearl { flat, ctx: TaskContexts::new(c, tasks, c.config.sisl.imp.buffer_size) }
     }
 
     /// One update: the flat SAC on rows conditioned on e, the encoder's KL term in the critic's
@@ -65,12 +62,8 @@ impl MetaTrainer for Pearl {
     }
 
     /// SiMPL's episodes, every one under the flat policy (slot 0 of the flat-policy service).
-    fn orders(&mut self, c: &mut Clock, mut tasks: Vec<usize>) -> Vec<EpisodeOrder> {
-        tasks.sort_unstable();
-        let (episodes, prior_ids) = self.ctx.orders(c, &tasks, PolicyKind::Flat);
-        self.prior_ids = prior_ids;
-        self.new_rows = 0;
-        episodes
+    fn orders(&mut self, c: &mut Clock, tasks: Vec<usize>) -> Vec<EpisodeOrder> {
+        self.ctx.orders(c, tasks, PolicyKind::Flat)
     }
 
     fn publish(&mut self, c: &mut Clock) -> anyhow::Result<(u64, u64)> {
@@ -82,7 +75,7 @@ impl MetaTrainer for Pearl {
         let mut results = Vec::new();
         for mut a in arrived {
             let rows = TaskContexts::rows_of(&mut a, true);
-            self.new_rows += self.ctx.push(a.result.task as usize, &rows, self.prior_ids.contains(&a.episode));
+            self.ctx.push(a.episode, a.result.task as usize, &rows);
             results.push(a.result);
         }
         Ok(results)
@@ -91,7 +84,8 @@ impl MetaTrainer for Pearl {
     /// SiMPL's budget with one transition counted per H_s env steps, so PEARL gets as many
     /// gradient steps per episode as π_h does.
     fn update(&mut self, c: &mut Clock) -> anyhow::Result<(UpdateMetrics, usize)> {
-        let n = context_updates(&c.config, self.new_rows, self.new_rows.div_ceil(c.dims.horizon));
+        let new = self.ctx.new_rows();
+        let n = context_updates(&c.config, new, new.div_ceil(c.dims.horizon));
         let mut m = UpdateMetrics::default();
         let mut flat_sum = FlatMetrics::default();
         for _ in 0..n {

@@ -1,6 +1,5 @@
 //! SiMPL: π_h over frozen skills, KL-regularised SAC toward the skill prior, with the Set Transformer task encoder trained through the critic; per task one prior-e and one posterior-e episode an iteration.
 
-use std::collections::BTreeSet;
 use std::path::Path;
 
 use burn::module::Module;
@@ -24,22 +23,18 @@ pub struct Simpl {
     pub ctx: TaskContexts,
     /// The update's gradient shards (`run.threads` of them).
     shards: GradShards,
-    /// This iteration's prior-e episodes and new high-level transitions.
-    prior_ids: BTreeSet<u64>,
-    new_rows: usize,
 }
 
 impl Simpl {
     pub fn new(c: &Clock, tasks: usize) -> Self {
         let sac = HighLevelSac::fresh(&c.config, c.dims, &c.device);
         let ctx = TaskContexts::new(c, tasks, c.config.high_level.buffer_size);
-        Simpl { sac, ctx, shards: GradShards::new(c.config.run.threads), prior_ids: BTreeSet::new(), new_rows: 0 }
+        Simpl { sac, ctx, shards: GradShards::new(c.config.run.threads) }
     }
 
     /// Takes an episode of π_h into the buffers; its outcome.
     pub fn take(&mut self, a: Arrived) -> EpisodeResult {
-        let task = a.result.task as usize;
-        self.new_rows += self.ctx.push(task, &a.rows, self.prior_ids.contains(&a.episode));
+        self.ctx.push(a.episode, a.result.task as usize, &a.rows);
         a.result
     }
 
@@ -55,12 +50,8 @@ impl MetaTrainer for Simpl {
         false
     }
 
-    fn orders(&mut self, c: &mut Clock, mut tasks: Vec<usize>) -> Vec<EpisodeOrder> {
-        tasks.sort_unstable();
-        let (episodes, prior_ids) = self.ctx.orders(c, &tasks, PolicyKind::High);
-        self.prior_ids = prior_ids;
-        self.new_rows = 0;
-        episodes
+    fn orders(&mut self, c: &mut Clock, tasks: Vec<usize>) -> Vec<EpisodeOrder> {
+        self.ctx.orders(c, tasks, PolicyKind::High)
     }
 
     fn publish(&mut self, c: &mut Clock) -> anyhow::Result<(u64, u64)> {
@@ -74,7 +65,8 @@ impl MetaTrainer for Simpl {
 
     /// `reuse_rate` · new transitions / (tasks per update · batch) updates, at least one.
     fn update(&mut self, c: &mut Clock) -> anyhow::Result<(UpdateMetrics, usize)> {
-        let n = context_updates(&c.config, self.new_rows, self.new_rows);
+        let new = self.ctx.new_rows();
+        let n = context_updates(&c.config, new, new);
         let mut m = UpdateMetrics::default();
         for _ in 0..n {
             check_interrupt()?;
