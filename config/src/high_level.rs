@@ -3,6 +3,8 @@
 use serde::{Deserialize, Serialize};
 use sisl_nets::{HighLevelNetConfig, TaskEncoderConfig};
 
+use crate::checks::{at_least_one, positive};
+
 /// Meta-training of the high level; the defaults are the paper's Maze2D values.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -106,15 +108,6 @@ impl Default for MetaTestConfig {
     }
 }
 
-fn positive(section: &str, pairs: &[(&str, f64)]) -> Result<(), String> {
-    for (k, v) in pairs {
-        if !(v.is_finite() && *v > 0.0) {
-            return Err(format!("invalid setting {section}.{k}: must be > 0, got {v}"));
-        }
-    }
-    Ok(())
-}
-
 impl HighLevelConfig {
     pub fn validate(&self) -> Result<(), String> {
         let n = &self.net;
@@ -128,20 +121,18 @@ impl HighLevelConfig {
                 e.hidden, e.heads
             ));
         }
-        let counts = [
-            ("net.e_dim", n.e_dim),
-            ("encoder.inducing_points", e.inducing_points),
-            ("buffer_size", self.buffer_size),
-            ("batch_size", self.batch_size),
-            ("context_size", self.context_size),
-            ("prior_context_size", self.prior_context_size),
-            ("reuse_rate", self.reuse_rate),
-        ];
-        for (k, v) in counts {
-            if v == 0 {
-                return Err(format!("invalid setting high_level.{k}: must be at least 1"));
-            }
-        }
+        at_least_one(
+            "high_level",
+            &[
+                ("net.e_dim", n.e_dim),
+                ("encoder.inducing_points", e.inducing_points),
+                ("buffer_size", self.buffer_size),
+                ("batch_size", self.batch_size),
+                ("context_size", self.context_size),
+                ("prior_context_size", self.prior_context_size),
+                ("reuse_rate", self.reuse_rate),
+            ],
+        )?;
         if self.prior_tasks + self.posterior_tasks == 0 {
             return Err("invalid setting high_level.posterior_tasks: prior_tasks + posterior_tasks must be at least 1".into());
         }
@@ -165,11 +156,10 @@ impl HighLevelConfig {
 
 impl MetaTestConfig {
     pub fn validate(&self) -> Result<(), String> {
-        for (k, v) in [("context_episodes", self.context_episodes), ("batch_size", self.batch_size), ("buffer_size", self.buffer_size)] {
-            if v == 0 {
-                return Err(format!("invalid setting meta_test.{k}: must be at least 1"));
-            }
-        }
+        at_least_one(
+            "meta_test",
+            &[("context_episodes", self.context_episodes), ("batch_size", self.batch_size), ("buffer_size", self.buffer_size)],
+        )?;
         positive(
             "meta_test",
             &[("updates_per_transition", self.updates_per_transition), ("target_kl", self.target_kl), ("kl_clip", self.kl_clip)],

@@ -1,5 +1,6 @@
 //! The run config file: TOML with unknown keys rejected, resolved into the world, its datasets and the roles' settings; every error is one line naming the file.
 
+pub mod checks;
 pub mod cli;
 pub mod high_level;
 pub mod metrics_csv;

@@ -128,11 +128,13 @@ impl Default for RunConfig {
 
 impl RunConfig {
     pub fn validate(&self) -> Result<(), String> {
-        let pos = |k: &str, v: usize| if v == 0 { Err(format!("invalid setting run.{k}: must be at least 1")) } else { Ok(()) };
-        pos("iterations", self.iterations)?;
-        pos("actors", self.actors)?;
-        pos("checkpoint_every", self.checkpoint_every)?;
-        pos("threads", self.threads)?;
+        let counts = [
+            ("iterations", self.iterations),
+            ("actors", self.actors),
+            ("checkpoint_every", self.checkpoint_every),
+            ("threads", self.threads),
+        ];
+        crate::checks::at_least_one("run", &counts)?;
         self.device.check_built().map_err(|e| format!("invalid setting run.device: {e}"))?;
         if self.actors > 64 {
             return Err(format!("invalid setting run.actors: at most 64, got {}", self.actors));

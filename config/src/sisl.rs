@@ -3,6 +3,8 @@
 use serde::{Deserialize, Serialize};
 use sisl_nets::{ImpNetConfig, RewardModelConfig, RndConfig};
 
+use crate::checks::{at_least_one, in_unit, positive};
+
 /// Where `B_on^i` starts.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -190,28 +192,19 @@ impl SislConfig {
             ("online_capacity", self.online_capacity),
             ("k_iter", self.k_iter),
         ];
-        for (k, v) in counts {
-            if v == 0 {
-                return Err(format!("invalid setting sisl.{k}: must be at least 1"));
-            }
-        }
-        for (k, v) in [
-            ("imp.update_ratio", i.update_ratio),
-            ("imp.lr", i.lr),
-            ("imp.entropy_init", i.entropy_init),
-            ("reward_lr", self.reward_lr),
-            ("temperature", self.temperature),
-            ("return_max", self.return_max),
-        ] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(format!("invalid setting sisl.{k}: must be > 0, got {v}"));
-            }
-        }
-        for (k, v) in [("imp.gamma", i.gamma), ("imp.tau", i.tau)] {
-            if !(v > 0.0 && v <= 1.0) {
-                return Err(format!("invalid setting sisl.{k}: must be in (0, 1], got {v}"));
-            }
-        }
+        at_least_one("sisl", &counts)?;
+        positive(
+            "sisl",
+            &[
+                ("imp.update_ratio", i.update_ratio),
+                ("imp.lr", i.lr),
+                ("imp.entropy_init", i.entropy_init),
+                ("reward_lr", self.reward_lr),
+                ("temperature", self.temperature),
+                ("return_max", self.return_max),
+            ],
+        )?;
+        in_unit("sisl", &[("imp.gamma", i.gamma), ("imp.tau", i.tau)])?;
         if !self.reward_bound.is_finite() {
             return Err(format!("invalid setting sisl.reward_bound: must be a number, got {}", self.reward_bound));
         }

@@ -3,6 +3,8 @@
 use serde::{Deserialize, Serialize};
 use sisl_nets::{DeviceKind, SkillModelConfig};
 
+use crate::checks::at_least_one;
+
 /// Skill pre-training settings; the defaults are the paper's (SPiRL / SISL `SpirlCL.py`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -56,21 +58,21 @@ impl SkillTrainConfig {
     /// Checks every value; the message names the key.
     pub fn validate(&self) -> Result<(), String> {
         let m = &self.model;
-        let pos = |k: &str, v: usize| if v == 0 { Err(format!("invalid setting skills.{k}: must be at least 1")) } else { Ok(()) };
-        pos("model.z_dim", m.z_dim)?;
-        pos("model.horizon", m.horizon)?;
-        pos("model.encoder_hidden", m.encoder_hidden)?;
+        at_least_one("skills", &[("model.z_dim", m.z_dim), ("model.horizon", m.horizon), ("model.encoder_hidden", m.encoder_hidden)])?;
         if m.decoder_hidden.contains(&0) || m.prior_hidden.contains(&0) {
             return Err("invalid setting skills.model: hidden layer sizes must be at least 1".into());
         }
         if m.log_std_min.partial_cmp(&m.log_std_max) != Some(std::cmp::Ordering::Less) {
             return Err("invalid setting skills.model.log_std_min: must be below log_std_max".into());
         }
-        pos("steps", self.steps)?;
-        pos("batch_size", self.batch_size)?;
-        pos("eval_every", self.eval_every)?;
-        pos("checkpoint_every", self.checkpoint_every)?;
-        pos("threads", self.threads)?;
+        let counts = [
+            ("steps", self.steps),
+            ("batch_size", self.batch_size),
+            ("eval_every", self.eval_every),
+            ("checkpoint_every", self.checkpoint_every),
+            ("threads", self.threads),
+        ];
+        at_least_one("skills", &counts)?;
         self.device.check_built().map_err(|e| format!("invalid setting skills.device: {e}"))?;
         if !(self.lr.is_finite() && self.lr > 0.0) {
             return Err(format!("invalid setting skills.lr: must be > 0, got {}", self.lr));

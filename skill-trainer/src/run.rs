@@ -135,7 +135,8 @@ pub fn train_skills(config: &Config, dataset: &Path, run_dir: &Path, opts: &Skil
         "dataset_metadata": ds.metadata,
         "steps": steps,
     });
-    std::fs::write(run_dir.join("skills.json"), serde_json::to_vec_pretty(&resolved).expect("settings serialise")).map_err(io("write", run_dir))?;
+    std::fs::write(run_dir.join("skills.json"), serde_json::to_vec_pretty(&resolved).expect("settings serialise"))
+        .map_err(io("write", run_dir))?;
     let metrics_path = run_dir.join("metrics.csv");
     let mut csv = MetricsCsv::create(&metrics_path, &COLUMNS).map_err(io("write", &metrics_path))?;
 
@@ -223,6 +224,7 @@ pub fn train_skills(config: &Config, dataset: &Path, run_dir: &Path, opts: &Skil
         best_holdout_mse: best,
         final_train_mse: last_train,
     };
-    std::fs::write(run_dir.join("summary.json"), serde_json::to_vec_pretty(&summary).expect("a summary serialises")).map_err(io("write", run_dir))?;
+    std::fs::write(run_dir.join("summary.json"), serde_json::to_vec_pretty(&summary).expect("a summary serialises"))
+        .map_err(io("write", run_dir))?;
     Ok(summary)
 }
