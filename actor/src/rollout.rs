@@ -10,7 +10,7 @@ use rand_distr::StandardNormal;
 use sisl_core::rng::{SislRng, seeded};
 use sisl_envs::{Env, LoadedWorld, TaskSet};
 use sisl_nets::imp_policy::with_task_one_hot;
-use sisl_protocol::{EpisodeOrder, PolicyKind, TrajectoryDims, TrajectoryHeader, TrajectoryPublisher, TrajectoryWriter};
+use sisl_protocol::{EpisodeOrder, EpisodeSet, PolicyKind, TrajectoryDims, TrajectoryHeader, TrajectoryPublisher, TrajectoryWriter};
 
 use crate::NetsCache;
 
@@ -147,7 +147,10 @@ pub fn run_order(
     let mut live = Vec::with_capacity(episodes.len());
     for o in episodes {
         let mut env = ctx.world.make_env();
-        let set = if o.task_set == 0 { TaskSet::Train } else { TaskSet::Test };
+        let set = match o.task_set {
+            EpisodeSet::Train => TaskSet::Train,
+            EpisodeSet::Test => TaskSet::Test,
+        };
         env.reset(set, o.task as usize, o.seed)
             .with_context(|| format!("episode {}: task {} of the {} set", o.episode, o.task, set.name()))?;
         let writer = publisher.begin()?;
@@ -210,7 +213,7 @@ pub fn run_order(
                 episode: l.order.episode,
                 iteration: ctx.iteration,
                 task: l.order.task,
-                task_set: l.order.task_set,
+                task_set: l.order.task_set as u32,
                 policy: if is_flat(&l.order) { PolicyKind::Flat as u32 } else { PolicyKind::High as u32 },
                 policy_version: if is_flat(&l.order) { nets.flat_version } else { nets.policy_version },
                 skill_version: nets.skill_version,

@@ -11,7 +11,7 @@ use sisl_config::metrics_csv::MetricsCsv;
 use sisl_core::replay::OnlineTrajectory;
 use sisl_core::rng::SislRng;
 use sisl_nets::SkillModel;
-use sisl_protocol::{EpisodeOrder, PolicyKind, TrajectoryDims, WorkOrder};
+use sisl_protocol::{EpisodeOrder, EpisodeSet, PolicyKind, TrajectoryDims, WorkOrder};
 
 use crate::buffer::RowLayout;
 use crate::io::{Collected, LearnerIo};
@@ -102,7 +102,7 @@ impl Clock {
     }
 
     /// An episode order for `task` under π_h; actors are assigned by task so each keeps its tasks.
-    pub fn order(&mut self, task_set: u32, task: usize, latent: Vec<f32>, stochastic: bool, slot: u32) -> EpisodeOrder {
+    pub fn order(&mut self, task_set: EpisodeSet, task: usize, latent: Vec<f32>, stochastic: bool, slot: u32) -> EpisodeOrder {
         self.episodes += 1;
         let seed = self.rng.random::<u64>();
         EpisodeOrder {

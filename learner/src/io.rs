@@ -190,7 +190,7 @@ impl LearnerIo {
                     // A well-formed trajectory that is not the episode ordered under that id (a rogue
                     // or confused publisher) is dropped; the real one is still awaited.
                     let ordered = order.episodes.iter().find(|e| e.episode == h.episode);
-                    if ordered.is_none_or(|e| (e.task, e.task_set, e.policy as u32) != (h.task, h.task_set, h.policy)) {
+                    if ordered.is_none_or(|e| (e.task, e.task_set as u32, e.policy as u32) != (h.task, h.task_set, h.policy)) {
                         self.mismatched += 1;
                         continue;
                     }

@@ -10,7 +10,7 @@ use rand::RngExt;
 use rand_distr::StandardNormal;
 use sisl_nets::weights::load_bytes;
 use sisl_nets::{KlCoefficient, NetsError, TaskEncoder};
-use sisl_protocol::{EpisodeOrder, PolicyKind};
+use sisl_protocol::{EpisodeOrder, EpisodeSet, PolicyKind};
 
 use crate::buffer::TransitionRing;
 use crate::checkpoint::{self, LearnerState, LearnerWeights};
@@ -89,11 +89,11 @@ impl TaskContexts {
         let mut prior_ids = BTreeSet::new();
         for task in tasks {
             let latent = c.prior_latent();
-            let o = c.order(0, task, latent, true, 0);
+            let o = c.order(EpisodeSet::Train, task, latent, true, 0);
             prior_ids.insert(o.episode);
             episodes.push(o);
             let latent = self.latent(c, task);
-            episodes.push(c.order(0, task, latent, true, 0));
+            episodes.push(c.order(EpisodeSet::Train, task, latent, true, 0));
         }
         for o in &mut episodes {
             o.policy = policy;

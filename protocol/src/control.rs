@@ -5,6 +5,16 @@ use serde::{Deserialize, Serialize};
 /// The layout attribute of the control service.
 pub const CONTROL_LAYOUT: &str = "postcard/v1";
 
+/// The task list an ordered episode's task comes from (a trajectory header carries it as its `u32`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[repr(u32)]
+pub enum EpisodeSet {
+    /// Meta-training tasks.
+    Train = 0,
+    /// Unseen meta-test tasks.
+    Test = 1,
+}
+
 /// How an episode picks its task latent e and its skills.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct EpisodeOrder {
@@ -12,8 +22,8 @@ pub struct EpisodeOrder {
     pub episode: u64,
     /// Which actor runs it.
     pub actor: u32,
-    /// 0 train, 1 test.
-    pub task_set: u32,
+    /// Which of the world's task lists `task` indexes.
+    pub task_set: EpisodeSet,
     pub task: u32,
     /// Seed of the start-state noise and of the policy's samples.
     pub seed: u64,
@@ -79,7 +89,7 @@ mod tests {
             episodes: vec![EpisodeOrder {
                 episode: 9,
                 actor: 1,
-                task_set: 0,
+                task_set: EpisodeSet::Train,
                 task: 17,
                 seed: 5,
                 latent: vec![0.5, -1.0],

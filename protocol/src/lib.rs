@@ -8,7 +8,7 @@ pub mod shutdown;
 pub mod trajectory;
 
 pub use blob::{BlobHeader, BlobKind, BlobPublisher, BlobSubscriber, ReceivedBlob};
-pub use control::{CONTROL_LAYOUT, Control, EpisodeOrder, WorkOrder};
+pub use control::{CONTROL_LAYOUT, Control, EpisodeOrder, EpisodeSet, WorkOrder};
 pub use names::{RunId, ServiceNames};
 pub use service::{IPC_DOMAIN_VAR, clean_dead_nodes, ipc_config, live_node_names, name_this_process, services_with_prefix};
 pub use trajectory::{

@@ -5,7 +5,7 @@ use std::path::Path;
 
 use rand::RngExt;
 use sisl_core::replay::{OnlineBuffer, OnlineTrajectory};
-use sisl_protocol::{TrajectoryDims, TrajectorySubscriber, WorkOrder};
+use sisl_protocol::{EpisodeSet, TrajectoryDims, TrajectorySubscriber, WorkOrder};
 
 /// Trajectories kept while their work order has not been read yet (the two services race); the
 /// oldest go first beyond this.
@@ -47,7 +47,7 @@ impl OnlineCopies {
     /// Notes the training episodes of a work order (only ordered episodes enter `B_on`, as in the
     /// learner) and stages those that arrived before it was read.
     pub fn note_order(&mut self, order: &WorkOrder) -> anyhow::Result<()> {
-        for e in order.episodes.iter().filter(|e| e.task_set == 0 && !self.seen.contains(&e.episode)) {
+        for e in order.episodes.iter().filter(|e| e.task_set == EpisodeSet::Train && !self.seen.contains(&e.episode)) {
             self.ordered.insert(e.episode, (e.task, e.policy as u32));
         }
         for (id, claim, traj) in std::mem::take(&mut self.parked) {
@@ -63,7 +63,7 @@ impl OnlineCopies {
         let mut n = 0;
         while let Some(t) = self.subscriber.try_receive()? {
             let h = *t.header();
-            if h.task_set != 0 || self.seen.contains(&h.episode) {
+            if h.task_set != EpisodeSet::Train as u32 || self.seen.contains(&h.episode) {
                 continue;
             }
             let traj =

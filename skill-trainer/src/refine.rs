@@ -15,7 +15,7 @@ use sisl_envs::TaskSet;
 use sisl_envs::dataset::{OfflineDataset, offline_start};
 use sisl_nets::weights::load_bytes;
 use sisl_nets::{RewardModel, SkillBatch};
-use sisl_protocol::{BlobKind, BlobSubscriber, Control, MAX_ACTORS, TrajectorySubscriber, shutdown};
+use sisl_protocol::{BlobKind, BlobSubscriber, Control, EpisodeSet, MAX_ACTORS, TrajectorySubscriber, shutdown};
 
 use crate::broadcast::SkillBroadcaster;
 use crate::checkpoint::{self, CheckpointState};
@@ -257,7 +257,9 @@ pub fn refine_skills(role: &RoleSetup, skills_dir: &Path, dataset: &Path, run_di
                     r.online.write_digest(&RunDir::new(run_dir).online_digest("skill-trainer"))?;
                     return Ok(());
                 }
-                Ok(Control::Work(order)) if order.episodes.iter().any(|e| e.task_set == 0) && order.iteration > iteration => {
+                Ok(Control::Work(order))
+                    if order.episodes.iter().any(|e| e.task_set == EpisodeSet::Train) && order.iteration > iteration =>
+                {
                     // A lagging skill-trainer catches up first: every iteration gets its steps and its row.
                     catch_up(&mut r, &mut pending, &mut metrics, &mut iteration, order.iteration - 1, version)?;
                     // Every episode of the earlier iterations was published before this order: take

@@ -6,7 +6,7 @@ use burn::module::Module;
 use sisl_config::Ablation;
 use sisl_config::run_dir::RunDir;
 use sisl_nets::weights::to_bytes;
-use sisl_protocol::{EpisodeOrder, PolicyKind};
+use sisl_protocol::{EpisodeOrder, EpisodeSet, PolicyKind};
 
 use super::simpl::Simpl;
 use super::{MetaTrainer, Saved};
@@ -79,7 +79,7 @@ impl MetaTrainer for Sisl {
         let imp_tasks = if c.config.sisl.has(Ablation::NoImp) { Vec::new() } else { tasks.split_off(tasks.len() / 2) };
         let mut episodes = self.simpl.orders(c, tasks);
         for task in imp_tasks {
-            let o = c.order(0, task, Vec::new(), true, 0);
+            let o = c.order(EpisodeSet::Train, task, Vec::new(), true, 0);
             episodes.push(EpisodeOrder { policy: PolicyKind::Flat, ..o });
         }
         self.new_imp_rows = 0;

@@ -3,7 +3,7 @@
 use burn::module::Module;
 use burn::tensor::{Tensor, TensorData};
 use sisl_nets::TaskEncoder;
-use sisl_protocol::EpisodeOrder;
+use sisl_protocol::{EpisodeOrder, EpisodeSet};
 
 use super::{PolicyService, work_order};
 use crate::clock::{Clock, IterationLog};
@@ -27,7 +27,7 @@ pub fn posterior_means(
     for task in 0..n_tasks {
         for _ in 0..context_episodes {
             let latent = c.prior_latent();
-            let o = c.order(1, task, latent, true, 0);
+            let o = c.order(EpisodeSet::Test, task, latent, true, 0);
             episodes.push(EpisodeOrder { policy: service.kind(), ..o });
         }
     }

@@ -11,7 +11,7 @@ pub mod high;
 
 pub use context::posterior_means;
 
-use sisl_protocol::{EpisodeOrder, PolicyKind, WorkOrder};
+use sisl_protocol::{EpisodeOrder, EpisodeSet, PolicyKind, WorkOrder};
 
 use crate::clock::{Arrived, Clock};
 use crate::report::UpdateMetrics;
@@ -66,7 +66,7 @@ pub fn publish_task_policies(l: &mut Clock, service: PolicyService, weights: &[V
 
 /// Test task `task`'s episode under its own policy (slot `1 + task` of `service`).
 pub(crate) fn test_order(l: &mut Clock, service: PolicyService, task: usize, latent: Vec<f32>) -> EpisodeOrder {
-    let o = l.order(1, task, latent, true, 1 + task as u32);
+    let o = l.order(EpisodeSet::Test, task, latent, true, 1 + task as u32);
     EpisodeOrder { policy: service.kind(), ..o }
 }
 
