@@ -14,9 +14,10 @@ use sisl_nets::SkillModel;
 use sisl_protocol::{EpisodeOrder, EpisodeSet, PolicyKind, TrajectoryDims, WorkOrder};
 
 use crate::buffer::RowLayout;
-use crate::io::{Collected, LearnerIo};
+use crate::io::Collected;
 use crate::report::{RowInputs, UpdateMetrics, report_progress, row_cells};
 use crate::transitions::{high_level_rows, low_level_rows, online_trajectory};
+use crate::transport::Transport;
 
 /// A collected episode.
 pub struct Arrived {
@@ -65,7 +66,7 @@ pub struct Clock {
     pub skills: SkillModel,
     pub skill_version: u64,
     pub rng: SislRng,
-    pub io: LearnerIo,
+    pub io: Box<dyn Transport>,
     pub actors: usize,
     /// Ids of the actors alive at the end of the last collection; orders go to them.
     pub live: Vec<u32>,
@@ -124,7 +125,8 @@ impl Clock {
     pub fn collect_in_order(&mut self, order: WorkOrder) -> anyhow::Result<(Collected, Vec<Arrived>)> {
         let (layout, horizon, action, low_level) = (self.layout, self.dims.horizon, self.dims.action, self.low_level);
         let mut arrived = std::collections::BTreeMap::new();
-        let collected = self.io.run_order(order, self.timeout(), |t| {
+        let timeout = self.timeout();
+        let collected = self.io.run_order(order, timeout, &mut |t| {
             let h = t.header();
             let mut rows = Vec::new();
             let high = h.policy == PolicyKind::High as u32;
@@ -177,7 +179,7 @@ impl Clock {
             updates_per_s,
             policy_lag: c.policy_lag,
             beta: it.beta,
-            rejected: self.io.rejected(),
+            rejected: self.io.counts().rejected,
             wall_s: self.started.elapsed().as_secs_f64(),
             imp_return: mean_return(&imp_results),
             skill_version: self.skill_version,

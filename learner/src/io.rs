@@ -9,8 +9,8 @@ use sisl_config::role::Layouts;
 use sisl_nets::SkillModel;
 use sisl_nets::weights::load_bytes;
 use sisl_protocol::{
-    BlobKind, BlobPublisher, BlobSubscriber, Control, MAX_ACTORS, PolicyKind, ReceivedTrajectory, ServiceNames, TrajectoryDims,
-    TrajectorySubscriber, WorkOrder, live_node_names, shutdown,
+    BlobKind, BlobPublisher, BlobSubscriber, Control, MAX_ACTORS, PolicyKind, ServiceNames, TrajectoryDims, TrajectorySubscriber,
+    TrajectoryView, WorkOrder, live_node_names, shutdown,
 };
 
 pub use sisl_config::cli::Interrupted;
@@ -169,7 +169,7 @@ impl LearnerIo {
         &mut self,
         order: WorkOrder,
         timeout: Duration,
-        mut on_episode: impl FnMut(&ReceivedTrajectory),
+        mut on_episode: impl FnMut(&TrajectoryView),
     ) -> anyhow::Result<Collected> {
         let _span = tracing::info_span!("collect", episodes = order.episodes.len()).entered();
         let (begun, mut started, mut checked) = (Instant::now(), Instant::now(), Instant::now());
@@ -200,7 +200,7 @@ impl LearnerIo {
                     if t.header().policy == PolicyKind::High as u32 {
                         lag_sum += self.policy_version.saturating_sub(t.header().policy_version) as f64;
                     }
-                    on_episode(&t);
+                    on_episode(&t.view());
                 }
                 None => {
                     if shutdown::requested() {
@@ -269,5 +269,55 @@ impl LearnerIo {
     pub fn stop(&mut self) -> anyhow::Result<()> {
         self.control.publish(u64::MAX, &Control::Stop.to_bytes())?;
         Ok(())
+    }
+}
+
+impl crate::transport::Transport for LearnerIo {
+    fn wait_for_skills(&mut self, template: SkillModel, timeout: Duration) -> anyhow::Result<(SkillModel, u64)> {
+        LearnerIo::wait_for_skills(self, template, timeout)
+    }
+
+    fn wait_for_actors(&mut self, actors: usize, timeout: Duration) -> anyhow::Result<()> {
+        LearnerIo::wait_for_actors(self, actors, timeout)
+    }
+
+    fn discover_actors(&mut self, timeout: Duration, settle: Duration) -> anyhow::Result<usize> {
+        LearnerIo::discover_actors(self, timeout, settle)
+    }
+
+    fn publish_policy(&mut self, step: u64, slot: u32, bytes: &[u8]) -> anyhow::Result<u64> {
+        LearnerIo::publish_policy(self, step, slot, bytes)
+    }
+
+    fn publish_flat(&mut self, step: u64, slot: u32, bytes: &[u8]) -> anyhow::Result<u64> {
+        LearnerIo::publish_flat(self, step, slot, bytes)
+    }
+
+    fn publish_reward_model(&mut self, step: u64, bytes: &[u8]) -> anyhow::Result<u64> {
+        LearnerIo::publish_reward_model(self, step, bytes)
+    }
+
+    fn request_refresh(&mut self, iteration: u32) -> anyhow::Result<()> {
+        LearnerIo::request_refresh(self, iteration)
+    }
+
+    fn live_actors(&self) -> BTreeSet<u32> {
+        LearnerIo::live_actors(self)
+    }
+
+    fn run_order(&mut self, order: WorkOrder, timeout: Duration, on_episode: &mut dyn FnMut(&TrajectoryView)) -> anyhow::Result<Collected> {
+        LearnerIo::run_order(self, order, timeout, on_episode)
+    }
+
+    fn policy_version(&self) -> u64 {
+        self.policy_version
+    }
+
+    fn counts(&self) -> crate::transport::WireCounts {
+        crate::transport::WireCounts { rejected: self.rejected(), duplicates: self.duplicates, reassigned: self.reassigned }
+    }
+
+    fn stop(&mut self) -> anyhow::Result<()> {
+        LearnerIo::stop(self)
     }
 }

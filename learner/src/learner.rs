@@ -6,6 +6,7 @@ use std::time::{Duration, Instant};
 use burn::module::Module;
 use sisl_config::Config;
 use sisl_config::metrics_csv::MetricsCsv;
+use sisl_config::run_dir::{Pass, RunDir};
 use sisl_core::rng::seeded;
 use sisl_nets::SkillModel;
 use sisl_protocol::TrajectoryDims;
@@ -14,7 +15,8 @@ use crate::algos::{self, MetaTrainer, Saved};
 use crate::buffer::RowLayout;
 use crate::checkpoint::{self, LearnerState};
 use crate::clock::Clock;
-use crate::io::LearnerIo;
+use crate::final_eval::TestOutcome;
+use crate::transport::Transport;
 
 /// The clock and the algorithm it runs.
 pub struct Learner {
@@ -29,7 +31,7 @@ pub struct LearnerSetup {
     pub train_tasks: usize,
     pub skills: SkillModel,
     pub skill_version: u64,
-    pub io: LearnerIo,
+    pub io: Box<dyn Transport>,
     pub actors: usize,
     pub run_dir: PathBuf,
     pub metrics: MetricsCsv,
@@ -107,6 +109,32 @@ impl Learner {
         self.algo.end_training(&self.clock)
     }
 
+    /// Writes `summary.json` (or `summary-meta-test.json`): meta-test's numbers, the counters and
+    /// what the wire dropped or re-routed.
+    pub fn write_summary(&self, outcome: &TestOutcome, pass: Pass) -> anyhow::Result<()> {
+        let c = &self.clock;
+        let counts = c.io.counts();
+        let summary = serde_json::json!({
+            "final_test_return": outcome.final_return,
+            "final_eval_return": outcome.eval.map(|e| e.mean_return),
+            "final_eval_episodes": outcome.eval.map_or(0, |e| e.episodes),
+            "iterations": c.iteration,
+            "updates": c.updates,
+            "episodes": c.episodes,
+            "wall_s": c.started.elapsed().as_secs_f64(),
+            "rejected_trajectories": counts.rejected,
+            "reassigned_episodes": counts.reassigned,
+            "duplicate_episodes": counts.duplicates,
+        });
+        std::fs::write(RunDir::new(&c.run_dir).summary(pass), serde_json::to_vec_pretty(&summary)?)?;
+        Ok(())
+    }
+
+    /// Tells every actor (and the skill-trainer) to exit.
+    pub fn stop(&mut self) -> anyhow::Result<()> {
+        self.clock.io.stop()
+    }
+
     /// Writes `checkpoints/learner/`: the algorithm's files, then the weights and `state.json`.
     pub fn checkpoint(&self) -> anyhow::Result<()> {
         let _span = tracing::info_span!("checkpoint").entered();
@@ -118,7 +146,7 @@ impl Learner {
             iteration: c.iteration,
             alpha,
             beta,
-            policy_version: c.io.policy_version,
+            policy_version: c.io.policy_version(),
             skill_version: c.skill_version,
             episodes: c.episodes,
             updates: c.updates,

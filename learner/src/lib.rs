@@ -17,6 +17,7 @@ pub mod task_batch;
 pub mod task_contexts;
 pub mod test_agents;
 pub mod transitions;
+pub mod transport;
 pub mod update;
 
 pub use learner::{Learner, LearnerSetup};

@@ -84,7 +84,7 @@ fn run(args: &Args) -> anyhow::Result<()> {
         train_tasks,
         skills,
         skill_version,
-        io,
+        io: Box::new(io),
         actors: args.actors,
         run_dir: args.out.clone(),
         metrics,
@@ -106,7 +106,7 @@ fn run(args: &Args) -> anyhow::Result<()> {
         learner.checkpoint()?;
         eprintln!("learner: final checkpoint written at iteration {}", learner.clock.iteration);
     }
-    learner.clock.io.stop()?;
+    learner.stop()?;
     // Give subscribers a moment to read the stop before the service goes away with this process.
     std::thread::sleep(Duration::from_millis(100));
     result
@@ -119,20 +119,6 @@ fn drive(learner: &mut Learner, meta_test_only: bool, test_tasks: usize) -> anyh
         learner.restore()?;
     }
     let outcome = learner.meta_test(test_tasks)?;
-    let c = &learner.clock;
-    let summary = serde_json::json!({
-        "final_test_return": outcome.final_return,
-        "final_eval_return": outcome.eval.map(|e| e.mean_return),
-        "final_eval_episodes": outcome.eval.map_or(0, |e| e.episodes),
-        "iterations": c.iteration,
-        "updates": c.updates,
-        "episodes": c.episodes,
-        "wall_s": c.started.elapsed().as_secs_f64(),
-        "rejected_trajectories": c.io.rejected(),
-        "reassigned_episodes": c.io.reassigned,
-        "duplicate_episodes": c.io.duplicates,
-    });
     let pass = if meta_test_only { Pass::MetaTest } else { Pass::Run };
-    std::fs::write(RunDir::new(&c.run_dir).summary(pass), serde_json::to_vec_pretty(&summary)?)?;
-    Ok(())
+    learner.write_summary(&outcome, pass)
 }

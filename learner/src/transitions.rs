@@ -1,12 +1,12 @@
 //! Cuts a received episode into high-level transitions (one per skill, the reward summed over its H_s steps, done only on a true terminal), low-level transitions for π_imp, and the trajectory `B_on` keeps.
 
 use sisl_core::replay::OnlineTrajectory;
-use sisl_protocol::ReceivedTrajectory;
+use sisl_protocol::TrajectoryView;
 
 use crate::buffer::RowLayout;
 
 /// The rows `[s, z, Σr, done, s']` of `traj`, appended to `out`; returns how many.
-pub fn high_level_rows(traj: &ReceivedTrajectory, layout: RowLayout, horizon: usize, action_dim: usize, out: &mut Vec<f32>) -> usize {
+pub fn high_level_rows(traj: &TrajectoryView, layout: RowLayout, horizon: usize, action_dim: usize, out: &mut Vec<f32>) -> usize {
     let len = traj.len();
     let s = layout.state;
     let skills = len.div_ceil(horizon);
@@ -25,7 +25,7 @@ pub fn high_level_rows(traj: &ReceivedTrajectory, layout: RowLayout, horizon: us
 
 /// The rows `[s, a, r, done, s']` of every step of `traj` (π_imp's buffer `B_imp^i`), appended to
 /// `out`; returns how many.
-pub fn low_level_rows(traj: &ReceivedTrajectory, state: usize, action: usize, out: &mut Vec<f32>) -> usize {
+pub fn low_level_rows(traj: &TrajectoryView, state: usize, action: usize, out: &mut Vec<f32>) -> usize {
     let len = traj.len();
     for t in 0..len {
         out.extend_from_slice(&traj.row(t)[..state + action + 2]);
@@ -36,7 +36,7 @@ pub fn low_level_rows(traj: &ReceivedTrajectory, state: usize, action: usize, ou
 
 /// `traj` as `B_on` keeps it: states, actions and rewards of its steps, cut after the last
 /// rewarded step.
-pub fn online_trajectory(traj: &ReceivedTrajectory, state: usize, action: usize) -> OnlineTrajectory {
+pub fn online_trajectory(traj: &TrajectoryView, state: usize, action: usize) -> OnlineTrajectory {
     let h = traj.header();
     OnlineTrajectory::from_rows(h.episode, h.ret as f64, state, action, (0..traj.len()).map(|t| traj.row(t)))
 }

@@ -26,7 +26,8 @@ fn handoff(c: &mut Criterion) {
             loop {
                 if let Some(t) = sub.try_receive().unwrap() {
                     // The consumer reads the episode where the actor wrote it.
-                    let sum: f32 = (0..LEN).map(|i| t.row(i)[0]).sum();
+                    let v = t.view();
+                    let sum: f32 = (0..LEN).map(|i| v.row(i)[0]).sum();
                     break std::hint::black_box(sum);
                 }
             }

@@ -12,7 +12,7 @@ pub use control::{CONTROL_LAYOUT, Control, EpisodeOrder, EpisodeSet, WorkOrder};
 pub use names::{RunId, ServiceNames};
 pub use service::{IPC_DOMAIN_VAR, clean_dead_nodes, ipc_config, live_node_names, name_this_process, services_with_prefix};
 pub use trajectory::{
-    PolicyKind, ReceivedTrajectory, Rejection, TrajectoryDims, TrajectoryHeader, TrajectoryPublisher, TrajectorySubscriber,
+    PolicyKind, ReceivedTrajectory, Rejection, TrajectoryDims, TrajectoryHeader, TrajectoryPublisher, TrajectorySubscriber, TrajectoryView,
     TrajectoryWriter,
 };
 

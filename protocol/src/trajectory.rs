@@ -254,6 +254,11 @@ pub struct ReceivedTrajectory {
 }
 
 impl ReceivedTrajectory {
+    /// The episode as a header and its payload, read in place.
+    pub fn view(&self) -> TrajectoryView<'_> {
+        TrajectoryView { header: self.sample.user_header(), payload: self.sample.payload(), dims: self.dims }
+    }
+
     pub fn header(&self) -> &TrajectoryHeader {
         self.sample.user_header()
     }
@@ -270,27 +275,50 @@ impl ReceivedTrajectory {
     pub fn payload(&self) -> &[f32] {
         self.sample.payload()
     }
+}
+
+/// An episode's header and payload wherever they live (shared memory, or a test's own vectors),
+/// with the payload's layout: per step `s, a, r, terminal`, the final state, then one z per skill.
+#[derive(Clone, Copy)]
+pub struct TrajectoryView<'a> {
+    pub header: &'a TrajectoryHeader,
+    pub payload: &'a [f32],
+    pub dims: TrajectoryDims,
+}
+
+impl<'a> TrajectoryView<'a> {
+    pub fn header(&self) -> &'a TrajectoryHeader {
+        self.header
+    }
+
+    pub fn len(&self) -> usize {
+        self.header.len as usize
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
 
     /// Row of step `t`: `s, a, r, terminal`.
-    pub fn row(&self, t: usize) -> &[f32] {
+    pub fn row(&self, t: usize) -> &'a [f32] {
         let r = self.dims.row();
-        &self.sample.payload()[t * r..(t + 1) * r]
+        &self.payload[t * r..(t + 1) * r]
     }
 
     /// The state after the last step.
-    pub fn final_state(&self) -> &[f32] {
+    pub fn final_state(&self) -> &'a [f32] {
         let (r, s, n) = (self.dims.row(), self.dims.state, self.len());
-        &self.sample.payload()[n * r..n * r + s]
+        &self.payload[n * r..n * r + s]
     }
 
     /// The skill chosen at step `k · horizon`.
-    pub fn skill(&self, k: usize) -> &[f32] {
+    pub fn skill(&self, k: usize) -> &'a [f32] {
         let off = self.dims.skill_offset() + k * self.dims.z;
-        &self.sample.payload()[off..off + self.dims.z]
+        &self.payload[off..off + self.dims.z]
     }
 
     /// The state at step `t` (`t == len` is the final state).
-    pub fn state(&self, t: usize) -> &[f32] {
+    pub fn state(&self, t: usize) -> &'a [f32] {
         if t == self.len() { self.final_state() } else { &self.row(t)[..self.dims.state] }
     }
 }
@@ -415,9 +443,9 @@ mod tests {
         assert_eq!(write_episode(&mut publisher, 7, 23), 2);
         let t = receive(&mut sub).expect("the episode of run 7 arrives");
         assert_eq!((t.header().seq, t.header().episode, t.len()), (2, 42, 23));
-        assert_eq!(t.row(5), &[50.0, 51.0, 52.0, 53.0, 54.0, 55.0, 56.0, 57.0]);
-        assert_eq!(t.state(23), &[9.0, 8.0, 7.0, 6.0]);
-        assert_eq!(t.skill(2), &[2.0; 3]);
+        assert_eq!(t.view().row(5), &[50.0, 51.0, 52.0, 53.0, 54.0, 55.0, 56.0, 57.0]);
+        assert_eq!(t.view().state(23), &[9.0, 8.0, 7.0, 6.0]);
+        assert_eq!(t.view().skill(2), &[2.0; 3]);
         assert_eq!((sub.rejected, sub.last_rejection.clone()), (1, Some(Rejection::OtherRun)));
     }
 

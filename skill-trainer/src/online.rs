@@ -66,8 +66,13 @@ impl OnlineCopies {
             if h.task_set != EpisodeSet::Train as u32 || self.seen.contains(&h.episode) {
                 continue;
             }
-            let traj =
-                OnlineTrajectory::from_rows(h.episode, h.ret as f64, self.dims.state, self.dims.action, (0..t.len()).map(|k| t.row(k)));
+            let traj = OnlineTrajectory::from_rows(
+                h.episode,
+                h.ret as f64,
+                self.dims.state,
+                self.dims.action,
+                (0..t.len()).map(|k| t.view().row(k)),
+            );
             n += self.accept(h.episode, (h.task, h.policy), traj)? as usize;
         }
         Ok(n)

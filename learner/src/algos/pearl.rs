@@ -67,7 +67,7 @@ impl MetaTrainer for Pearl {
     }
 
     fn publish(&mut self, c: &mut Clock) -> anyhow::Result<(u64, u64)> {
-        Ok((c.io.policy_version, c.io.publish_flat(c.updates, 0, &to_bytes(&self.flat.policy))?))
+        Ok((c.io.policy_version(), c.io.publish_flat(c.updates, 0, &to_bytes(&self.flat.policy))?))
     }
 
     /// Every episode's low-level rows into the task's buffers.

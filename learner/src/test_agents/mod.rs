@@ -75,7 +75,7 @@ pub(crate) fn test_order(l: &mut Clock, service: PolicyService, task: usize, lat
 pub(crate) fn work_order(l: &Clock, service: PolicyService, iteration: u32, version: u64, episodes: Vec<EpisodeOrder>) -> WorkOrder {
     let (policy_version, flat_version) = match service {
         PolicyService::High => (version, 0),
-        PolicyService::Flat => (l.io.policy_version, version),
+        PolicyService::Flat => (l.io.policy_version(), version),
     };
     WorkOrder { iteration, policy_version, skill_version: l.skill_version, flat_version, episodes }
 }
