@@ -46,10 +46,15 @@ impl MetricsCsv {
     }
 }
 
+/// A metrics file that cannot be read, parsed or rewritten; the message names the file.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct CsvError(pub String);
+
 /// Keeps the header of `path` and the rows `keep` accepts (given the row's cells), dropping the
 /// rest: what a resumed run redoes. The file is replaced atomically.
-pub fn keep_rows(path: &Path, keep: impl Fn(&[&str]) -> bool) -> Result<(), String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+pub fn keep_rows(path: &Path, keep: impl Fn(&[&str]) -> bool) -> Result<(), CsvError> {
+    let text = std::fs::read_to_string(path).map_err(|e| CsvError(format!("cannot read {}: {e}", path.display())))?;
     let mut lines = text.lines();
     let mut kept = String::from(lines.next().unwrap_or_default());
     kept.push('\n');
@@ -57,7 +62,7 @@ pub fn keep_rows(path: &Path, keep: impl Fn(&[&str]) -> bool) -> Result<(), Stri
         kept.push_str(line);
         kept.push('\n');
     }
-    sisl_core::atomic_file::write_atomic(path, kept.as_bytes()).map_err(|e| format!("cannot rewrite {}: {e}", path.display()))
+    sisl_core::atomic_file::write_atomic(path, kept.as_bytes()).map_err(|e| CsvError(format!("cannot rewrite {}: {e}", path.display())))
 }
 
 /// A metrics file whose first column is a label (the learner's `phase`), parsed back.
@@ -89,10 +94,11 @@ impl LabeledRows {
 }
 
 /// Parses a labelled metrics file (first column a label) back.
-pub fn read_labeled(path: &Path) -> Result<LabeledRows, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+pub fn read_labeled(path: &Path) -> Result<LabeledRows, CsvError> {
+    let text = std::fs::read_to_string(path).map_err(|e| CsvError(format!("cannot read {}: {e}", path.display())))?;
     let mut lines = text.lines();
-    let header = lines.next().ok_or(format!("{} is empty", path.display()))?.split(',').skip(1).map(String::from).collect();
+    let header =
+        lines.next().ok_or_else(|| CsvError(format!("{} is empty", path.display())))?.split(',').skip(1).map(String::from).collect();
     let rows = lines
         .filter_map(|l| l.split_once(','))
         .map(|(label, rest)| (label.to_string(), rest.split(',').map(|c| c.parse::<f64>().unwrap_or(f64::NAN)).collect()))
@@ -134,6 +140,6 @@ mod tests {
         assert_eq!(m.series("train", "return"), [0.5, 0.25]);
         assert!(m.series("test", "return")[0].is_nan());
         assert!(m.series("train", "absent").iter().all(|v| v.is_nan()));
-        assert!(read_labeled(&dir.path().join("none.csv")).unwrap_err().contains("cannot read"));
+        assert!(read_labeled(&dir.path().join("none.csv")).unwrap_err().0.contains("cannot read"));
     }
 }

@@ -109,10 +109,10 @@ pub struct LearnerProgress {
 }
 
 /// Reads the iteration and skill version of the learner checkpoint in `run_dir`.
-pub fn learner_progress(run_dir: &Path) -> Result<LearnerProgress, String> {
+pub fn learner_progress(run_dir: &Path) -> Result<LearnerProgress, crate::ConfigError> {
     let path = learner_checkpoint(run_dir).join("state.json");
-    let text = std::fs::read_to_string(&path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))
+    let text = std::fs::read_to_string(&path).map_err(|e| crate::ConfigError(format!("cannot read {}: {e}", path.display())))?;
+    serde_json::from_str(&text).map_err(|e| crate::ConfigError(format!("{}: {e}", path.display())))
 }
 
 #[cfg(test)]
@@ -131,12 +131,12 @@ mod tests {
     #[test]
     fn progress_is_read_from_the_state_file_and_a_bad_one_is_named() {
         let dir = tempfile::tempdir().unwrap();
-        assert!(learner_progress(dir.path()).unwrap_err().contains("cannot read"));
+        assert!(learner_progress(dir.path()).unwrap_err().0.contains("cannot read"));
         std::fs::create_dir_all(learner_checkpoint(dir.path())).unwrap();
         let state = learner_checkpoint(dir.path()).join("state.json");
         std::fs::write(&state, r#"{"iteration": 4, "skill_version": 3, "updates": 9}"#).unwrap();
         assert_eq!(learner_progress(dir.path()).unwrap(), LearnerProgress { iteration: 4, skill_version: 3 });
         std::fs::write(&state, r#"{"iteration": "four"}"#).unwrap();
-        assert!(learner_progress(dir.path()).unwrap_err().contains("state.json"));
+        assert!(learner_progress(dir.path()).unwrap_err().0.contains("state.json"));
     }
 }

@@ -5,7 +5,7 @@ use std::path::Path;
 
 use rand::RngExt;
 
-use crate::frames::{Reader, put_f32s, read_frames, write_frames};
+use crate::frames::{FrameError, Reader, put_f32s, read_frames, write_frames};
 
 /// The bit set in the ids of offline trajectories `B_on` starts from (`sisl.online_start =
 /// "offline"`); the learner's episode ids never reach it.
@@ -247,14 +247,14 @@ impl OnlineBuffer {
     }
 
     /// The buffer of [`Self::to_bytes`]; its sizes must be `capacity`, `state_dim`, `action_dim`.
-    pub fn from_bytes(capacity: usize, state_dim: usize, action_dim: usize, bytes: &[u8]) -> Result<Self, String> {
+    pub fn from_bytes(capacity: usize, state_dim: usize, action_dim: usize, bytes: &[u8]) -> Result<Self, FrameError> {
         let mut r = Reader::new(bytes);
         let sizes = [r.u64()? as usize, r.u64()? as usize, r.u64()? as usize];
         if sizes != [capacity, state_dim, action_dim] {
-            return Err(format!(
+            return Err(FrameError(format!(
                 "B_on of capacity {} with state/action sizes {}/{}, this run has {capacity} and {state_dim}/{action_dim}",
                 sizes[0], sizes[1], sizes[2]
-            ));
+            )));
         }
         let (has_cutoff, cut_ret, cut_episode) = (r.u64()? == 1, r.f64()?, r.u64()?);
         let mut b = OnlineBuffer::new(capacity, state_dim, action_dim);
@@ -269,13 +269,13 @@ impl OnlineBuffer {
                 rewards: r.f32s(len)?,
             };
             if b.kept.last().is_some_and(|last| last.rank(&t) != Ordering::Less) || len == 0 {
-                return Err(format!("trajectory {episode} is empty or out of order"));
+                return Err(FrameError(format!("trajectory {episode} is empty or out of order")));
             }
             b.transitions += len;
             b.kept.push(t);
         }
         if b.transitions > capacity || !r.is_empty() {
-            return Err(format!("{} transitions for a capacity of {capacity}, or trailing bytes", b.transitions));
+            return Err(FrameError(format!("{} transitions for a capacity of {capacity}, or trailing bytes", b.transitions)));
         }
         Ok(b)
     }
@@ -295,13 +295,14 @@ pub fn load_online_buffers(
     capacity: usize,
     state_dim: usize,
     action_dim: usize,
-) -> Result<Vec<OnlineBuffer>, String> {
+) -> Result<Vec<OnlineBuffer>, FrameError> {
     let frames = read_frames(path, ONLINE_MAGIC, "sisl B_on", tasks)?;
     frames
         .iter()
         .enumerate()
         .map(|(i, f)| {
-            OnlineBuffer::from_bytes(capacity, state_dim, action_dim, f).map_err(|e| format!("{}: task {i}: {e}", path.display()))
+            OnlineBuffer::from_bytes(capacity, state_dim, action_dim, f)
+                .map_err(|e| FrameError(format!("{}: task {i}: {e}", path.display())))
         })
         .collect()
 }
@@ -411,9 +412,9 @@ mod tests {
         assert_eq!((back[0].transitions(), back[1].transitions()), (8, 0));
         // The cutoff came back too: what the original refuses, the copy refuses.
         assert_eq!(back[0].offer(traj(4, 0.0, 2)).unwrap(), b.clone().offer(traj(4, 0.0, 2)).unwrap());
-        assert!(load_online_buffers(&path, 2, 12, 2, 1).unwrap_err().contains("task 0: B_on of capacity 10"));
+        assert!(load_online_buffers(&path, 2, 12, 2, 1).unwrap_err().0.contains("task 0: B_on of capacity 10"));
         let bytes = b.to_bytes();
-        assert_eq!(OnlineBuffer::from_bytes(10, 2, 1, &bytes[..bytes.len() - 3]).unwrap_err(), "truncated");
+        assert_eq!(OnlineBuffer::from_bytes(10, 2, 1, &bytes[..bytes.len() - 3]).unwrap_err().0, "truncated");
     }
 
     #[test]

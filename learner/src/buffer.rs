@@ -91,10 +91,10 @@ impl TransitionRing {
 
     /// A buffer of `capacity` holding the rows of [`Self::to_bytes`] (the newest `capacity` if
     /// there are more).
-    pub fn from_bytes(layout: RowLayout, capacity: usize, bytes: &[u8]) -> Result<Self, String> {
+    pub fn from_bytes(layout: RowLayout, capacity: usize, bytes: &[u8]) -> anyhow::Result<Self> {
         let row_bytes = 4 * layout.width();
         if !bytes.len().is_multiple_of(row_bytes) {
-            return Err(format!("{} bytes are not whole rows of {} floats", bytes.len(), layout.width()));
+            anyhow::bail!("{} bytes are not whole rows of {} floats", bytes.len(), layout.width());
         }
         let values = Reader::new(bytes).f32s(bytes.len() / 4)?;
         let mut buffer = TransitionRing::new(layout, capacity);
@@ -120,7 +120,7 @@ mod tests {
         assert_eq!(back.len(), 3);
         assert_eq!(back.newest(3), b.newest(3));
         assert_eq!(back.newest(1), vec![4.0; 5]);
-        assert!(TransitionRing::from_bytes(layout, 3, &[0u8; 7]).unwrap_err().contains("not whole rows"));
+        assert!(TransitionRing::from_bytes(layout, 3, &[0u8; 7]).unwrap_err().to_string().contains("not whole rows"));
     }
 
     #[test]

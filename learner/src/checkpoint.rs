@@ -2,6 +2,7 @@
 
 use std::path::Path;
 
+use anyhow::anyhow;
 use serde::{Deserialize, Serialize};
 use sisl_core::atomic_file::write_atomic;
 use sisl_core::frames::{read_frames, write_frames};
@@ -50,11 +51,11 @@ pub fn save(dir: &Path, w: &LearnerWeights, state: &LearnerState) -> std::io::Re
     write_atomic(&dir.join("state.json"), &serde_json::to_vec_pretty(state).map_err(std::io::Error::other)?)
 }
 
-pub fn load(dir: &Path) -> Result<(LearnerWeights, LearnerState), String> {
-    let read = |name: &str| std::fs::read(dir.join(name)).map_err(|e| format!("cannot read {}: {e}", dir.join(name).display()));
+pub fn load(dir: &Path) -> anyhow::Result<(LearnerWeights, LearnerState)> {
+    let read = |name: &str| std::fs::read(dir.join(name)).map_err(|e| anyhow!("cannot read {}: {e}", dir.join(name).display()));
     let state_path = dir.join("state.json");
-    let text = std::fs::read_to_string(&state_path).map_err(|e| format!("cannot read {}: {e}", state_path.display()))?;
-    let state = serde_json::from_str(&text).map_err(|e| format!("{}: {e}", state_path.display()))?;
+    let text = std::fs::read_to_string(&state_path).map_err(|e| anyhow!("cannot read {}: {e}", state_path.display()))?;
+    let state = serde_json::from_str(&text).map_err(|e| anyhow!("{}: {e}", state_path.display()))?;
     let w = LearnerWeights { policy: read(FILES[0])?, critic: read(FILES[1])?, target: read(FILES[2])?, encoder: read(FILES[3])? };
     Ok((w, state))
 }
@@ -69,7 +70,7 @@ pub fn save_buffers(dir: &Path, buffers: &[&TransitionRing]) -> std::io::Result<
 }
 
 /// Reads `count` buffers of `layout` and `capacity` written by [`save_buffers`].
-pub fn load_buffers(dir: &Path, layout: RowLayout, capacity: usize, count: usize) -> Result<Vec<TransitionRing>, String> {
+pub fn load_buffers(dir: &Path, layout: RowLayout, capacity: usize, count: usize) -> anyhow::Result<Vec<TransitionRing>> {
     load_buffer_file(&dir.join(BUFFERS), layout, capacity, count)
 }
 
@@ -79,17 +80,18 @@ pub fn save_buffer_file(path: &Path, buffers: &[&TransitionRing]) -> std::io::Re
 }
 
 /// Reads the `count` buffers of [`save_buffer_file`].
-pub fn load_buffer_file(path: &Path, layout: RowLayout, capacity: usize, count: usize) -> Result<Vec<TransitionRing>, String> {
+pub fn load_buffer_file(path: &Path, layout: RowLayout, capacity: usize, count: usize) -> anyhow::Result<Vec<TransitionRing>> {
     let frames = read_frames(path, BUFFERS_MAGIC, "sisl buffer", count)?;
-    frames.iter().map(|f| TransitionRing::from_bytes(layout, capacity, f).map_err(|e| format!("{}: {e}", path.display()))).collect()
+    frames.iter().map(|f| TransitionRing::from_bytes(layout, capacity, f).map_err(|e| anyhow!("{}: {e}", path.display()))).collect()
 }
 
 /// Keeps the header and the `train` rows of iterations up to `iteration` of a run's CSV
 /// (`metrics.csv`, `returns.csv`: phase, then iteration), dropping what a resumed run redoes.
-pub fn keep_train_rows_up_to(path: &Path, iteration: usize) -> Result<(), String> {
+pub fn keep_train_rows_up_to(path: &Path, iteration: usize) -> anyhow::Result<()> {
     sisl_config::metrics_csv::keep_rows(path, |cells| {
         cells.first() == Some(&"train") && cells.get(1).and_then(|c| c.parse::<f64>().ok()).is_some_and(|i| i <= iteration as f64)
-    })
+    })?;
+    Ok(())
 }
 
 #[cfg(test)]
@@ -110,12 +112,12 @@ mod tests {
         let back = load_buffers(&dir, layout, 4, 2).unwrap();
         assert_eq!(back[0].newest(4), a.newest(4));
         assert!(back[1].is_empty());
-        assert!(load_buffers(&dir, layout, 4, 3).unwrap_err().contains("holds 2 buffers, this run has 3"));
+        assert!(load_buffers(&dir, layout, 4, 3).unwrap_err().to_string().contains("holds 2 buffers, this run has 3"));
         let bytes = std::fs::read(dir.join(BUFFERS)).unwrap();
         std::fs::write(dir.join(BUFFERS), &bytes[..bytes.len() - 5]).unwrap();
-        assert!(load_buffers(&dir, layout, 4, 2).unwrap_err().contains("truncated"));
+        assert!(load_buffers(&dir, layout, 4, 2).unwrap_err().to_string().contains("truncated"));
         std::fs::write(dir.join(BUFFERS), b"garbage!").unwrap();
-        assert!(load_buffers(&dir, layout, 4, 2).unwrap_err().contains("not a sisl buffer file"));
+        assert!(load_buffers(&dir, layout, 4, 2).unwrap_err().to_string().contains("not a sisl buffer file"));
         std::fs::remove_dir_all(&dir).unwrap();
     }
 

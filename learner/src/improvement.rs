@@ -236,9 +236,9 @@ impl Improvement {
     }
 
     /// Reads what [`Self::save`] wrote, with π_imp's α; the optimizers' moments start over.
-    pub fn load(&mut self, dir: &Path, alpha: KlCoefficient) -> Result<(), String> {
-        let read = |name: &str| std::fs::read(dir.join(name)).map_err(|e| format!("cannot read {}: {e}", dir.join(name).display()));
-        let bad = |name: &'static str| move |e: sisl_nets::NetsError| format!("{}: {e}", dir.join(name).display());
+    pub fn load(&mut self, dir: &Path, alpha: KlCoefficient) -> anyhow::Result<()> {
+        let read = |name: &str| std::fs::read(dir.join(name)).map_err(|e| anyhow::anyhow!("cannot read {}: {e}", dir.join(name).display()));
+        let bad = |name: &'static str| move |e: sisl_nets::NetsError| anyhow::anyhow!("{}: {e}", dir.join(name).display());
         let [p, c, t, r, m] = IMP_NETS;
         self.sac.policy = load_bytes(self.sac.policy.clone(), &read(p)?).map_err(bad(p))?;
         self.sac.critic = load_bytes(self.sac.critic.clone(), &read(c)?).map_err(bad(c))?;
@@ -337,7 +337,7 @@ mod tests {
         assert_eq!(back.online.iter().map(OnlineBuffer::episode_ids).collect::<Vec<_>>(), vec![vec![], vec![], vec![7, 9]]);
         // Another run's sizes are refused with the file named.
         let mut other = Improvement::new(&role.config, role.dims, tasks + 1, &device);
-        let err = other.load(dir.path(), saved.sac.alpha).unwrap_err();
+        let err = other.load(dir.path(), saved.sac.alpha).unwrap_err().to_string();
         assert!(err.contains("imp-policy.bpk"), "{err}");
     }
 }

@@ -173,7 +173,7 @@ impl Learner {
     /// its state.
     pub fn restore(&mut self) -> anyhow::Result<LearnerState> {
         let dir = sisl_config::run_dir::learner_checkpoint(&self.clock.run_dir);
-        let (w, state) = checkpoint::load(&dir).map_err(anyhow::Error::msg)?;
+        let (w, state) = checkpoint::load(&dir)?;
         self.algo.restore(&w, &state, &dir)?;
         let c = &mut self.clock;
         c.iteration = state.iteration;

@@ -67,9 +67,9 @@ fn run(args: &Args) -> anyhow::Result<()> {
     let pass = if args.meta_test_only { Pass::MetaTest } else { Pass::Run };
     let (metrics_path, returns_path) = (dir.metrics(pass), dir.returns(pass));
     let (metrics, returns) = if args.resume {
-        let (_, state) = checkpoint::load(&dir.learner_checkpoint()).map_err(anyhow::Error::msg)?;
+        let (_, state) = checkpoint::load(&dir.learner_checkpoint())?;
         for path in [&metrics_path, &returns_path] {
-            checkpoint::keep_train_rows_up_to(path, state.iteration).map_err(anyhow::Error::msg)?;
+            checkpoint::keep_train_rows_up_to(path, state.iteration)?;
         }
         let returns = std::fs::OpenOptions::new().append(true).open(&returns_path)?;
         (MetricsCsv::append(&metrics_path, &columns())?, returns)

@@ -195,7 +195,7 @@ impl TaskContexts {
     pub fn load_buffers(&mut self, dir: &Path) -> anyhow::Result<()> {
         let tasks = self.rl.len();
         let layout = self.rl[0].layout();
-        let mut buffers = checkpoint::load_buffers(dir, layout, self.capacity, 2 * tasks).map_err(anyhow::Error::msg)?;
+        let mut buffers = checkpoint::load_buffers(dir, layout, self.capacity, 2 * tasks)?;
         self.enc = buffers.split_off(tasks);
         self.rl = buffers;
         Ok(())

@@ -14,22 +14,22 @@ pub struct SkillBroadcaster {
 }
 
 impl SkillBroadcaster {
-    pub fn new(run: &str, model: &SkillModel, run_dir: &Path) -> Result<Self, String> {
-        let names = ServiceNames::new(RunId::new(run).map_err(|e| e.to_string())?);
+    pub fn new(run: &str, model: &SkillModel, run_dir: &Path) -> anyhow::Result<Self> {
+        let names = ServiceNames::new(RunId::new(run).map_err(anyhow::Error::from)?);
         let service = names.skills();
-        let publisher = BlobPublisher::new(&service, BlobKind::Skills, &model.config().layout()).map_err(|e| e.to_string())?;
+        let publisher = BlobPublisher::new(&service, BlobKind::Skills, &model.config().layout()).map_err(anyhow::Error::from)?;
         let path = run_dir.join("published.jsonl");
         let log = std::fs::OpenOptions::new()
             .create(true)
             .append(true)
             .open(&path)
-            .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+            .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
         Ok(SkillBroadcaster { publisher, log, service })
     }
 
     /// Hands the newest version to subscribers that joined since it was sent.
-    pub fn refresh(&self) -> Result<(), String> {
-        self.publisher.refresh().map_err(|e| e.to_string())
+    pub fn refresh(&self) -> anyhow::Result<()> {
+        self.publisher.refresh().map_err(anyhow::Error::from)
     }
 
     /// Numbers the next version `last + 1` (a resumed run goes on from its versions).
@@ -38,10 +38,10 @@ impl SkillBroadcaster {
     }
 
     /// Sends the model's weights; returns the version.
-    pub fn publish(&mut self, step: usize, model: &SkillModel, bytes: &[u8]) -> Result<u64, String> {
-        let version = self.publisher.publish(step as u64, bytes).map_err(|e| e.to_string())?;
+    pub fn publish(&mut self, step: usize, model: &SkillModel, bytes: &[u8]) -> anyhow::Result<u64> {
+        let version = self.publisher.publish(step as u64, bytes).map_err(anyhow::Error::from)?;
         let line = serde_json::json!({ "version": version, "step": step, "probe": model.probe_outputs() });
-        writeln!(self.log, "{line}").map_err(|e| e.to_string())?;
+        writeln!(self.log, "{line}").map_err(anyhow::Error::from)?;
         Ok(version)
     }
 }
@@ -54,19 +54,19 @@ pub struct SkillReceiver {
 }
 
 impl SkillReceiver {
-    pub fn new(run: &str, cfg: &sisl_nets::SkillModelConfig) -> Result<Self, String> {
-        let names = ServiceNames::new(RunId::new(run).map_err(|e| e.to_string())?);
+    pub fn new(run: &str, cfg: &sisl_nets::SkillModelConfig) -> anyhow::Result<Self> {
+        let names = ServiceNames::new(RunId::new(run).map_err(anyhow::Error::from)?);
         let service = names.skills();
-        let subscriber = sisl_protocol::BlobSubscriber::new(&service, BlobKind::Skills, &cfg.layout()).map_err(|e| e.to_string())?;
+        let subscriber = sisl_protocol::BlobSubscriber::new(&service, BlobKind::Skills, &cfg.layout()).map_err(anyhow::Error::from)?;
         Ok(SkillReceiver { subscriber, template: cfg.clone(), service })
     }
 
     /// The next version, decoded, if one arrived: (version, step, model).
-    pub fn try_receive(&mut self, device: &burn::tensor::Device) -> Result<Option<(u64, u64, SkillModel)>, String> {
-        match self.subscriber.try_receive().map_err(|e| e.to_string())? {
+    pub fn try_receive(&mut self, device: &burn::tensor::Device) -> anyhow::Result<Option<(u64, u64, SkillModel)>> {
+        match self.subscriber.try_receive().map_err(anyhow::Error::from)? {
             None => Ok(None),
             Some(w) => {
-                let model = sisl_nets::weights::load_bytes(self.template.init(device), &w.bytes).map_err(|e| e.to_string())?;
+                let model = sisl_nets::weights::load_bytes(self.template.init(device), &w.bytes).map_err(anyhow::Error::from)?;
                 Ok(Some((w.header.version, w.header.step, model)))
             }
         }

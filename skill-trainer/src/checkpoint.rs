@@ -29,11 +29,12 @@ pub fn save(dir: &Path, model: &[u8], optim: &[u8], state: &CheckpointState) -> 
 }
 
 /// Reads the model bytes and state of the checkpoint in `dir`.
-pub fn load(dir: &Path) -> Result<(Vec<u8>, CheckpointState), String> {
-    let model = std::fs::read(dir.join("model.bpk")).map_err(|e| format!("cannot read {}: {e}", dir.join("model.bpk").display()))?;
-    let text =
-        std::fs::read_to_string(dir.join("state.json")).map_err(|e| format!("cannot read {}: {e}", dir.join("state.json").display()))?;
-    let state = serde_json::from_str(&text).map_err(|e| format!("{}: {e}", dir.join("state.json").display()))?;
+pub fn load(dir: &Path) -> anyhow::Result<(Vec<u8>, CheckpointState)> {
+    let model =
+        std::fs::read(dir.join("model.bpk")).map_err(|e| anyhow::anyhow!("cannot read {}: {e}", dir.join("model.bpk").display()))?;
+    let text = std::fs::read_to_string(dir.join("state.json"))
+        .map_err(|e| anyhow::anyhow!("cannot read {}: {e}", dir.join("state.json").display()))?;
+    let state = serde_json::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", dir.join("state.json").display()))?;
     Ok((model, state))
 }
 

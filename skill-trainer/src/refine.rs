@@ -165,26 +165,25 @@ fn iteration_done(metrics: &mut MetricsCsv, r: &Refiner, iteration: u32, (beta, 
 /// checkpoint not beyond it (the pre-trained skills when there is none). Returns the iterations
 /// whose refinement is done, the learner's, and the acting version.
 fn resume(r: &mut Refiner, broadcaster: &mut SkillBroadcaster, tasks: usize) -> anyhow::Result<(u32, u32, u64)> {
-    let progress = learner_progress(&r.run_dir).map_err(anyhow::Error::msg)?;
+    let progress = learner_progress(&r.run_dir)?;
     let learner = progress.iteration as u32;
-    let done = match refine_checkpoint::load_latest(&r.run_dir, learner).map_err(anyhow::Error::msg)? {
+    let done = match refine_checkpoint::load_latest(&r.run_dir, learner)? {
         Some(c) => {
             r.trainer.load_model(&c.model).context("refinement checkpoint")?;
             r.trainer.count_from(c.state.steps);
-            r.priorities.restore(c.g_hat, c.state.cursor).map_err(anyhow::Error::msg)?;
+            r.priorities.restore(c.g_hat, c.state.cursor)?;
             c.state.iteration
         }
         None => 0,
     };
     let dir = learner_checkpoint(&r.run_dir);
     let (sd, ad) = (r.dataset.obs_dim, r.dataset.act_dim);
-    r.online.buffers =
-        load_online_buffers(&dir.join(ONLINE_BUFFERS), tasks, r.config.sisl.online_capacity, sd, ad).map_err(anyhow::Error::msg)?;
+    r.online.buffers = load_online_buffers(&dir.join(ONLINE_BUFFERS), tasks, r.config.sisl.online_capacity, sd, ad)?;
     let path = dir.join(ACTING_SKILLS);
     let acting = std::fs::read(&path).with_context(|| format!("cannot read {}", path.display()))?;
     let model = load_bytes(r.trainer.model().clone(), &acting).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
     broadcaster.continue_after(progress.skill_version.saturating_sub(1));
-    let version = broadcaster.publish(r.trainer.steps(), &model, &acting).map_err(anyhow::Error::msg)?;
+    let version = broadcaster.publish(r.trainer.steps(), &model, &acting)?;
     // Draws of the resumed part differ from those the run began with.
     r.rng = seeded(r.config.run.seed, 0x5eed_0002 + ((done as u64) << 32));
     Ok((done, learner, version))
@@ -195,7 +194,7 @@ fn resume(r: &mut Refiner, broadcaster: &mut SkillBroadcaster, tasks: usize) -> 
 /// `online-skill-trainer.json` (the episode ids of its `B_on` copies) into `run_dir`.
 pub fn refine_skills(role: &RoleSetup, skills_dir: &Path, dataset: &Path, run_dir: &Path, resumed: bool) -> anyhow::Result<()> {
     let (config, names, run) = (&role.config, &role.names, role.names.run().as_str());
-    let (bytes, state) = checkpoint::load(&skills_dir.join("checkpoints")).map_err(anyhow::Error::msg)?;
+    let (bytes, state) = checkpoint::load(&skills_dir.join("checkpoints"))?;
     let (sd, ad) = (role.spec.obs_dim, role.spec.act_dim);
     let tasks = role.world.num_tasks(TaskSet::Train);
     let mut trainer = SkillTrainer::new(&config.skills, sd, ad);
@@ -226,16 +225,15 @@ pub fn refine_skills(role: &RoleSetup, skills_dir: &Path, dataset: &Path, run_di
         r.online.buffers = offline_start(&r.dataset, tasks, c.online_capacity, config.run.seed);
     }
     let mut control = BlobSubscriber::new(&names.control(), BlobKind::Control, sisl_protocol::CONTROL_LAYOUT)?;
-    let mut broadcaster = SkillBroadcaster::new(run, r.trainer.model(), run_dir).map_err(anyhow::Error::msg)?;
+    let mut broadcaster = SkillBroadcaster::new(run, r.trainer.model(), run_dir)?;
     let csv = RunDir::new(run_dir).skills_online();
     let (mut iteration, mut version, mut metrics) = if resumed {
         let (done, learner, version) = resume(&mut r, &mut broadcaster, tasks)?;
-        keep_rows(&csv, |cells| cells.first().and_then(|c| c.parse::<f64>().ok()).is_some_and(|i| i <= done as f64))
-            .map_err(anyhow::Error::msg)?;
+        keep_rows(&csv, |cells| cells.first().and_then(|c| c.parse::<f64>().ok()).is_some_and(|i| i <= done as f64))?;
         eprintln!("skill-trainer: resuming the refinement after iteration {done} (learner: {learner}), serving skills v{version} again");
         (done, version, MetricsCsv::append(&csv, COLUMNS)?)
     } else {
-        let version = broadcaster.publish(state.step, r.trainer.model(), &bytes).map_err(anyhow::Error::msg)?;
+        let version = broadcaster.publish(state.step, r.trainer.model(), &bytes)?;
         eprintln!(
             "skill-trainer: serving skills v{version} (step {}), refining {} steps per iteration",
             state.step, c.skill_steps_per_iteration
@@ -245,7 +243,7 @@ pub fn refine_skills(role: &RoleSetup, skills_dir: &Path, dataset: &Path, run_di
     let mut watch = LearnerWatch::new(run);
     let mut pending = 0usize;
     while !shutdown::requested() {
-        broadcaster.refresh().map_err(anyhow::Error::msg)?;
+        broadcaster.refresh()?;
         r.online.drain()?;
         r.poll_reward_model()?;
         while let Some(b) = control.try_receive()? {
@@ -282,7 +280,7 @@ pub fn refine_skills(role: &RoleSetup, skills_dir: &Path, dataset: &Path, run_di
                     // Finish the steps up to that iteration first, so the refreshed skills do not depend on timing.
                     catch_up(&mut r, &mut pending, &mut metrics, &mut iteration, after, version)?;
                     let bytes = r.trainer.model_bytes();
-                    version = broadcaster.publish(r.trainer.steps(), r.trainer.model(), &bytes).map_err(anyhow::Error::msg)?;
+                    version = broadcaster.publish(r.trainer.steps(), r.trainer.model(), &bytes)?;
                     let st = CheckpointState { step: state.step + r.trainer.steps(), holdout_mse: f64::NAN };
                     checkpoint::save(&run_dir.join("skills/checkpoints"), &bytes, &r.trainer.optimizer_bytes(), &st)?;
                     eprintln!("skill-trainer: published refined skills v{version} after {} refinement steps", r.trainer.steps());

@@ -66,19 +66,19 @@ pub fn save(run_dir: &Path, state: RefinementState, model: &[u8], optim: &[u8], 
 
 /// The newest complete checkpoint of an iteration up to `at_most` (the learner checkpoint's), after
 /// removing those beyond it — they belong to the dead run's future, which the resumed run redoes.
-pub fn load_latest(run_dir: &Path, at_most: u32) -> Result<Option<Refinement>, String> {
+pub fn load_latest(run_dir: &Path, at_most: u32) -> anyhow::Result<Option<Refinement>> {
     let mut chosen = None;
     for (n, dir) in complete(run_dir) {
         if n > at_most {
-            std::fs::remove_dir_all(&dir).map_err(|e| format!("cannot remove {}: {e}", dir.display()))?;
+            std::fs::remove_dir_all(&dir).map_err(|e| anyhow::anyhow!("cannot remove {}: {e}", dir.display()))?;
         } else {
             chosen = Some(dir);
         }
     }
     let Some(dir) = chosen else { return Ok(None) };
     let path = dir.join("refinement.json");
-    let text = std::fs::read_to_string(&path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    let state: RefinementState = serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+    let text = std::fs::read_to_string(&path).map_err(|e| anyhow::anyhow!("cannot read {}: {e}", path.display()))?;
+    let state: RefinementState = serde_json::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
     let (model, _) = checkpoint::load(&dir)?;
     let frames = read_frames(&dir.join("priorities.bin"), PRIORITIES_MAGIC, "sisl priorities", 1)?;
     let mut r = Reader::new(&frames[0]);

@@ -51,9 +51,9 @@ impl OfflinePriorities {
     }
 
     /// Puts back Ĝ and the cursor of [`Self::g_hat`] and [`Self::cursor`] (a resumed run).
-    pub fn restore(&mut self, g_hat: Vec<f64>, cursor: usize) -> Result<(), String> {
+    pub fn restore(&mut self, g_hat: Vec<f64>, cursor: usize) -> anyhow::Result<()> {
         if g_hat.len() != self.episodes.len() || (cursor >= g_hat.len() && !g_hat.is_empty()) {
-            return Err(format!("Ĝ of {} episodes at {cursor}, the dataset has {} episodes", g_hat.len(), self.episodes.len()));
+            anyhow::bail!("Ĝ of {} episodes at {cursor}, the dataset has {} episodes", g_hat.len(), self.episodes.len());
         }
         (self.g_hat, self.cursor) = (g_hat, cursor);
         Ok(())

@@ -144,7 +144,7 @@ pub fn train_skills(config: &Config, dataset: &Path, run_dir: &Path, opts: &Skil
     let mut trainer = SkillTrainer::new(cfg, ds.obs_dim, ds.act_dim);
     let mut broadcaster = match &opts.publish {
         None => None,
-        Some(run) => Some(SkillBroadcaster::new(run, trainer.model(), run_dir).map_err(SkillRunError::Input)?),
+        Some(run) => Some(SkillBroadcaster::new(run, trainer.model(), run_dir).map_err(|e| SkillRunError::Input(format!("{e:#}")))?),
     };
     let mut rng = seeded(cfg.seed, 0x5eed_0002);
     let holdout = windows.holdout_starts(EVAL_WINDOWS);
@@ -204,7 +204,7 @@ pub fn train_skills(config: &Config, dataset: &Path, run_dir: &Path, opts: &Skil
             checkpoint::save(&ckpt_dir, &bytes, &trainer.optimizer_bytes(), &CheckpointState { step, holdout_mse: last_holdout })
                 .map_err(io("write a checkpoint in", &ckpt_dir))?;
             if let Some(b) = broadcaster.as_mut() {
-                let version = b.publish(step, &trainer.model().valid(), &bytes).map_err(SkillRunError::Io)?;
+                let version = b.publish(step, &trainer.model().valid(), &bytes).map_err(|e| SkillRunError::Io(format!("{e:#}")))?;
                 if !opts.progress {
                     eprintln!("published skills version {version} (step {step}) on {}", b.service);
                 }

@@ -15,18 +15,18 @@ use crate::checkpoint;
 /// logging to `run_dir/published.jsonl`, then waits for the learner's stop (or a signal).
 pub fn serve_skills(role: &RoleSetup, skills_dir: &Path, run_dir: &Path) -> anyhow::Result<()> {
     let (config, names, run) = (&role.config, &role.names, role.names.run().as_str());
-    let (bytes, state) = checkpoint::load(&skills_dir.join("checkpoints")).map_err(anyhow::Error::msg)?;
+    let (bytes, state) = checkpoint::load(&skills_dir.join("checkpoints"))?;
     let (s, a) = (role.spec.obs_dim, role.spec.act_dim);
     let device = burn::tensor::Device::flex();
     let template = config.skills.model.clone().for_dims(s, a).init(&device);
     let model = load_bytes(template, &bytes).with_context(|| format!("skills of {}", skills_dir.display()))?;
     let mut control = BlobSubscriber::new(&names.control(), BlobKind::Control, sisl_protocol::CONTROL_LAYOUT)?;
-    let mut broadcaster = SkillBroadcaster::new(run, &model, run_dir).map_err(anyhow::Error::msg)?;
-    let version = broadcaster.publish(state.step, &model, &bytes).map_err(anyhow::Error::msg)?;
+    let mut broadcaster = SkillBroadcaster::new(run, &model, run_dir)?;
+    let version = broadcaster.publish(state.step, &model, &bytes)?;
     eprintln!("skill-trainer: serving skills v{version} (step {}) of {}", state.step, skills_dir.display());
     let mut watch = LearnerWatch::new(run);
     while !shutdown::requested() {
-        broadcaster.refresh().map_err(anyhow::Error::msg)?;
+        broadcaster.refresh()?;
         while let Some(b) = control.try_receive()? {
             if matches!(Control::from_bytes(&b.bytes), Ok(Control::Stop)) {
                 return Ok(());

@@ -59,7 +59,7 @@ fn read_run(dir: &Path) -> anyhow::Result<Option<RunResult>> {
     let final_return =
         summary["final_test_return"].as_f64().ok_or_else(|| bad_input(format!("{}: no final_test_return", dir.display())))?;
     let eval_return = summary["final_eval_return"].as_f64();
-    let metrics = read_labeled(&run.metrics(Pass::Run)).map_err(anyhow::Error::msg)?;
+    let metrics = read_labeled(&run.metrics(Pass::Run))?;
     let test = metrics.series("test", "return");
     let train = metrics.series("train", "return").into_iter().zip(metrics.series("train", "return_imp")).collect();
     let beta = std::fs::read_to_string(run.skills_online())

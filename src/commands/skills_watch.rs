@@ -19,7 +19,7 @@ pub fn run(args: SkillsWatchArgs) -> anyhow::Result<()> {
     let deadline = Instant::now() + Duration::from_secs_f64(args.timeout.max(0.0));
     let mut got = 0;
     while got < args.count {
-        match receiver.try_receive(&device).map_err(anyhow::Error::msg)? {
+        match receiver.try_receive(&device)? {
             Some((version, step, model)) => {
                 println!("{}", serde_json::json!({ "version": version, "step": step, "probe": model.probe_outputs() }));
                 got += 1;

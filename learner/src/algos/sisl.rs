@@ -173,7 +173,7 @@ impl MetaTrainer for Sisl {
     fn resume(&mut self, c: &mut Clock, dir: &Path, state: &LearnerState) -> anyhow::Result<String> {
         self.simpl.resume(c, dir, state)?;
         let alpha = state.imp_alpha.ok_or_else(|| anyhow::anyhow!("{}: the checkpoint has no π_imp (not a SISL run's)", dir.display()))?;
-        self.imp.load(dir, alpha).map_err(anyhow::Error::msg)?;
+        self.imp.load(dir, alpha)?;
         // A checkpoint from before R̂'s step count was kept was written after its pre-training.
         self.imp.reward_steps = state.reward_steps.unwrap_or(1);
         self.refresh_due = state.refresh_due;
