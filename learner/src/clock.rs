@@ -32,6 +32,13 @@ pub struct Arrived {
     pub low: Option<(Vec<f32>, OnlineTrajectory)>,
 }
 
+impl Arrived {
+    /// Its low-level rows `[s, a, r, done, s']`, taken out (empty where collection kept none).
+    pub fn take_low_rows(&mut self) -> Vec<f32> {
+        self.low.take().map(|(low, _)| low).unwrap_or_default()
+    }
+}
+
 /// One episode's outcome, for `returns.csv`.
 #[derive(Debug, Clone, Copy)]
 pub struct EpisodeResult {
@@ -102,8 +109,16 @@ impl Clock {
         (0..self.config.high_level.net.e_dim).map(|_| self.rng.sample(StandardNormal)).collect()
     }
 
-    /// An episode order for `task` under π_h; actors are assigned by task so each keeps its tasks.
-    pub fn order(&mut self, task_set: EpisodeSet, task: usize, latent: Vec<f32>, stochastic: bool, slot: u32) -> EpisodeOrder {
+    /// An episode order for `task` under `policy`; actors are assigned by task so each keeps its tasks.
+    pub fn order(
+        &mut self,
+        policy: PolicyKind,
+        task_set: EpisodeSet,
+        task: usize,
+        latent: Vec<f32>,
+        stochastic: bool,
+        slot: u32,
+    ) -> EpisodeOrder {
         self.episodes += 1;
         let seed = self.rng.random::<u64>();
         EpisodeOrder {
@@ -115,7 +130,7 @@ impl Clock {
             latent,
             stochastic,
             slot,
-            policy: PolicyKind::High,
+            policy,
         }
     }
 

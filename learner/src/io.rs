@@ -13,6 +13,8 @@ use sisl_protocol::{
     TrajectoryView, WorkOrder, live_node_names, shutdown,
 };
 
+use crate::transport::{Transport, WireCounts};
+
 pub use sisl_config::cli::Interrupted;
 
 /// How often a collection looks for actors whose processes died.
@@ -78,8 +80,45 @@ impl LearnerIo {
         })
     }
 
+    /// Re-addresses the waiting episodes of actors whose processes are gone to the living ones
+    /// (round robin in episode order) and re-sends the order; true when it did.
+    fn reassign_lost(&mut self, order: &mut WorkOrder, waiting: &BTreeSet<u64>) -> anyhow::Result<bool> {
+        let live: Vec<u32> = self.live_actors().into_iter().collect();
+        let lost: BTreeSet<u32> = waiting.iter().filter_map(|&id| actor_of(order, id)).filter(|a| !live.contains(a)).collect();
+        if lost.is_empty() || live.is_empty() {
+            return Ok(false);
+        }
+        let mut moved = 0;
+        for e in order.episodes.iter_mut().filter(|e| waiting.contains(&e.episode) && lost.contains(&e.actor)) {
+            e.actor = live[moved % live.len()];
+            moved += 1;
+        }
+        self.reassigned += moved as u64;
+        eprintln!("warning: learner: actor {lost:?} is gone; {moved} episodes of iteration {} go to actors {live:?}", order.iteration);
+        self.control.publish(order.iteration as u64, &Control::Work(order.clone()).to_bytes())?;
+        Ok(true)
+    }
+
+    /// Hands the newest policy and control message to ports that joined late.
+    fn refresh(&self) -> anyhow::Result<()> {
+        self.policy.refresh()?;
+        self.control.refresh()?;
+        for p in [&self.flat_policy, &self.reward_model].into_iter().flatten() {
+            p.refresh()?;
+        }
+        Ok(())
+    }
+
+    /// Trajectories dropped so far: failed validation (protocol, run, dimensions, numbers), or not
+    /// the episode ordered under their id.
+    pub fn rejected(&self) -> u64 {
+        self.trajectories.rejected + self.mismatched
+    }
+}
+
+impl Transport for LearnerIo {
     /// Waits for the skill weights (from the skill-trainer) and loads them into `template`.
-    pub fn wait_for_skills(&mut self, template: SkillModel, timeout: Duration) -> anyhow::Result<(SkillModel, u64)> {
+    fn wait_for_skills(&mut self, template: SkillModel, timeout: Duration) -> anyhow::Result<(SkillModel, u64)> {
         let started = Instant::now();
         loop {
             if let Some(b) = self.skills.try_receive()? {
@@ -97,7 +136,7 @@ impl LearnerIo {
     }
 
     /// Waits until `actors` actors have connected.
-    pub fn wait_for_actors(&mut self, actors: usize, timeout: Duration) -> anyhow::Result<()> {
+    fn wait_for_actors(&mut self, actors: usize, timeout: Duration) -> anyhow::Result<()> {
         let started = Instant::now();
         while self.trajectories.publishers() < actors {
             if shutdown::requested() {
@@ -115,7 +154,7 @@ impl LearnerIo {
 
     /// Waits for at least one actor, then until no other has connected for `settle`: the actor count
     /// of a run whose actors are started elsewhere (containers, `--scale actor=N`).
-    pub fn discover_actors(&mut self, timeout: Duration, settle: Duration) -> anyhow::Result<usize> {
+    fn discover_actors(&mut self, timeout: Duration, settle: Duration) -> anyhow::Result<usize> {
         self.wait_for_actors(1, timeout)?;
         let (mut count, mut since) = (self.trajectories.publishers(), Instant::now());
         while since.elapsed() < settle {
@@ -134,43 +173,38 @@ impl LearnerIo {
     }
 
     /// Publishes π_h weights in `slot`; returns the new version.
-    pub fn publish_policy(&mut self, step: u64, slot: u32, bytes: &[u8]) -> anyhow::Result<u64> {
+    fn publish_policy(&mut self, step: u64, slot: u32, bytes: &[u8]) -> anyhow::Result<u64> {
         self.policy_version = self.policy.publish_slot(step, slot, bytes)?;
         Ok(self.policy_version)
     }
 
     /// Publishes flat-policy weights in `slot` (π_imp: 0); returns the new version.
-    pub fn publish_flat(&mut self, step: u64, slot: u32, bytes: &[u8]) -> anyhow::Result<u64> {
+    fn publish_flat(&mut self, step: u64, slot: u32, bytes: &[u8]) -> anyhow::Result<u64> {
         let p = self.flat_policy.as_mut().ok_or_else(|| anyhow::anyhow!("this run has no flat-policy service"))?;
         Ok(p.publish_slot(step, slot, bytes)?)
     }
 
     /// Publishes R̂'s weights for the skill-trainer.
-    pub fn publish_reward_model(&mut self, step: u64, bytes: &[u8]) -> anyhow::Result<u64> {
+    fn publish_reward_model(&mut self, step: u64, bytes: &[u8]) -> anyhow::Result<u64> {
         let p = self.reward_model.as_mut().ok_or_else(|| anyhow::anyhow!("this run has no reward-model service"))?;
         Ok(p.publish(step, bytes)?)
     }
 
     /// Asks the skill-trainer to publish its refined skills (SISL, every K_iter iterations).
-    pub fn request_refresh(&mut self, iteration: u32) -> anyhow::Result<()> {
+    fn request_refresh(&mut self, iteration: u32) -> anyhow::Result<()> {
         self.control.publish(iteration as u64, &Control::Refresh { iteration }.to_bytes())?;
         Ok(())
     }
 
     /// Ids of this run's actors whose processes are alive (their iceoryx2 nodes are named by id).
-    pub fn live_actors(&self) -> BTreeSet<u32> {
+    fn live_actors(&self) -> BTreeSet<u32> {
         live_node_names().iter().filter_map(|n| self.names.actor_of_node(n)).collect()
     }
 
     /// Sends `order` and calls `on_episode` once for each of its episodes as they arrive. When an
     /// actor's process dies, the episodes still owed by it go to the living actors (the order is
     /// re-sent; actors skip what they already ran, and an episode that arrives twice counts once).
-    pub fn run_order(
-        &mut self,
-        order: WorkOrder,
-        timeout: Duration,
-        mut on_episode: impl FnMut(&TrajectoryView),
-    ) -> anyhow::Result<Collected> {
+    fn run_order(&mut self, order: WorkOrder, timeout: Duration, on_episode: &mut dyn FnMut(&TrajectoryView)) -> anyhow::Result<Collected> {
         let _span = tracing::info_span!("collect", episodes = order.episodes.len()).entered();
         let (begun, mut started, mut checked) = (Instant::now(), Instant::now(), Instant::now());
         let mut order = order;
@@ -230,94 +264,17 @@ impl LearnerIo {
         Ok(got)
     }
 
-    /// Re-addresses the waiting episodes of actors whose processes are gone to the living ones
-    /// (round robin in episode order) and re-sends the order; true when it did.
-    fn reassign_lost(&mut self, order: &mut WorkOrder, waiting: &BTreeSet<u64>) -> anyhow::Result<bool> {
-        let live: Vec<u32> = self.live_actors().into_iter().collect();
-        let lost: BTreeSet<u32> = waiting.iter().filter_map(|&id| actor_of(order, id)).filter(|a| !live.contains(a)).collect();
-        if lost.is_empty() || live.is_empty() {
-            return Ok(false);
-        }
-        let mut moved = 0;
-        for e in order.episodes.iter_mut().filter(|e| waiting.contains(&e.episode) && lost.contains(&e.actor)) {
-            e.actor = live[moved % live.len()];
-            moved += 1;
-        }
-        self.reassigned += moved as u64;
-        eprintln!("warning: learner: actor {lost:?} is gone; {moved} episodes of iteration {} go to actors {live:?}", order.iteration);
-        self.control.publish(order.iteration as u64, &Control::Work(order.clone()).to_bytes())?;
-        Ok(true)
-    }
-
-    /// Hands the newest policy and control message to ports that joined late.
-    fn refresh(&self) -> anyhow::Result<()> {
-        self.policy.refresh()?;
-        self.control.refresh()?;
-        for p in [&self.flat_policy, &self.reward_model].into_iter().flatten() {
-            p.refresh()?;
-        }
-        Ok(())
-    }
-
-    /// Trajectories dropped so far: failed validation (protocol, run, dimensions, numbers), or not
-    /// the episode ordered under their id.
-    pub fn rejected(&self) -> u64 {
-        self.trajectories.rejected + self.mismatched
-    }
-
     /// Tells every actor (and the skill-trainer) to exit.
-    pub fn stop(&mut self) -> anyhow::Result<()> {
+    fn stop(&mut self) -> anyhow::Result<()> {
         self.control.publish(u64::MAX, &Control::Stop.to_bytes())?;
         Ok(())
-    }
-}
-
-impl crate::transport::Transport for LearnerIo {
-    fn wait_for_skills(&mut self, template: SkillModel, timeout: Duration) -> anyhow::Result<(SkillModel, u64)> {
-        LearnerIo::wait_for_skills(self, template, timeout)
-    }
-
-    fn wait_for_actors(&mut self, actors: usize, timeout: Duration) -> anyhow::Result<()> {
-        LearnerIo::wait_for_actors(self, actors, timeout)
-    }
-
-    fn discover_actors(&mut self, timeout: Duration, settle: Duration) -> anyhow::Result<usize> {
-        LearnerIo::discover_actors(self, timeout, settle)
-    }
-
-    fn publish_policy(&mut self, step: u64, slot: u32, bytes: &[u8]) -> anyhow::Result<u64> {
-        LearnerIo::publish_policy(self, step, slot, bytes)
-    }
-
-    fn publish_flat(&mut self, step: u64, slot: u32, bytes: &[u8]) -> anyhow::Result<u64> {
-        LearnerIo::publish_flat(self, step, slot, bytes)
-    }
-
-    fn publish_reward_model(&mut self, step: u64, bytes: &[u8]) -> anyhow::Result<u64> {
-        LearnerIo::publish_reward_model(self, step, bytes)
-    }
-
-    fn request_refresh(&mut self, iteration: u32) -> anyhow::Result<()> {
-        LearnerIo::request_refresh(self, iteration)
-    }
-
-    fn live_actors(&self) -> BTreeSet<u32> {
-        LearnerIo::live_actors(self)
-    }
-
-    fn run_order(&mut self, order: WorkOrder, timeout: Duration, on_episode: &mut dyn FnMut(&TrajectoryView)) -> anyhow::Result<Collected> {
-        LearnerIo::run_order(self, order, timeout, on_episode)
     }
 
     fn policy_version(&self) -> u64 {
         self.policy_version
     }
 
-    fn counts(&self) -> crate::transport::WireCounts {
-        crate::transport::WireCounts { rejected: self.rejected(), duplicates: self.duplicates, reassigned: self.reassigned }
-    }
-
-    fn stop(&mut self) -> anyhow::Result<()> {
-        LearnerIo::stop(self)
+    fn counts(&self) -> WireCounts {
+        WireCounts { rejected: self.rejected(), duplicates: self.duplicates, reassigned: self.reassigned }
     }
 }

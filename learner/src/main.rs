@@ -12,6 +12,7 @@ use sisl_envs::TaskSet;
 use sisl_learner::checkpoint;
 use sisl_learner::io::{Interrupted, LearnerIo};
 use sisl_learner::report::columns;
+use sisl_learner::transport::Transport;
 use sisl_learner::{Learner, LearnerSetup};
 
 /// Meta-train and meta-test the high level of run RUN_ID.

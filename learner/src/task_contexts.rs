@@ -12,9 +12,9 @@ use sisl_nets::weights::load_bytes;
 use sisl_nets::{KlCoefficient, NetsError, TaskEncoder};
 use sisl_protocol::{EpisodeOrder, EpisodeSet, PolicyKind};
 
-use crate::buffer::TransitionRing;
+use crate::buffer::{RowLayout, TransitionRing};
 use crate::checkpoint::{self, LearnerState, LearnerWeights};
-use crate::clock::{Arrived, Clock};
+use crate::clock::Clock;
 use crate::sac::SacBatch;
 use crate::task_batch::{TaskBatch, TaskGroup, TaskRows};
 use crate::test_agents::{PolicyService, posterior_means};
@@ -27,6 +27,7 @@ pub struct TaskContexts {
     pub beta: KlCoefficient,
     pub rl: Vec<TransitionRing>,
     pub enc: Vec<TransitionRing>,
+    layout: RowLayout,
     capacity: usize,
     /// This iteration's prior-e episodes (their rows feed the encoder buffers too).
     prior_ids: BTreeSet<u64>,
@@ -45,6 +46,7 @@ impl TaskContexts {
             beta: KlCoefficient::new(hl.encoder_kl_init, hl.encoder_target_kl, hl.coefficient_lr),
             rl: (0..tasks).map(|_| TransitionRing::new(c.layout, capacity)).collect(),
             enc: (0..tasks).map(|_| TransitionRing::new(c.layout, capacity)).collect(),
+            layout: c.layout,
             capacity,
             prior_ids: BTreeSet::new(),
             new_rows: 0,
@@ -57,7 +59,7 @@ impl TaskContexts {
 
     /// The RL buffers start over (SISL's refresh).
     pub fn clear_rl(&mut self) {
-        self.rl = (0..self.rl.len()).map(|_| TransitionRing::new(self.rl[0].layout(), self.capacity)).collect();
+        self.rl = (0..self.rl.len()).map(|_| TransitionRing::new(self.layout, self.capacity)).collect();
     }
 
     /// e ~ q_e(· | c) with c the task's newest `context_size` encoder transitions; e ~ N(0, I)
@@ -89,14 +91,11 @@ impl TaskContexts {
         let mut prior_ids = BTreeSet::new();
         for task in tasks {
             let latent = c.prior_latent();
-            let o = c.order(EpisodeSet::Train, task, latent, true, 0);
+            let o = c.order(policy, EpisodeSet::Train, task, latent, true, 0);
             prior_ids.insert(o.episode);
             episodes.push(o);
             let latent = self.latent(c, task);
-            episodes.push(c.order(EpisodeSet::Train, task, latent, true, 0));
-        }
-        for o in &mut episodes {
-            o.policy = policy;
+            episodes.push(c.order(policy, EpisodeSet::Train, task, latent, true, 0));
         }
         self.prior_ids = prior_ids;
         self.new_rows = 0;
@@ -107,8 +106,7 @@ impl TaskContexts {
     /// episode ran with e ~ N(0, I).
     pub fn push(&mut self, episode: u64, task: usize, rows: &[f32]) {
         let prior = self.prior_ids.contains(&episode);
-        let w = self.rl[task].layout().width();
-        for r in rows.chunks(w) {
+        for r in rows.chunks(self.layout.width()) {
             self.rl[task].push(r);
             if prior {
                 self.enc[task].push(r);
@@ -120,12 +118,6 @@ impl TaskContexts {
     /// Rows the iteration's episodes added to the RL buffers so far.
     pub fn new_rows(&self) -> usize {
         self.new_rows
-    }
-
-    /// An episode's rows: the high-level ones, or its low-level ones where the buffers hold env
-    /// steps (PEARL).
-    pub fn rows_of(a: &mut Arrived, low_level: bool) -> Vec<f32> {
-        if low_level { a.low.take().map(|(low, _)| low).unwrap_or_default() } else { std::mem::take(&mut a.rows) }
     }
 
     /// Draws an update's tasks, their contexts and rows, and every noise the update needs.
@@ -194,8 +186,7 @@ impl TaskContexts {
     /// Reads what [`Self::save_buffers`] wrote.
     pub fn load_buffers(&mut self, dir: &Path) -> anyhow::Result<()> {
         let tasks = self.rl.len();
-        let layout = self.rl[0].layout();
-        let mut buffers = checkpoint::load_buffers(dir, layout, self.capacity, 2 * tasks)?;
+        let mut buffers = checkpoint::load_buffers(dir, self.layout, self.capacity, 2 * tasks)?;
         self.enc = buffers.split_off(tasks);
         self.rl = buffers;
         Ok(())

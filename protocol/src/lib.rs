@@ -6,15 +6,17 @@ pub mod names;
 pub mod service;
 pub mod shutdown;
 pub mod trajectory;
+pub mod trajectory_view;
 
 pub use blob::{BlobHeader, BlobKind, BlobPublisher, BlobSubscriber, ReceivedBlob};
 pub use control::{CONTROL_LAYOUT, Control, EpisodeOrder, EpisodeSet, WorkOrder};
 pub use names::{RunId, ServiceNames};
 pub use service::{IPC_DOMAIN_VAR, clean_dead_nodes, ipc_config, live_node_names, name_this_process, services_with_prefix};
 pub use trajectory::{
-    PolicyKind, ReceivedTrajectory, Rejection, TrajectoryDims, TrajectoryHeader, TrajectoryPublisher, TrajectorySubscriber, TrajectoryView,
+    PolicyKind, ReceivedTrajectory, Rejection, TrajectoryDims, TrajectoryHeader, TrajectoryPublisher, TrajectorySubscriber,
     TrajectoryWriter,
 };
+pub use trajectory_view::TrajectoryView;
 
 /// Bumped whenever a message layout or meaning changes; a process of another protocol version is
 /// refused when it opens a service (a service attribute), not met with garbage later.

@@ -74,7 +74,7 @@ impl MetaTrainer for Pearl {
     fn observe(&mut self, _c: &mut Clock, arrived: Vec<Arrived>) -> anyhow::Result<Vec<EpisodeResult>> {
         let mut results = Vec::new();
         for mut a in arrived {
-            let rows = TaskContexts::rows_of(&mut a, true);
+            let rows = a.take_low_rows();
             self.ctx.push(a.episode, a.result.task as usize, &rows);
             results.push(a.result);
         }

@@ -79,8 +79,7 @@ impl MetaTrainer for Sisl {
         let imp_tasks = if c.config.sisl.has(Ablation::NoImp) { Vec::new() } else { tasks.split_off(tasks.len() / 2) };
         let mut episodes = self.simpl.orders(c, tasks);
         for task in imp_tasks {
-            let o = c.order(EpisodeSet::Train, task, Vec::new(), true, 0);
-            episodes.push(EpisodeOrder { policy: PolicyKind::Flat, ..o });
+            episodes.push(c.order(PolicyKind::Flat, EpisodeSet::Train, task, Vec::new(), true, 0));
         }
         self.new_imp_rows = 0;
         episodes

@@ -3,9 +3,9 @@
 use burn::module::Module;
 use burn::tensor::{Tensor, TensorData};
 use sisl_nets::TaskEncoder;
-use sisl_protocol::{EpisodeOrder, EpisodeSet};
+use sisl_protocol::EpisodeSet;
 
-use super::{PolicyService, work_order};
+use super::{PolicyService, publish_on, work_order};
 use crate::clock::{Clock, IterationLog};
 use crate::report::UpdateMetrics;
 
@@ -27,20 +27,16 @@ pub fn posterior_means(
     for task in 0..n_tasks {
         for _ in 0..context_episodes {
             let latent = c.prior_latent();
-            let o = c.order(EpisodeSet::Test, task, latent, true, 0);
-            episodes.push(EpisodeOrder { policy: service.kind(), ..o });
+            episodes.push(c.order(service.kind(), EpisodeSet::Test, task, latent, true, 0));
         }
     }
-    let version = match service {
-        PolicyService::High => c.io.publish_policy(c.updates, 0, policy)?,
-        PolicyService::Flat => c.io.publish_flat(c.updates, 0, policy)?,
-    };
+    let version = publish_on(c, service, 0, policy)?;
     let (collected, arrived) = c.collect_in_order(work_order(c, service, 0, version, episodes))?;
     let mut results = Vec::new();
-    for a in arrived {
+    for mut a in arrived {
         let rows = match service {
-            PolicyService::High => a.rows,
-            PolicyService::Flat => a.low.map(|(low, _)| low).unwrap_or_default(),
+            PolicyService::High => std::mem::take(&mut a.rows),
+            PolicyService::Flat => a.take_low_rows(),
         };
         contexts[a.result.task as usize].extend(rows);
         results.push(a.result);

@@ -55,19 +55,22 @@ impl PolicyService {
 pub fn publish_task_policies(l: &mut Clock, service: PolicyService, weights: &[Vec<u8>]) -> anyhow::Result<u64> {
     let mut version = 0;
     for (task, bytes) in weights.iter().enumerate() {
-        let slot = 1 + task as u32;
-        version = match service {
-            PolicyService::High => l.io.publish_policy(l.updates, slot, bytes)?,
-            PolicyService::Flat => l.io.publish_flat(l.updates, slot, bytes)?,
-        };
+        version = publish_on(l, service, 1 + task as u32, bytes)?;
     }
     Ok(version)
 }
 
+/// Publishes `bytes` on `slot` of `service`; the new version.
+pub fn publish_on(l: &mut Clock, service: PolicyService, slot: u32, bytes: &[u8]) -> anyhow::Result<u64> {
+    match service {
+        PolicyService::High => l.io.publish_policy(l.updates, slot, bytes),
+        PolicyService::Flat => l.io.publish_flat(l.updates, slot, bytes),
+    }
+}
+
 /// Test task `task`'s episode under its own policy (slot `1 + task` of `service`).
 pub(crate) fn test_order(l: &mut Clock, service: PolicyService, task: usize, latent: Vec<f32>) -> EpisodeOrder {
-    let o = l.order(EpisodeSet::Test, task, latent, true, 1 + task as u32);
-    EpisodeOrder { policy: service.kind(), ..o }
+    l.order(service.kind(), EpisodeSet::Test, task, latent, true, 1 + task as u32)
 }
 
 /// A work order whose episodes run on `service` at weight version `version` (the other
