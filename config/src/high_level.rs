@@ -84,12 +84,18 @@ pub struct MetaTestConfig {
     pub buffer_size: usize,
     /// Updates per new high-level transition.
     pub updates_per_transition: f64,
+    /// The target KL of each test task's λ (SiMPL's and the SPEC's 1; the authors' release
+    /// fine-tunes with 4, `MetaTest.py`).
     pub target_kl: f64,
     pub kl_clip: f64,
     /// Episodes per task under each task's final policy after the last iteration, with no
     /// updates (`phase = eval`, `final_eval_return`): the final return from many episodes
     /// instead of one per task (0: none).
     pub eval_episodes: usize,
+    /// After each fine-tuning iteration one more episode per task at each skill's mean (no
+    /// sampling; `phase = test_mean`), and the final evaluation repeated so (`phase = eval_mean`,
+    /// `final_eval_mean_return`): how the authors' release scores meta-test. False: none.
+    pub deterministic_eval: bool,
 }
 
 impl Default for MetaTestConfig {
@@ -104,6 +110,7 @@ impl Default for MetaTestConfig {
             target_kl: 1.0,
             kl_clip: 5.0,
             eval_episodes: 10,
+            deterministic_eval: true,
         }
     }
 }

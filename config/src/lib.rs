@@ -21,7 +21,7 @@ use sisl_envs::{WORLDS, WorldConfig};
 
 pub use high_level::{HighLevelConfig, MetaTestConfig};
 pub use run::{Algo, RunConfig};
-pub use sisl::{Ablation, OnlineStart, Relabel, SislConfig};
+pub use sisl::{Ablation, Budget, OnlineIntake, OnlineStart, Relabel, SislConfig};
 pub use skills::SkillTrainConfig;
 
 /// A config that cannot be used; the message is one line and names the file.

@@ -17,15 +17,46 @@ pub enum OnlineStart {
 
 /// How the relabelled return Ĝ of an offline trajectory is computed from R̂.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
+#[serde(rename_all = "snake_case")]
 pub enum Relabel {
-    /// Eq. 5 as printed (SPEC §1, the default): `max_i Σ_t γ^t R̂(s_t, a_t, i)`. In worlds whose
-    /// episodes end at the goal an offline trajectory that lingers near one sums many rewards, so
-    /// Ĝ can outgrow any return it is compared with in β (Eq. 7).
+    /// Eq. 5 (the default), bounded: `min(max_i Σ_t γ^t R̂(s_t, a_t, i), return_max)`, so Ĝ stays
+    /// on the scale of the returns Ḡ_on averages and β (Eq. 7) compares like with like.
     Discounted,
+    /// Eq. 5 as printed, unbounded (sisl before #24): in worlds whose episodes end at the goal an
+    /// offline trajectory that lingers near one sums many rewards, so Ĝ outgrows every return
+    /// and the noisiest trajectories get the most weight.
+    DiscountedUncapped,
     /// The authors' release: per task, the steps where R̂ exceeds `reward_bound` are reward
     /// events, counted up to `return_max`; Ĝ is the best task's count, on the returns' scale.
     Events,
+}
+
+/// Which meta-training episodes are offered to `B_on` (`sisl.online_intake`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum OnlineIntake {
+    /// π_imp's and π_h's posterior-e episodes (the default: Algorithm 1 filters τ_l^i, collected
+    /// with q_e, and τ_imp^i; the authors' release offers the same).
+    Posterior,
+    /// Every π_h episode too, the prior-e ones included (sisl before #24).
+    All,
+}
+
+/// How many π_imp, R̂ and skill-refinement steps an iteration takes (`sisl.budget`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Budget {
+    /// The paper's Algorithm 1 (the default): one loop of gradient steps updates π_imp, π_h, R̂
+    /// and the skills together, so each takes as many steps as π_h (SiMPL's count).
+    Paper,
+    /// The authors' release (`Sisl.py`): π_imp and R̂ each `imp.update_ratio` · ⌊(π_imp + π_h
+    /// posterior transitions) / H / imp.tasks_per_update⌋ steps (at least `update_ratio`); the
+    /// refinement `skill_train_ratio` · (transitions that entered `B_on`) / H, at most twice
+    /// π_imp's and at least `skill_train_ratio`.
+    Release,
+    /// sisl before #24: π_imp `imp.update_ratio` · new π_imp transitions / (tasks_per_update ·
+    /// batch_size), R̂ `reward_updates`, the refinement `skill_steps_per_iteration`.
+    Fixed,
 }
 
 /// One of the paper's ablations (Section 5.3), chosen with `--set sisl.ablations=["no_rnd"]`.
@@ -74,6 +105,12 @@ pub struct ImpConfig {
     pub target_entropy_per_dim: f64,
     /// λ_kld_imp, the weight of −log π_imp on `B_on`'s pairs.
     pub bc: f64,
+    /// Half of each task's RL batch comes from `B_on`'s online trajectories (Eq. B.3: π_imp trains
+    /// on `B_imp ∪ B_on`); false: `B_imp` alone (sisl before #24).
+    pub replay_online: bool,
+    /// π_h's posterior-e episodes are stored in `B_imp` too (the authors' release,
+    /// `use_posterior_sample_to_exploration`); false: π_imp's own episodes only.
+    pub posterior_episodes: bool,
 }
 
 impl Default for ImpConfig {
@@ -93,6 +130,8 @@ impl Default for ImpConfig {
             entropy_init: 0.1,
             target_entropy_per_dim: -1.5,
             bc: 0.001,
+            replay_online: true,
+            posterior_episodes: true,
         }
     }
 }
@@ -106,7 +145,9 @@ pub struct SislConfig {
     pub reward_model: RewardModelConfig,
     /// Learning rate of R̂.
     pub reward_lr: f64,
-    /// R̂ updates per iteration, and their batch (transitions per task).
+    /// How many π_imp, R̂ and refinement steps an iteration takes.
+    pub budget: Budget,
+    /// `budget = "fixed"`: R̂ updates per iteration; `reward_batch_size`: their batch (transitions per task).
     pub reward_updates: usize,
     /// R̂ updates in the first iteration with data, before the per-iteration ones (the authors'
     /// release pre-trains R̂ for 3,000 steps, so the first relabelling uses a trained model).
@@ -114,6 +155,10 @@ pub struct SislConfig {
     pub reward_batch_size: usize,
     /// Low-level transitions of `B_on^i` per task.
     pub online_capacity: usize,
+    /// γ of the discounted return Σγ^t r that ranks equal returns in `B_on` (the release's `skill_gamma`).
+    pub online_gamma: f64,
+    /// Which episodes are offered to `B_on`.
+    pub online_intake: OnlineIntake,
     /// Where `B_on` starts: `offline` (the paper: each `B_on^i` holds a seeded pick of offline
     /// episodes with return 0, displaced by rewarded online ones) or `empty` (the authors' release).
     pub online_start: OnlineStart,
@@ -130,9 +175,16 @@ pub struct SislConfig {
     pub return_max: f64,
     /// Iterations between skill refreshes (K_iter).
     pub k_iter: usize,
-    /// Skill-refinement steps the skill-trainer takes per learner iteration (the paper refines in
-    /// the background every step; a fixed count keeps runs comparable across machines).
+    /// A refresh keeps π_h's high-level buffers (the release: only the networks and λ start over);
+    /// false: they are emptied too (sisl before #24).
+    pub refresh_keeps_buffers: bool,
+    /// After a refresh, one posterior-e π_h episode per training task and π_h's updates on them
+    /// before the next iteration (the release's warm-up); false: none.
+    pub refresh_warmup: bool,
+    /// `budget = "fixed"`: skill-refinement steps per learner iteration.
     pub skill_steps_per_iteration: usize,
+    /// `budget = "release"`: refinement steps per (`B_on` transition / H) (the release's `skill_train_ratio`).
+    pub skill_train_ratio: f64,
     pub ablations: Vec<Ablation>,
 }
 
@@ -142,10 +194,13 @@ impl Default for SislConfig {
             imp: ImpConfig::default(),
             reward_model: RewardModelConfig::default(),
             reward_lr: 3e-4,
+            budget: Budget::Paper,
             reward_updates: 10,
             reward_pretrain_steps: 3000,
             reward_batch_size: 256,
             online_capacity: 10_000,
+            online_gamma: 0.99,
+            online_intake: OnlineIntake::Posterior,
             online_start: OnlineStart::Offline,
             n_priority: 200,
             temperature: 0.5,
@@ -153,7 +208,10 @@ impl Default for SislConfig {
             reward_bound: 0.8,
             return_max: 1.0,
             k_iter: 1000,
+            refresh_keeps_buffers: true,
+            refresh_warmup: true,
             skill_steps_per_iteration: 100,
+            skill_train_ratio: 5.0,
             ablations: Vec::new(),
         }
     }
@@ -202,9 +260,10 @@ impl SislConfig {
                 ("reward_lr", self.reward_lr),
                 ("temperature", self.temperature),
                 ("return_max", self.return_max),
+                ("skill_train_ratio", self.skill_train_ratio),
             ],
         )?;
-        in_unit("sisl", &[("imp.gamma", i.gamma), ("imp.tau", i.tau)])?;
+        in_unit("sisl", &[("imp.gamma", i.gamma), ("imp.tau", i.tau), ("online_gamma", self.online_gamma)])?;
         if !self.reward_bound.is_finite() {
             return Err(format!("invalid setting sisl.reward_bound: must be a number, got {}", self.reward_bound));
         }

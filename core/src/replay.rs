@@ -14,29 +14,74 @@ pub const OFFLINE_ORIGIN: u64 = 1 << 63;
 /// One low-level trajectory (of π_h or π_imp, or an offline one `B_on` started from) as `B_on` keeps it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct OnlineTrajectory {
-    /// The episode id the learner gave it: unique per run, the tie-break between equal returns.
+    /// The episode id the learner gave it: unique per run, the last tie-break of the ranking.
     pub episode: u64,
     /// Undiscounted return of the whole episode.
     pub ret: f64,
+    /// Σ_t γ^t r_t of the episode (the paper's G(τ), §3.1): between equal returns the shorter
+    /// success ranks first.
+    pub discounted: f64,
     /// `[len, state_dim]`
     pub states: Vec<f32>,
     /// `[len, action_dim]`
     pub actions: Vec<f32>,
     /// `[len]`
     pub rewards: Vec<f32>,
+    /// The state after the last kept step (`[state_dim]`; empty for offline trajectories, whose
+    /// steps are never replayed as RL transitions).
+    pub next_state: Vec<f32>,
+    /// Whether the last kept step ended the episode by termination (not by the time limit).
+    pub terminal: bool,
 }
 
 impl OnlineTrajectory {
-    /// From per-step rows that begin `[s, a, r, …]` (a trajectory message's rows), cut after the
-    /// last rewarded step.
-    pub fn from_rows<'a>(episode: u64, ret: f64, state: usize, action: usize, rows: impl Iterator<Item = &'a [f32]>) -> Self {
-        let mut t = OnlineTrajectory { episode, ret, states: Vec::new(), actions: Vec::new(), rewards: Vec::new() };
+    /// From per-step rows `[s, a, r, terminal, …]` (a trajectory message's rows) and the state after
+    /// the last one, cut after the last rewarded step; `gamma` discounts [`Self::discounted`].
+    pub fn from_rows<'a>(
+        episode: u64,
+        ret: f64,
+        gamma: f64,
+        dims: (usize, usize),
+        rows: impl Iterator<Item = &'a [f32]>,
+        final_state: &[f32],
+    ) -> Self {
+        let (state, action) = dims;
+        let mut t = OnlineTrajectory {
+            episode,
+            ret,
+            discounted: 0.0,
+            states: Vec::new(),
+            actions: Vec::new(),
+            rewards: Vec::new(),
+            next_state: final_state.to_vec(),
+            terminal: false,
+        };
+        let mut terminal = Vec::new();
         for row in rows {
             t.states.extend_from_slice(&row[..state]);
             t.actions.extend_from_slice(&row[state..state + action]);
             t.rewards.push(row[state + action]);
+            terminal.push(row.get(state + action + 1).is_some_and(|&d| d != 0.0));
         }
-        t.clipped_after_last_reward(state, action)
+        t.discounted = t.rewards.iter().rev().fold(0.0, |acc, &r| r as f64 + gamma * acc);
+        let t = t.clipped_after_last_reward(state, action);
+        let last_terminal = !t.is_empty() && terminal[t.len() - 1];
+        OnlineTrajectory { terminal: last_terminal, ..t }
+    }
+
+    /// An offline trajectory `B_on` starts from (`sisl.online_start = "offline"`): no observed
+    /// rewards, return 0, never replayed as RL transitions.
+    pub fn offline(episode: u64, states: Vec<f32>, actions: Vec<f32>, len: usize) -> Self {
+        OnlineTrajectory {
+            episode,
+            ret: 0.0,
+            discounted: 0.0,
+            states,
+            actions,
+            rewards: vec![0.0; len],
+            next_state: Vec::new(),
+            terminal: false,
+        }
     }
 
     /// Number of transitions.
@@ -50,10 +95,14 @@ impl OnlineTrajectory {
 
     /// The trajectory cut after its last rewarded step (the authors' release does this, so a skill
     /// window never trains on what happened after the task was done); unchanged when no step is
-    /// rewarded.
+    /// rewarded. The cut's next state is the first state cut off.
     pub fn clipped_after_last_reward(mut self, state_dim: usize, action_dim: usize) -> Self {
         if let Some(last) = self.rewards.iter().rposition(|&r| r != 0.0) {
             let keep = last + 1;
+            if keep < self.len() {
+                self.next_state = self.states[keep * state_dim..(keep + 1) * state_dim].to_vec();
+                self.terminal = false;
+            }
             self.rewards.truncate(keep);
             self.states.truncate(keep * state_dim);
             self.actions.truncate(keep * action_dim);
@@ -66,11 +115,34 @@ impl OnlineTrajectory {
         self.episode & OFFLINE_ORIGIN != 0
     }
 
-    /// The priority order: higher return first, then offline trajectories (there first), then the
-    /// older (smaller) episode id. So an online episode displaces offline ones only by a higher return.
+    /// The priority order (`Less`: `self` ranks first): the higher return, then the higher
+    /// discounted return (a shorter success), then offline trajectories (there first, so a failed
+    /// online episode never displaces offline data), then among online ones the newer (larger) id
+    /// — the authors' release: `B_on` fills with ever newer and shorter successes — and among
+    /// offline ones the smaller id. A total order, so the buffer does not depend on arrival order.
     fn rank(&self, other: &Self) -> Ordering {
         let online = |t: &Self| !t.is_offline();
-        other.ret.total_cmp(&self.ret).then(online(self).cmp(&online(other))).then(self.episode.cmp(&other.episode))
+        let ids = if online(self) { other.episode.cmp(&self.episode) } else { self.episode.cmp(&other.episode) };
+        other.ret.total_cmp(&self.ret).then(other.discounted.total_cmp(&self.discounted)).then(online(self).cmp(&online(other))).then(ids)
+    }
+
+    /// The ranking key alone (a cutoff).
+    fn key(&self) -> Cutoff {
+        Cutoff { ret: self.ret, discounted: self.discounted, episode: self.episode }
+    }
+}
+
+/// (return, discounted return, episode) of the best-ranked trajectory that did not fit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Cutoff {
+    ret: f64,
+    discounted: f64,
+    episode: u64,
+}
+
+impl Cutoff {
+    fn as_trajectory(self) -> OnlineTrajectory {
+        OnlineTrajectory { ret: self.ret, discounted: self.discounted, ..OnlineTrajectory::offline(self.episode, vec![], vec![], 0) }
     }
 }
 
@@ -87,8 +159,8 @@ pub struct OnlineBuffer {
     /// Best first.
     kept: Vec<OnlineTrajectory>,
     transitions: usize,
-    /// (return, episode) of the best-ranked trajectory that did not fit, once one has not.
-    cutoff: Option<(f64, u64)>,
+    /// The best-ranked trajectory that did not fit, once one has not.
+    cutoff: Option<Cutoff>,
 }
 
 /// Why a trajectory was not offered to the buffer.
@@ -108,12 +180,14 @@ impl OnlineBuffer {
     /// Offers a trajectory; `Ok(true)` when it entered.
     pub fn offer(&mut self, t: OnlineTrajectory) -> Result<bool, OnlineError> {
         let len = t.len();
-        if t.states.len() != len * self.state_dim || t.actions.len() != len * self.action_dim || len == 0 {
+        let next_ok = t.next_state.is_empty() || t.next_state.len() == self.state_dim;
+        if t.states.len() != len * self.state_dim || t.actions.len() != len * self.action_dim || len == 0 || !next_ok {
             let what = format!(
-                "{} rewards, {} state values and {} action values do not make rows of {} + {}",
+                "{} rewards, {} state values, {} action values and {} next-state values do not make rows of {} + {}",
                 len,
                 t.states.len(),
                 t.actions.len(),
+                t.next_state.len(),
                 self.state_dim,
                 self.action_dim
             );
@@ -122,11 +196,10 @@ impl OnlineBuffer {
         if len > self.capacity {
             return Err(OnlineError::TooLong { episode: t.episode, len, capacity: self.capacity });
         }
-        if let Some((ret, episode)) = self.cutoff {
-            let cut = OnlineTrajectory { episode, ret, states: vec![], actions: vec![], rewards: vec![] };
-            if t.rank(&cut) != Ordering::Less {
-                return Ok(false);
-            }
+        if let Some(cut) = self.cutoff
+            && t.rank(&cut.as_trajectory()) != Ordering::Less
+        {
+            return Ok(false);
         }
         let at = self.kept.partition_point(|k| k.rank(&t) == Ordering::Less);
         let episode = t.episode;
@@ -135,7 +208,7 @@ impl OnlineBuffer {
         while self.transitions > self.capacity {
             let worst = self.kept.pop().expect("over capacity means non-empty");
             self.transitions -= worst.len();
-            self.cutoff = Some((worst.ret, worst.episode));
+            self.cutoff = Some(worst.key());
         }
         Ok(self.kept.iter().any(|k| k.episode == episode))
     }
@@ -160,6 +233,49 @@ impl OnlineBuffer {
         self.sample_where(|t| !t.is_offline(), rewarded, n, rng, [states, actions, rewards]);
     }
 
+    /// Appends `n` RL rows `[s, a, r, done, s']` (the layout of `B_imp`) drawn uniformly over the
+    /// transitions of the online trajectories held (Eq. B.3 trains π_imp on `B_imp ∪ B_on`); the
+    /// offline ones `B_on` started from have no rewards and no next states and are left out.
+    /// Nothing when none is held.
+    pub fn sample_rows_into(&self, n: usize, rng: &mut impl rand::Rng, rows: &mut Vec<f32>) {
+        let replayable = |t: &OnlineTrajectory| self.replayable(t);
+        let total = self.replayable_transitions();
+        if total == 0 || n == 0 {
+            return;
+        }
+        let (sd, ad) = (self.state_dim, self.action_dim);
+        for _ in 0..n {
+            let (t, k) = self.locate(replayable, rng.random_range(0..total));
+            let last = k + 1 == t.len();
+            rows.extend_from_slice(&t.states[k * sd..(k + 1) * sd]);
+            rows.extend_from_slice(&t.actions[k * ad..(k + 1) * ad]);
+            rows.push(t.rewards[k]);
+            rows.push(if last && t.terminal { 1.0 } else { 0.0 });
+            rows.extend_from_slice(if last { &t.next_state } else { &t.states[(k + 1) * sd..(k + 2) * sd] });
+        }
+    }
+
+    /// Whether `t`'s steps can be replayed as RL transitions: an online trajectory with its next state.
+    fn replayable(&self, t: &OnlineTrajectory) -> bool {
+        !t.is_offline() && t.next_state.len() == self.state_dim
+    }
+
+    /// Transitions [`Self::sample_rows_into`] draws from.
+    pub fn replayable_transitions(&self) -> usize {
+        self.kept.iter().filter(|t| self.replayable(t)).map(OnlineTrajectory::len).sum()
+    }
+
+    /// The trajectory passing `keep` that holds the `k`-th of their transitions, and the step in it.
+    fn locate(&self, keep: impl Fn(&OnlineTrajectory) -> bool, mut k: usize) -> (&OnlineTrajectory, usize) {
+        for t in self.kept.iter().filter(|t| keep(t)) {
+            if k < t.len() {
+                return (t, k);
+            }
+            k -= t.len();
+        }
+        unreachable!("k < the transitions kept")
+    }
+
     /// `n` transitions uniform over the kept trajectories that pass `keep` (`total` transitions).
     fn sample_where(
         &self,
@@ -175,15 +291,7 @@ impl OnlineBuffer {
         let (sd, ad) = (self.state_dim, self.action_dim);
         let [states, actions, rewards] = out;
         for _ in 0..n {
-            let mut k = rng.random_range(0..total);
-            let t = self.kept.iter().filter(|t| keep(t)).find(|t| {
-                let inside = k < t.len();
-                if !inside {
-                    k -= t.len();
-                }
-                inside
-            });
-            let t = t.expect("k < the transitions kept");
+            let (t, k) = self.locate(&keep, rng.random_range(0..total));
             states.extend_from_slice(&t.states[k * sd..(k + 1) * sd]);
             actions.extend_from_slice(&t.actions[k * ad..(k + 1) * ad]);
             rewards.push(t.rewards[k]);
@@ -219,9 +327,17 @@ impl OnlineBuffer {
         self.kept.last().map(|t| t.ret)
     }
 
-    /// Mean return of the kept trajectories (SISL's Ḡ_on for this task).
+    /// Mean return of the kept online trajectories (SISL's Ḡ_on for this task); the offline ones
+    /// `B_on` started from have no observed return and are left out. None without online ones.
     pub fn mean_return(&self) -> Option<f64> {
-        (!self.kept.is_empty()).then(|| self.kept.iter().map(|t| t.ret).sum::<f64>() / self.kept.len() as f64)
+        let online: Vec<f64> = self.kept.iter().filter(|t| !t.is_offline()).map(|t| t.ret).collect();
+        (!online.is_empty()).then(|| online.iter().sum::<f64>() / online.len() as f64)
+    }
+
+    /// Mean length of the kept online trajectories (after the cut at the last reward); None without any.
+    pub fn mean_online_length(&self) -> Option<f64> {
+        let online: Vec<f64> = self.kept.iter().filter(|t| !t.is_offline()).map(|t| t.len() as f64).collect();
+        (!online.is_empty()).then(|| online.iter().sum::<f64>() / online.len() as f64)
     }
 
     /// The buffer as bytes (a checkpoint's copy): sizes, the cutoff, then the kept trajectories best first.
@@ -230,16 +346,20 @@ impl OnlineBuffer {
         for n in [self.capacity, self.state_dim, self.action_dim] {
             out.extend((n as u64).to_le_bytes());
         }
-        let (cut_ret, cut_episode) = self.cutoff.unwrap_or((f64::NAN, u64::MAX));
+        let cut = self.cutoff.unwrap_or(Cutoff { ret: f64::NAN, discounted: f64::NAN, episode: u64::MAX });
         out.extend(u64::from(self.cutoff.is_some()).to_le_bytes());
-        out.extend(cut_ret.to_le_bytes());
-        out.extend(cut_episode.to_le_bytes());
+        out.extend(cut.ret.to_le_bytes());
+        out.extend(cut.discounted.to_le_bytes());
+        out.extend(cut.episode.to_le_bytes());
         out.extend((self.kept.len() as u64).to_le_bytes());
         for t in &self.kept {
             out.extend(t.episode.to_le_bytes());
             out.extend(t.ret.to_le_bytes());
+            out.extend(t.discounted.to_le_bytes());
             out.extend((t.len() as u64).to_le_bytes());
-            for v in [&t.states, &t.actions, &t.rewards] {
+            out.extend(u64::from(t.terminal).to_le_bytes());
+            out.extend((t.next_state.len() as u64).to_le_bytes());
+            for v in [&t.states, &t.actions, &t.rewards, &t.next_state] {
                 put_f32s(&mut out, v);
             }
         }
@@ -256,19 +376,25 @@ impl OnlineBuffer {
                 sizes[0], sizes[1], sizes[2]
             )));
         }
-        let (has_cutoff, cut_ret, cut_episode) = (r.u64()? == 1, r.f64()?, r.u64()?);
+        let has_cutoff = r.u64()? == 1;
+        let cut = Cutoff { ret: r.f64()?, discounted: r.f64()?, episode: r.u64()? };
         let mut b = OnlineBuffer::new(capacity, state_dim, action_dim);
-        b.cutoff = has_cutoff.then_some((cut_ret, cut_episode));
+        b.cutoff = has_cutoff.then_some(cut);
         for _ in 0..r.u64()? {
-            let (episode, ret, len) = (r.u64()?, r.f64()?, r.u64()? as usize);
+            let (episode, ret, discounted, len) = (r.u64()?, r.f64()?, r.f64()?, r.u64()? as usize);
+            let (terminal, next) = (r.u64()? == 1, r.u64()? as usize);
             let t = OnlineTrajectory {
                 episode,
                 ret,
+                discounted,
                 states: r.f32s(len.saturating_mul(state_dim))?,
                 actions: r.f32s(len.saturating_mul(action_dim))?,
                 rewards: r.f32s(len)?,
+                next_state: r.f32s(next)?,
+                terminal,
             };
-            if b.kept.last().is_some_and(|last| last.rank(&t) != Ordering::Less) || len == 0 {
+            let bad_next = !(next == 0 || next == state_dim);
+            if b.kept.last().is_some_and(|last| last.rank(&t) != Ordering::Less) || len == 0 || bad_next {
                 return Err(FrameError(format!("trajectory {episode} is empty or out of order")));
             }
             b.transitions += len;
@@ -281,7 +407,9 @@ impl OnlineBuffer {
     }
 }
 
-const ONLINE_MAGIC: &[u8; 8] = b"SISLBON1";
+/// Version 2: each trajectory's discounted return, next state and terminal flag (version 1 files,
+/// of runs before the ranking by discounted return, are refused: the ranking they hold differs).
+const ONLINE_MAGIC: &[u8; 8] = b"SISLBON2";
 
 /// Writes one `B_on^i` per task to `path` (replaced atomically).
 pub fn save_online_buffers(path: &Path, buffers: &[OnlineBuffer]) -> std::io::Result<()> {
@@ -296,7 +424,7 @@ pub fn load_online_buffers(
     state_dim: usize,
     action_dim: usize,
 ) -> Result<Vec<OnlineBuffer>, FrameError> {
-    let frames = read_frames(path, ONLINE_MAGIC, "sisl B_on", tasks)?;
+    let frames = read_frames(path, ONLINE_MAGIC, "sisl B_on (version 2)", tasks)?;
     frames
         .iter()
         .enumerate()
@@ -311,8 +439,28 @@ pub fn load_online_buffers(
 mod tests {
     use super::*;
 
+    /// An online trajectory of `len` steps with return `ret`; states carry the episode id.
     fn traj(episode: u64, ret: f64, len: usize) -> OnlineTrajectory {
-        OnlineTrajectory { episode, ret, states: vec![episode as f32; len * 2], actions: vec![0.5; len], rewards: vec![0.0; len] }
+        OnlineTrajectory {
+            episode,
+            ret,
+            discounted: ret,
+            states: vec![episode as f32; len * 2],
+            actions: vec![0.5; len],
+            rewards: vec![0.0; len],
+            next_state: vec![episode as f32; 2],
+            terminal: false,
+        }
+    }
+
+    /// A success of `len` steps: reward 1 at its last, terminal; discounted by 0.99 as `from_rows` does.
+    fn success(episode: u64, len: usize) -> OnlineTrajectory {
+        let rows = (0..len).map(|t| vec![episode as f32, t as f32, 0.5, if t + 1 == len { 1.0 } else { 0.0 }]).map(|mut r| {
+            r.push(r[3]);
+            r
+        });
+        let rows: Vec<Vec<f32>> = rows.collect();
+        OnlineTrajectory::from_rows(episode, 1.0, 0.99, (2, 1), rows.iter().map(Vec::as_slice), &[9.0, 9.0])
     }
 
     fn episodes(b: &OnlineBuffer) -> Vec<u64> {
@@ -329,35 +477,68 @@ mod tests {
         assert!(b.offer(traj(3, 0.5, 4)).unwrap());
         assert_eq!(episodes(&b), vec![2, 3]);
         assert_eq!(b.transitions(), 8);
+        // Below the kept returns but newer than the episode that left with its return: it fits.
+        assert!(b.offer(traj(4, 0.0, 2)).unwrap());
+        assert_eq!(episodes(&b), vec![2, 3, 4]);
         // Does not beat the minimum of a full buffer: refused, even though it would fit.
-        assert!(!b.offer(traj(4, 0.0, 2)).unwrap());
-        assert_eq!(episodes(&b), vec![2, 3]);
-        // Equal return: the older episode 3 ranks first, so the newcomer is the one that leaves.
-        assert!(!b.offer(traj(5, 0.5, 4)).unwrap());
-        assert_eq!(episodes(&b), vec![2, 3]);
+        assert!(!b.offer(traj(0, 0.0, 1)).unwrap());
+        // Equal returns: the newer episode 5 ranks first; the older 3 and everything below leave.
+        assert!(b.offer(traj(5, 0.5, 4)).unwrap());
+        assert_eq!(episodes(&b), vec![2, 5]);
         assert_eq!(b.mean_return(), Some(0.75));
     }
 
     #[test]
-    fn equal_returns_are_broken_by_episode_id() {
-        let mut b = OnlineBuffer::new(8, 2, 1);
-        b.offer(traj(7, 1.0, 4)).unwrap();
-        b.offer(traj(3, 1.0, 4)).unwrap();
-        b.offer(traj(5, 1.0, 4)).unwrap();
+    fn a_shorter_success_displaces_a_longer_one() {
+        // Maze2D's returns are binary: only the discounted return tells the successes apart.
+        let mut b = OnlineBuffer::new(60, 2, 1);
+        assert!(b.offer(success(1, 60)).unwrap());
+        assert!((b.trajectories()[0].discounted - 0.99f64.powi(59)).abs() < 1e-9);
+        assert!(b.trajectories()[0].terminal);
+        // Shorter successes rank first; the 60-step one no longer fits and leaves.
+        assert!(b.offer(success(2, 30)).unwrap());
+        assert!(b.offer(success(3, 20)).unwrap());
+        assert_eq!(episodes(&b), vec![3, 2]);
+        // A success longer than every kept one does not enter.
+        assert!(!b.offer(success(4, 40)).unwrap());
+        // An equally long one is newer and enters; the older of the two equals leaves.
+        assert!(b.offer(success(5, 30)).unwrap());
         assert_eq!(episodes(&b), vec![3, 5]);
+        assert_eq!(b.mean_online_length(), Some(25.0));
+    }
+
+    #[test]
+    fn failed_online_episodes_never_displace_the_offline_start() {
+        let offline = |id: u64| OnlineTrajectory::offline(OFFLINE_ORIGIN | id, vec![0.0; 8], vec![0.0; 4], 4);
+        let mut b = OnlineBuffer::new(8, 2, 1);
+        assert!(b.offer(offline(1)).unwrap() && b.offer(offline(2)).unwrap());
+        assert!(!b.offer(traj(10, 0.0, 4)).unwrap());
+        assert_eq!(b.mean_return(), None, "offline placeholders are no online return");
+        assert!(b.offer(traj(11, 1.0, 4)).unwrap());
+        assert_eq!(episodes(&b), vec![11, OFFLINE_ORIGIN | 1]);
+        assert_eq!(b.mean_return(), Some(1.0));
     }
 
     #[test]
     fn contents_do_not_depend_on_arrival_order() {
-        // Lengths vary, so a greedy "evict the minimum" buffer would depend on the order.
-        let stream: Vec<OnlineTrajectory> =
-            (0..40u64).map(|i| traj(i, ((i * 37) % 11) as f64 / 10.0, 1 + ((i * 13) % 7) as usize)).collect();
+        // Lengths vary, returns and discounted returns tie often, some offline: a greedy "evict the
+        // minimum" buffer would depend on the order.
+        let stream: Vec<OnlineTrajectory> = (0..60u64)
+            .map(|i| {
+                let mut t = traj(i, ((i * 37) % 3) as f64 / 2.0, 1 + ((i * 13) % 7) as usize);
+                t.discounted = t.ret * (((i * 7) % 2) as f64 + 1.0) / 2.0;
+                if i % 5 == 0 {
+                    t = OnlineTrajectory::offline(OFFLINE_ORIGIN | i, t.states, t.actions, t.rewards.len());
+                }
+                t
+            })
+            .collect();
         let mut reference = OnlineBuffer::new(25, 2, 1);
         for t in &stream {
             reference.offer(t.clone()).unwrap();
         }
         let mut seed = 12345u64;
-        for _ in 0..50 {
+        for _ in 0..100 {
             let mut order = stream.clone();
             for i in (1..order.len()).rev() {
                 seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
@@ -370,7 +551,7 @@ mod tests {
             assert_eq!(episodes(&b), episodes(&reference));
         }
         let kept = reference.trajectories();
-        assert!(kept.windows(2).all(|w| w[0].ret >= w[1].ret));
+        assert!(kept.windows(2).all(|w| (w[0].ret, w[0].discounted) >= (w[1].ret, w[1].discounted)));
         assert!(reference.transitions() <= 25);
     }
 
@@ -389,20 +570,52 @@ mod tests {
     }
 
     #[test]
+    fn rl_rows_replay_online_steps_with_their_next_states_and_the_terminal() {
+        let mut b = OnlineBuffer::new(20, 2, 1);
+        b.offer(OnlineTrajectory::offline(OFFLINE_ORIGIN | 1, vec![7.0; 10], vec![0.0; 5], 5)).unwrap();
+        b.offer(success(3, 4)).unwrap();
+        let mut rng = crate::rng::seeded(2, 0);
+        let mut rows = Vec::new();
+        b.sample_rows_into(400, &mut rng, &mut rows);
+        // [s(2), a(1), r, done, s'(2)]: only episode 3's steps, s' the next step's state, the last
+        // step rewarded, terminal and followed by the final state.
+        assert_eq!(rows.len(), 400 * 7);
+        for row in rows.chunks(7) {
+            assert_eq!(row[0], 3.0, "offline steps are not replayed");
+            let t = row[1] as usize;
+            if t == 3 {
+                assert_eq!((row[3], row[4], &row[5..]), (1.0, 1.0, &[9.0, 9.0][..]));
+            } else {
+                assert_eq!((row[3], row[4], row[5], row[6]), (0.0, 0.0, 3.0, (t + 1) as f32));
+            }
+        }
+        let mut none = Vec::new();
+        OnlineBuffer::new(5, 2, 1).sample_rows_into(3, &mut rng, &mut none);
+        assert!(none.is_empty());
+    }
+
+    #[test]
     fn clips_after_the_last_reward() {
         let mut t = traj(1, 2.0, 5);
+        t.states = (0..10).map(|k| k as f32).collect();
         t.rewards = vec![0.0, 1.0, 0.0, 1.0, 0.0];
         let c = t.clone().clipped_after_last_reward(2, 1);
         assert_eq!((c.len(), c.states.len(), c.actions.len()), (4, 8, 4));
+        // The cut's next state is the first state cut off.
+        assert_eq!(c.next_state, vec![8.0, 9.0]);
         let unrewarded = traj(2, 0.0, 5).clipped_after_last_reward(2, 1);
         assert_eq!(unrewarded.len(), 5);
+        // from_rows discounts the whole episode before the cut, which drops only zero rewards.
+        let rows = [[0.0, 0.0, 0.5, 0.0, 0.0], [1.0, 1.0, 0.5, 1.0, 0.0], [2.0, 2.0, 0.5, 0.0, 0.0]];
+        let t = OnlineTrajectory::from_rows(4, 1.0, 0.5, (2, 1), rows.iter().map(|r| &r[..]), &[3.0, 3.0]);
+        assert_eq!((t.len(), t.discounted, t.next_state.clone(), t.terminal), (2, 0.5, vec![2.0, 2.0], false));
     }
 
     #[test]
     fn a_saved_buffer_comes_back_whole_and_keeps_its_cutoff() {
         let mut b = OnlineBuffer::new(10, 2, 1);
-        for (e, ret, len) in [(1, 0.0, 4), (2, 1.0, 4), (3, 0.5, 4)] {
-            b.offer(traj(e, ret, len)).unwrap();
+        for t in [traj(1, 0.0, 4), success(2, 4), traj(3, 0.5, 4)] {
+            b.offer(t).unwrap();
         }
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("online.bin");
@@ -415,6 +628,11 @@ mod tests {
         assert!(load_online_buffers(&path, 2, 12, 2, 1).unwrap_err().0.contains("task 0: B_on of capacity 10"));
         let bytes = b.to_bytes();
         assert_eq!(OnlineBuffer::from_bytes(10, 2, 1, &bytes[..bytes.len() - 3]).unwrap_err().0, "truncated");
+        // A file of the first format (before the discounted ranking) is named as such.
+        let mut old = std::fs::read(&path).unwrap();
+        old[..8].copy_from_slice(b"SISLBON1");
+        std::fs::write(&path, old).unwrap();
+        assert!(load_online_buffers(&path, 2, 10, 2, 1).unwrap_err().0.contains("not a sisl B_on (version 2) file"));
     }
 
     #[test]
@@ -423,6 +641,9 @@ mod tests {
         let mut bad = traj(1, 0.0, 3);
         bad.states.pop();
         assert!(matches!(b.offer(bad), Err(OnlineError::Shape { episode: 1, .. })));
+        let mut bad = traj(3, 0.0, 2);
+        bad.next_state.push(1.0);
+        assert!(matches!(b.offer(bad), Err(OnlineError::Shape { episode: 3, .. })));
         let err = b.offer(traj(2, 0.0, 5)).unwrap_err();
         assert_eq!(err.to_string(), "trajectory 2 has 5 transitions, more than the buffer's capacity of 4");
         assert_eq!(b.transitions(), 0);

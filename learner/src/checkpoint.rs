@@ -31,6 +31,9 @@ pub struct LearnerState {
     /// SISL: R̂ updates taken (a resumed run does not pre-train R̂ again); absent in older checkpoints.
     #[serde(default)]
     pub reward_steps: Option<u64>,
+    /// SISL: the refinement steps the next iteration's work order carries (`sisl.budget`).
+    #[serde(default)]
+    pub refine_steps: Option<u32>,
 }
 
 /// The networks' record bytes.

@@ -28,7 +28,8 @@ pub struct Arrived {
     /// High-level rows `[s, z, Σr, done, s']` (π_h episodes).
     pub rows: Vec<f32>,
     /// Runs that learn from env steps (SISL, SAC, PEARL): the low-level rows `[s, a, r, done, s']`
-    /// (flat-policy episodes) and the trajectory `B_on` is offered.
+    /// (of either policy: SISL replays π_h's posterior episodes in `B_imp`) and the trajectory
+    /// `B_on` is offered.
     pub low: Option<(Vec<f32>, OnlineTrajectory)>,
 }
 
@@ -131,6 +132,7 @@ impl Clock {
             stochastic,
             slot,
             policy,
+            online: false,
         }
     }
 
@@ -139,6 +141,7 @@ impl Clock {
     /// not depend on how many actors there are or how fast each is.
     pub fn collect_in_order(&mut self, order: WorkOrder) -> anyhow::Result<(Collected, Vec<Arrived>)> {
         let (layout, horizon, action, low_level) = (self.layout, self.dims.horizon, self.dims.action, self.low_level);
+        let online_gamma = self.config.sisl.online_gamma;
         let mut arrived = std::collections::BTreeMap::new();
         let timeout = self.timeout();
         let collected = self.io.run_order(order, timeout, &mut |t| {
@@ -150,10 +153,8 @@ impl Clock {
             }
             let low = low_level.then(|| {
                 let mut low = Vec::new();
-                if !high {
-                    low_level_rows(t, layout.state, action, &mut low);
-                }
-                (low, online_trajectory(t, layout.state, action))
+                low_level_rows(t, layout.state, action, &mut low);
+                (low, online_trajectory(t, online_gamma))
             });
             let result = EpisodeResult { task: h.task, ret: h.ret, success: h.terminated == 1, policy: h.policy };
             arrived.insert(h.episode, Arrived { episode: h.episode, result, policy: h.policy, rows, low });

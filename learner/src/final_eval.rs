@@ -16,40 +16,90 @@ pub struct FinalEval {
 }
 
 /// What meta-test measured: the last fine-tuning iteration's mean return (one episode per task)
-/// and the final evaluation, if any.
+/// and the final evaluation, sampled and at each skill's mean, if any.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TestOutcome {
     pub final_return: f64,
     pub eval: Option<FinalEval>,
+    pub eval_mean: Option<FinalEval>,
 }
 
-/// Publishes `weights[task]` on slot `1 + task`, runs `eval_episodes` episodes per task with
-/// latent `latents[task]`, logs them as one `eval` row at `iteration` and returns their mean
-/// (`None` when `eval_episodes` is 0); `beta` is the encoder's β, for the metrics row.
+/// How an evaluation pass runs: episodes per task, sampled or at the policy's mean, and the
+/// `metrics.csv` row it is logged as.
+#[derive(Debug, Clone, Copy)]
+pub struct EvalPass<'a> {
+    pub per_task: usize,
+    pub stochastic: bool,
+    pub phase: &'a str,
+    pub iteration: usize,
+    /// The work order's iteration number (the final evaluation's own, so actors do not take its
+    /// episodes for the last fine-tuning order's).
+    pub order_iteration: u32,
+    /// Draw the episodes' seeds from this stream of the run's seed, not the clock's: a pass in the
+    /// middle of meta-test then leaves every later draw as it would be without it.
+    pub own_stream: Option<u64>,
+}
+
+/// The random stream of the mean-skill pass after fine-tuning iteration i is this plus i.
+pub const MEAN_SKILL_STREAM: u64 = 0x7e57_0000;
+
+/// Publishes `weights[task]` on slot `1 + task`, runs `pass.per_task` episodes per task with
+/// latent `latents[task]`, logs them as one row and returns their mean; `beta` is the encoder's
+/// β, for the metrics row.
+pub fn evaluate(
+    l: &mut Clock,
+    service: PolicyService,
+    (weights, latents): (&[Vec<u8>], &[Vec<f32>]),
+    pass: EvalPass,
+    beta: f64,
+) -> anyhow::Result<FinalEval> {
+    let _span = tracing::info_span!("evaluate", phase = pass.phase, episodes = pass.per_task * weights.len()).entered();
+    let version = publish_task_policies(l, service, weights)?;
+    let mut episodes = Vec::with_capacity(pass.per_task * weights.len());
+    let clock_rng = pass.own_stream.map(|_| l.rng.clone());
+    for (task, latent) in latents.iter().enumerate().take(weights.len()) {
+        for _ in 0..pass.per_task {
+            episodes.push(test_order(l, service, task, latent.clone(), pass.stochastic));
+        }
+    }
+    if let (Some(stream), Some(rng)) = (pass.own_stream, clock_rng) {
+        let mut own = sisl_core::rng::seeded(l.config.run.seed, stream);
+        for e in &mut episodes {
+            e.seed = rand::RngExt::random(&mut own);
+        }
+        l.rng = rng;
+    }
+    let (collected, arrived) = l.collect_in_order(work_order(l, service, pass.order_iteration, version, episodes))?;
+    let results: Vec<_> = arrived.into_iter().map(|a| a.result).collect();
+    let log = IterationLog { updates: 0, collected, update_s: 0.0, beta };
+    l.log(pass.phase, pass.iteration, &results, &UpdateMetrics::default(), log)?;
+    let mean_return = results.iter().map(|r| r.ret as f64).sum::<f64>() / results.len().max(1) as f64;
+    Ok(FinalEval { mean_return, episodes: results.len() })
+}
+
+/// After the last of `iteration` fine-tuning iterations: `eval_episodes` episodes per task under
+/// each final policy, sampled (`phase = eval`) and, with `deterministic_eval`, at each skill's
+/// mean (`phase = eval_mean`); `None` where `eval_episodes` is 0.
 pub fn final_eval(
     l: &mut Clock,
     service: PolicyService,
-    weights: &[Vec<u8>],
-    latents: &[Vec<f32>],
+    policies: (&[Vec<u8>], &[Vec<f32>]),
     iteration: usize,
     beta: f64,
-) -> anyhow::Result<Option<FinalEval>> {
-    let per_task = l.config.meta_test.eval_episodes;
-    if per_task == 0 || weights.is_empty() {
-        return Ok(None);
+) -> anyhow::Result<(Option<FinalEval>, Option<FinalEval>)> {
+    let mt = &l.config.meta_test;
+    let (per_task, deterministic) = (mt.eval_episodes, mt.deterministic_eval);
+    if per_task == 0 || policies.0.is_empty() {
+        return Ok((None, None));
     }
-    let _span = tracing::info_span!("final_eval", episodes = per_task * weights.len()).entered();
-    let version = publish_task_policies(l, service, weights)?;
-    let mut episodes = Vec::with_capacity(per_task * weights.len());
-    for (task, latent) in latents.iter().enumerate().take(weights.len()) {
-        for _ in 0..per_task {
-            episodes.push(test_order(l, service, task, latent.clone()));
-        }
-    }
-    // Its own iteration number, so actors do not take its episodes for the last fine-tuning order's.
-    let (collected, arrived) = l.collect_in_order(work_order(l, service, iteration as u32 + 1, version, episodes))?;
-    let results: Vec<_> = arrived.into_iter().map(|a| a.result).collect();
-    l.log("eval", iteration, &results, &UpdateMetrics::default(), IterationLog { updates: 0, collected, update_s: 0.0, beta })?;
-    let mean_return = results.iter().map(|r| r.ret as f64).sum::<f64>() / results.len().max(1) as f64;
-    Ok(Some(FinalEval { mean_return, episodes: results.len() }))
+    let order_iteration = iteration as u32 + 1;
+    let pass = EvalPass { per_task, stochastic: true, phase: "eval", iteration, order_iteration, own_stream: None };
+    let sampled = evaluate(l, service, policies, pass, beta)?;
+    let mean = if deterministic {
+        let pass = EvalPass { stochastic: false, phase: "eval_mean", order_iteration: order_iteration + 1, ..pass };
+        Some(evaluate(l, service, policies, pass, beta)?)
+    } else {
+        None
+    };
+    Ok((Some(sampled), mean))
 }

@@ -25,11 +25,27 @@ use crate::flat_sac::{BcBatch, FlatBatch, FlatMetrics, FlatSac, FlatShape};
 pub struct ImprovementMetrics {
     pub imp: FlatMetrics,
     pub imp_updates: usize,
+    /// R̂ updates of the iteration (its pre-training included).
+    pub reward_updates: usize,
+    /// Refinement steps the skill-trainer is told to take for the next iteration.
+    pub refine_steps: usize,
+    /// Share of π_imp's RL rows drawn from `B_on`'s online trajectories.
+    pub online_share: f64,
     pub reward_mse: f64,
-    /// Mean over tasks with data of the mean return in `B_on^i` (Ḡ_on), NaN when all are empty.
+    /// Mean over tasks with online trajectories of their mean return in `B_on^i` (Ḡ_on), NaN
+    /// when none holds any (the offline start has no observed return).
     pub online_return: f64,
+    /// The same mean of their lengths (after the cut at the last reward).
+    pub online_length: f64,
     /// Mean transitions per task in `B_on`.
     pub online_size: f64,
+}
+
+/// An iteration's update counts for π_imp and R̂ (see [`sisl_config::Budget`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Steps {
+    pub imp: usize,
+    pub reward: usize,
 }
 
 impl ImprovementMetrics {
@@ -38,7 +54,17 @@ impl ImprovementMetrics {
     pub fn flat(sum: FlatMetrics, n: usize) -> Self {
         let mut mean = FlatMetrics::default();
         add(&mut mean, &sum, 1.0 / n.max(1) as f64);
-        ImprovementMetrics { imp: mean, imp_updates: n, reward_mse: f64::NAN, online_return: f64::NAN, online_size: f64::NAN }
+        let nan = f64::NAN;
+        ImprovementMetrics {
+            imp: mean,
+            imp_updates: n,
+            online_share: nan,
+            reward_mse: nan,
+            online_return: nan,
+            online_length: nan,
+            online_size: nan,
+            ..ImprovementMetrics::default()
+        }
     }
 }
 
@@ -115,37 +141,49 @@ impl Improvement {
         self.online[task].offer(t).map_err(|e| anyhow::anyhow!("B_on of task {task}: {e}"))
     }
 
-    /// π_imp updates for `new_rows` new π_imp transitions: update_ratio · new / (tasks · batch), at least 1.
-    pub fn update(&mut self, new_rows: usize, rng: &mut SislRng) -> ImprovementMetrics {
-        let i = self.config.sisl.imp.clone();
+    /// `steps.imp` π_imp updates (none before `B_imp` holds data) and `steps.reward` R̂ updates.
+    pub fn update(&mut self, steps: Steps, rng: &mut SislRng) -> ImprovementMetrics {
         let mut m = ImprovementMetrics::default();
         let ready: Vec<usize> = (0..self.imp.len()).filter(|&t| !self.imp[t].is_empty()).collect();
-        if !ready.is_empty() && new_rows > 0 {
-            let n = ((i.update_ratio * new_rows as f64 / (i.tasks_per_update * i.batch_size) as f64) as usize).max(1);
+        let (mut from_online, mut rows) = (0, 0);
+        if !ready.is_empty() && steps.imp > 0 {
+            let n = steps.imp;
             for _ in 0..n {
                 if sisl_protocol::shutdown::requested() {
                     break;
                 }
                 let _span = tracing::info_span!("imp_update").entered();
-                let got = self.update_once(&ready, rng);
+                let (got, online, total) = self.update_once(&ready, rng);
+                (from_online, rows) = (from_online + online, rows + total);
                 add(&mut m.imp, &got, 1.0 / n as f64);
             }
             m.imp_updates = n;
         }
-        m.reward_mse = self.update_reward_model(rng);
-        let with_data: Vec<f64> = self.online.iter().filter_map(OnlineBuffer::mean_return).collect();
-        m.online_return = if with_data.is_empty() { f64::NAN } else { with_data.iter().sum::<f64>() / with_data.len() as f64 };
+        m.online_share = if rows == 0 { f64::NAN } else { from_online as f64 / rows as f64 };
+        (m.reward_mse, m.reward_updates) = self.update_reward_model(steps.reward, rng);
+        let mean = |v: Vec<f64>| if v.is_empty() { f64::NAN } else { v.iter().sum::<f64>() / v.len() as f64 };
+        m.online_return = mean(self.online.iter().filter_map(OnlineBuffer::mean_return).collect());
+        m.online_length = mean(self.online.iter().filter_map(OnlineBuffer::mean_online_length).collect());
         m.online_size = self.online.iter().map(|b| b.transitions() as f64).sum::<f64>() / self.online.len().max(1) as f64;
         m
     }
 
-    fn update_once(&mut self, ready: &[usize], rng: &mut SislRng) -> FlatMetrics {
+    /// One π_imp update on `tasks_per_update` tasks of `ready`: per task `batch_size` RL rows
+    /// drawn uniformly over `B_imp^i ∪ B_on^i`'s online transitions (`imp.replay_online`) and
+    /// the BC pairs from all of `B_on^i`. Returns its metrics and how many rows came from `B_on`.
+    fn update_once(&mut self, ready: &[usize], rng: &mut SislRng) -> (FlatMetrics, usize, usize) {
         let i = &self.config.sisl.imp;
         let tasks = pick(rng, ready, i.tasks_per_update);
         let (mut rows, mut row_tasks) = (Vec::new(), Vec::new());
         let (mut bs, mut ba, mut bt, mut unused) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        let mut from_online = 0;
         for &t in &tasks {
-            self.imp[t].sample_into(i.batch_size, rng, &mut rows);
+            let on = if i.replay_online { self.online[t].replayable_transitions() } else { 0 };
+            let p_on = on as f64 / (on + self.imp[t].len()) as f64;
+            let k = (0..i.batch_size).filter(|_| rng.random::<f64>() < p_on).count();
+            self.imp[t].sample_into(i.batch_size - k, rng, &mut rows);
+            self.online[t].sample_rows_into(k, rng, &mut rows);
+            from_online += k;
             row_tasks.extend(std::iter::repeat_n(t, i.batch_size));
             let before = ba.len();
             self.online[t].sample_into(i.batch_size, rng, &mut bs, &mut ba, &mut unused);
@@ -160,20 +198,20 @@ impl Improvement {
                 a: Tensor::from_data(TensorData::new(ba, [n, self.shape.action]), &self.device),
             }
         });
-        self.sac.update(&batch, bc.as_ref())
+        (self.sac.update(&batch, bc.as_ref()), from_online, tasks.len() * i.batch_size)
     }
 
-    /// `reward_updates` MSE steps of R̂ on the rewarded transitions of `B_imp^i ∪ B_on^i` (the
-    /// first time there are any, `reward_pretrain_steps` more before them); returns the mean MSE
-    /// (NaN without data).
-    fn update_reward_model(&mut self, rng: &mut SislRng) -> f64 {
+    /// `updates` MSE steps of R̂ on the rewarded transitions of `B_imp^i ∪ B_on^i` (the first
+    /// time there are any, `reward_pretrain_steps` more before them); returns the mean MSE (NaN
+    /// without data) and the steps taken.
+    fn update_reward_model(&mut self, updates: usize, rng: &mut SislRng) -> (f64, usize) {
         let c = &self.config.sisl;
         let (sd, ad) = (self.shape.state, self.shape.action);
         let ready: Vec<usize> =
             (0..self.imp.len()).filter(|&t| !self.imp[t].is_empty() || self.online[t].rewarded_transitions() > 0).collect();
-        let steps = c.reward_updates + if self.reward_steps == 0 { c.reward_pretrain_steps } else { 0 };
+        let steps = updates + if self.reward_steps == 0 { c.reward_pretrain_steps } else { 0 };
         if ready.is_empty() || steps == 0 {
-            return f64::NAN;
+            return (f64::NAN, 0);
         }
         let w = 2 * sd + ad + 2;
         let mut total = 0.0;
@@ -215,7 +253,7 @@ impl Improvement {
             self.reward = self.reward_optim.step(c.reward_lr, self.reward.clone(), params);
         }
         self.reward_steps += steps as u64;
-        total / steps as f64
+        (total / steps as f64, steps)
     }
 }
 
@@ -285,22 +323,17 @@ mod tests {
         let mut imp = Improvement::new(&role.config, role.dims, 2, &role.config.run.device.training());
         let mut rng = sisl_core::rng::seeded(0, 1);
         // B_on holding only an offline trajectory: nothing with a reward to learn from yet.
-        let offline = OnlineTrajectory {
-            episode: sisl_core::replay::OFFLINE_ORIGIN | 3,
-            ret: 0.0,
-            states: vec![0.1; 5 * sd],
-            actions: vec![0.2; 5 * ad],
-            rewards: vec![0.0; 5],
-        };
+        let offline = OnlineTrajectory::offline(sisl_core::replay::OFFLINE_ORIGIN | 3, vec![0.1; 5 * sd], vec![0.2; 5 * ad], 5);
         assert!(imp.online[0].offer(offline).unwrap());
-        assert!(imp.update_reward_model(&mut rng).is_nan());
+        assert!(imp.update_reward_model(7, &mut rng).0.is_nan());
         assert_eq!(imp.reward_steps, 0);
         let row: Vec<f32> = (0..2 * sd + ad + 2).map(|k| k as f32 / 10.0).collect();
         imp.store_improvement_rows(1, &row);
-        assert!(imp.update_reward_model(&mut rng).is_finite());
-        assert_eq!(imp.reward_steps as usize, c.reward_pretrain_steps + c.reward_updates);
-        imp.update_reward_model(&mut rng);
-        assert_eq!(imp.reward_steps as usize, c.reward_pretrain_steps + 2 * c.reward_updates);
+        let (mse, steps) = imp.update_reward_model(7, &mut rng);
+        assert!(mse.is_finite());
+        assert_eq!((steps, imp.reward_steps as usize), (c.reward_pretrain_steps + 7, c.reward_pretrain_steps + 7));
+        assert_eq!(imp.update_reward_model(7, &mut rng).1, 7);
+        assert_eq!(imp.reward_steps as usize, c.reward_pretrain_steps + 14);
     }
 
     #[test]
@@ -314,14 +347,15 @@ mod tests {
         let row: Vec<f32> = (0..2 * sd + ad + 2).map(|k| k as f32 / 10.0).collect();
         assert_eq!(saved.store_improvement_rows(1, &[row.clone(), row.clone()].concat()), 2);
         let traj = |episode: u64, ret: f64| OnlineTrajectory {
-            episode,
             ret,
-            states: vec![0.5; 3 * sd],
-            actions: vec![0.1; 3 * ad],
+            discounted: ret,
             rewards: vec![0.0, 0.0, 1.0],
+            next_state: vec![0.5; sd],
+            terminal: true,
+            ..OnlineTrajectory::offline(episode, vec![0.5; 3 * sd], vec![0.1; 3 * ad], 3)
         };
         assert!(saved.offer_online(2, traj(7, 1.0)).unwrap() && saved.offer_online(2, traj(9, 0.0)).unwrap());
-        saved.update(2, &mut rng);
+        saved.update(Steps { imp: 2, reward: 2 }, &mut rng);
         saved.sac.alpha = KlCoefficient::entropy(0.3, -2.0, 1e-3);
         let dir = tempfile::tempdir().unwrap();
         saved.save(dir.path()).unwrap();

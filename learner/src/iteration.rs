@@ -22,7 +22,8 @@ impl Learner {
         });
         let episodes = algo.orders(c, tasks);
         let (policy_version, flat_version) = algo.publish(c)?;
-        let order = WorkOrder { iteration: c.iteration as u32 + 1, policy_version, skill_version: c.skill_version, flat_version, episodes };
+        let (iteration, skill_version, refine_steps) = (c.iteration as u32 + 1, c.skill_version, algo.refine_steps());
+        let order = WorkOrder { iteration, policy_version, skill_version, flat_version, refine_steps, episodes };
         let (collected, arrived) = c.collect_in_order(order)?;
         let results = algo.observe(c, arrived)?;
         let started = Instant::now();

@@ -117,6 +117,7 @@ impl Learner {
         let summary = serde_json::json!({
             "final_test_return": outcome.final_return,
             "final_eval_return": outcome.eval.map(|e| e.mean_return),
+            "final_eval_mean_return": outcome.eval_mean.map(|e| e.mean_return),
             "final_eval_episodes": outcome.eval.map_or(0, |e| e.episodes),
             "iterations": c.iteration,
             "updates": c.updates,
@@ -141,7 +142,7 @@ impl Learner {
         let c = &self.clock;
         let dir = sisl_config::run_dir::learner_checkpoint(&c.run_dir);
         std::fs::create_dir_all(&dir)?;
-        let Saved { weights, alpha, beta, imp_alpha, refresh_due, reward_steps } = self.algo.save(c, &dir)?;
+        let Saved { weights, alpha, beta, imp_alpha, refresh_due, reward_steps, refine_steps } = self.algo.save(c, &dir)?;
         let state = LearnerState {
             iteration: c.iteration,
             alpha,
@@ -153,6 +154,7 @@ impl Learner {
             imp_alpha,
             refresh_due,
             reward_steps,
+            refine_steps,
         };
         checkpoint::save(&dir, &weights, &state)?;
         Ok(())

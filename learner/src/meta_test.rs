@@ -3,7 +3,7 @@
 use std::time::Instant;
 
 use crate::clock::IterationLog;
-use crate::final_eval::{TestOutcome, final_eval};
+use crate::final_eval::{EvalPass, MEAN_SKILL_STREAM, TestOutcome, evaluate, final_eval};
 use crate::learner::Learner;
 use crate::test_agents::{publish_task_policies, test_order, work_order};
 
@@ -22,7 +22,7 @@ impl Learner {
         for it in 1..=mt.iterations {
             let _span = tracing::info_span!("meta_test_iteration", n = it).entered();
             let version = publish_task_policies(c, service, &agents.weights())?;
-            let episodes = (0..n_tasks).map(|task| test_order(c, service, task, latents[task].clone())).collect();
+            let episodes = (0..n_tasks).map(|task| test_order(c, service, task, latents[task].clone(), true)).collect();
             let (collected, arrived) = c.collect_in_order(work_order(c, service, it as u32, version, episodes))?;
             let mut results = Vec::new();
             let mut new_rows = vec![0usize; n_tasks];
@@ -37,8 +37,17 @@ impl Learner {
             let update_s = started.elapsed().as_secs_f64();
             final_return = results.iter().map(|r| r.ret as f64).sum::<f64>() / results.len().max(1) as f64;
             c.log("test", it, &results, &m, IterationLog { updates, collected, update_s, beta })?;
+            drop(_fine_tune);
+            if mt.deterministic_eval {
+                // The release's score: the fine-tuned policies at each skill's mean, on seeds of
+                // their own (the fine-tuning episodes are those of a run without it).
+                let own_stream = Some(MEAN_SKILL_STREAM + it as u64);
+                let (iteration, order_iteration) = (it, it as u32);
+                let pass = EvalPass { per_task: 1, stochastic: false, phase: "test_mean", iteration, order_iteration, own_stream };
+                evaluate(c, service, (&agents.weights(), &latents), pass, beta)?;
+            }
         }
-        let eval = final_eval(c, service, &agents.weights(), &latents, mt.iterations, beta)?;
-        Ok(TestOutcome { final_return, eval })
+        let (eval, eval_mean) = final_eval(c, service, (&agents.weights(), &latents), mt.iterations, beta)?;
+        Ok(TestOutcome { final_return, eval, eval_mean })
     }
 }

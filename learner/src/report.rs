@@ -54,6 +54,7 @@ pub fn row_cells(r: &RowInputs) -> Vec<(&'static str, f64)> {
         // (SISL): NaN where a run has none.
         ("return_imp", if imp.is_some() { r.imp_return } else { nan }),
         ("imp_updates", imp.map_or(nan, |x| x.imp_updates as f64)),
+        ("imp_online_share", imp.map_or(nan, |x| x.online_share)),
         ("imp_critic_loss", flat(|f| f.critic_loss)),
         ("imp_alpha", flat(|f| f.alpha)),
         ("imp_log_pi", flat(|f| f.log_pi)),
@@ -61,7 +62,10 @@ pub fn row_cells(r: &RowInputs) -> Vec<(&'static str, f64)> {
         ("rnd_loss", flat(|f| f.rnd_loss)),
         ("intrinsic_reward", flat(|f| f.intrinsic)),
         ("reward_mse", imp.map_or(nan, |x| x.reward_mse)),
+        ("reward_updates", imp.map_or(nan, |x| x.reward_updates as f64)),
+        ("refine_steps", imp.map_or(nan, |x| x.refine_steps as f64)),
         ("online_return", imp.map_or(nan, |x| x.online_return)),
+        ("online_length", imp.map_or(nan, |x| x.online_length)),
         ("online_size", imp.map_or(nan, |x| x.online_size)),
         ("skill_version", r.skill_version as f64),
     ]

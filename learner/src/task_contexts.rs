@@ -115,6 +115,11 @@ impl TaskContexts {
         }
     }
 
+    /// Whether `episode` of this iteration's orders runs with e ~ N(0, I) (the others: e ~ q_e(·|c)).
+    pub fn is_prior(&self, episode: u64) -> bool {
+        self.prior_ids.contains(&episode)
+    }
+
     /// Rows the iteration's episodes added to the RL buffers so far.
     pub fn new_rows(&self) -> usize {
         self.new_rows

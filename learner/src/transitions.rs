@@ -35,8 +35,10 @@ pub fn low_level_rows(traj: &TrajectoryView, state: usize, action: usize, out: &
 }
 
 /// `traj` as `B_on` keeps it: states, actions and rewards of its steps, cut after the last
-/// rewarded step.
-pub fn online_trajectory(traj: &TrajectoryView, state: usize, action: usize) -> OnlineTrajectory {
-    let h = traj.header();
-    OnlineTrajectory::from_rows(h.episode, h.ret as f64, state, action, (0..traj.len()).map(|t| traj.row(t)))
+/// rewarded step, its return discounted by `gamma` (the learner and the skill-trainer both cut
+/// an episode with this).
+pub fn online_trajectory(traj: &TrajectoryView, gamma: f64) -> OnlineTrajectory {
+    let (h, d) = (traj.header(), traj.dims);
+    let rows = (0..traj.len()).map(|t| traj.row(t));
+    OnlineTrajectory::from_rows(h.episode, h.ret as f64, gamma, (d.state, d.action), rows, traj.final_state())
 }

@@ -258,7 +258,9 @@ fn the_same_seed_gives_the_same_orders_and_metrics_and_sisl_splits_its_tasks() {
 
     // SISL's fairness rule: of 4 tasks, 2 run π_h (two episodes each), 2 run π_imp (one each).
     let (sisl, m, dir) = run(&["run.algo=\"sisl\"", "sisl.online_start=\"empty\""]);
-    for o in &sisl {
+    // The two iterations' orders, then the refresh's warm-up (tested below).
+    assert_eq!(sisl.len(), 3);
+    for o in &sisl[..2] {
         let flat: Vec<_> = o.episodes.iter().filter(|e| e.policy == PolicyKind::Flat).collect();
         assert_eq!((o.episodes.len(), flat.len()), (6, 2));
         assert!(o.flat_version > 0, "π_imp was published before the order");
@@ -270,4 +272,108 @@ fn the_same_seed_gives_the_same_orders_and_metrics_and_sisl_splits_its_tasks() {
     // K_iter = 2: the refresh after iteration 2 swapped in skill version 2.
     assert_eq!(rows.series("train", "skill_version"), [1.0, 1.0]);
     assert_eq!(sisl[1].skill_version, 1);
+}
+
+/// Two SISL iterations (K_iter = 2 in the smoke preset: the refresh follows the second) with `overrides`.
+fn sisl_run(overrides: &[&str]) -> (Orders, sisl_config::metrics_csv::LabeledRows, Learner, tempfile::TempDir) {
+    let dir = tempfile::tempdir().unwrap();
+    let mut all = vec!["run.algo=\"sisl\"", "sisl.online_start=\"empty\""];
+    all.extend_from_slice(overrides);
+    let (mut l, orders, _) = learner(&all, dir.path());
+    l.connect_actors(1).unwrap();
+    l.train_iteration().unwrap();
+    l.train_iteration().unwrap();
+    let rows = read_labeled(&dir.path().join("metrics.csv")).unwrap();
+    (orders, rows, l, dir)
+}
+
+#[test]
+fn sisl_offers_posterior_and_imp_episodes_to_b_on_budgets_by_pi_h_and_replays_b_on_in_pi_imp() {
+    let _one = ONE_LEARNER.lock().unwrap_or_else(|e| e.into_inner());
+    let (orders, rows, l, _dir) = sisl_run(&[]);
+    let orders = orders.borrow().clone();
+    // Per π_h task a prior-e then a posterior-e episode, then the π_imp ones: only the prior-e
+    // episodes stay out of B_on (the intake of Algorithm 1).
+    for o in &orders[..2] {
+        let online: Vec<bool> = o.episodes.iter().map(|e| e.online).collect();
+        assert_eq!(online, [false, true, false, true, true, true], "{:?}", o.episodes);
+    }
+    // The paper's budget: π_imp and R̂ take π_h's updates, and the next order carries them as
+    // the refinement's steps (the first order, before any budget is earned, the configured 20).
+    let (updates, imp, reward) =
+        (rows.series("train", "updates"), rows.series("train", "imp_updates"), rows.series("train", "reward_updates"));
+    assert_eq!(imp, updates);
+    assert_eq!(reward[1], updates[1]);
+    assert_eq!(reward[0], updates[0] + 50.0, "R̂'s pre-training (50 in the smoke preset) comes first");
+    assert_eq!(rows.series("train", "refine_steps"), updates);
+    assert_eq!((orders[0].refine_steps, orders[1].refine_steps), (20, updates[0] as u32));
+    // Even tasks succeed in the fake: after the first iteration B_on holds online successes and
+    // π_imp's second update draws from it; the online return is the successes' share.
+    let share = rows.series("train", "imp_online_share");
+    assert!(share[1] > 0.0 && share[1] < 1.0, "{share:?}");
+    assert!(rows.series("train", "online_return").iter().all(|v| (0.0..=1.0).contains(v)));
+    assert!(rows.series("train", "online_length")[1] > 0.0);
+    // After the second iteration: the refresh, then the warm-up, one posterior episode per
+    // training task, none offered to B_on, under the refined skills.
+    assert_eq!(orders.len(), 3);
+    let warm = &orders[2];
+    assert_eq!((warm.iteration, warm.episodes.len()), (2, l.clock.train_tasks));
+    assert!(warm.episodes.iter().all(|e| e.policy == PolicyKind::High && !e.online && e.task_set == EpisodeSet::Train));
+    assert_eq!(warm.skill_version, 2);
+    let logged: f64 = updates.iter().sum();
+    assert!(l.clock.updates as f64 > logged, "the warm-up's updates: {} done, {logged} logged", l.clock.updates);
+
+    // Each switch changes what it names.
+    let (_, fixed, _, _d) = sisl_run(&["sisl.budget=\"fixed\"", "sisl.refresh_warmup=false"]);
+    assert_ne!(fixed.series("train", "imp_updates"), fixed.series("train", "updates"));
+    assert_eq!(fixed.series("train", "refine_steps"), [20.0, 20.0]);
+    assert_eq!(fixed.series("train", "reward_updates")[1], 4.0, "reward_updates of the smoke preset");
+    let (_, release, _, _d) = sisl_run(&["sisl.budget=\"release\"", "sisl.refresh_warmup=false"]);
+    // 5 · ⌊(π_imp + posterior transitions) / H / tasks_per_update⌋: 2 π_imp + 2 posterior
+    // episodes of 20 steps, H = 10, 2 tasks per update: 5 · ⌊80 / 10 / 2⌋ = 20.
+    assert_eq!(release.series("train", "imp_updates"), [20.0, 20.0]);
+    let (_, no_replay, _, _d) = sisl_run(&["sisl.imp.replay_online=false", "sisl.refresh_warmup=false"]);
+    assert_eq!(no_replay.series("train", "imp_online_share"), [0.0, 0.0]);
+    let (all_orders, _, _, _d) = sisl_run(&["sisl.online_intake=\"all\"", "sisl.refresh_warmup=false"]);
+    let all_orders = all_orders.borrow();
+    assert!(all_orders.iter().flat_map(|o| &o.episodes).all(|e| e.online));
+    assert_eq!(all_orders.len(), 2, "no warm-up order");
+}
+
+#[test]
+fn a_sisl_refresh_keeps_pi_h_buffers_unless_told_and_meta_test_scores_at_the_mean_skill() {
+    let _one = ONE_LEARNER.lock().unwrap_or_else(|e| e.into_inner());
+    let buffers = |d: &tempfile::TempDir| std::fs::metadata(d.path().join("checkpoints/learner/buffers.bin")).unwrap().len();
+    // Without the warm-up, the checkpoint after the refresh holds π_h's buffers as they were, or
+    // empty RL buffers (the encoder's stay) when a refresh clears them.
+    let (_, _, _, kept) = sisl_run(&["sisl.refresh_warmup=false"]);
+    let (_, _, _, cleared) = sisl_run(&["sisl.refresh_warmup=false", "sisl.refresh_keeps_buffers=false"]);
+    assert!(buffers(&kept) > buffers(&cleared), "{} vs {}", buffers(&kept), buffers(&cleared));
+
+    let (orders, _, mut l, dir) = sisl_run(&[]);
+    let before = orders.borrow().len();
+    let outcome = l.meta_test(3).unwrap();
+    let m = read_labeled(&dir.path().join("metrics.csv")).unwrap();
+    // 3 fine-tuning iterations in the smoke preset, each followed by its mean-skill episodes.
+    let counts = ["test", "test_mean", "eval", "eval_mean"].map(|p| m.labelled(p).count());
+    assert_eq!(counts, [3, 3, 1, 1]);
+    // Context episodes, then per iteration a sampled order and a mean-skill one, then the two
+    // final evaluations; the mean-skill orders sample nothing.
+    let test_orders = orders.borrow()[before..].to_vec();
+    assert_eq!(test_orders.len(), 1 + 2 * 3 + 2);
+    let sampled: Vec<bool> = test_orders[1..].iter().map(|o| o.episodes.iter().all(|e| e.stochastic)).collect();
+    assert_eq!(sampled, [true, false, true, false, true, false, true, false]);
+    assert!(test_orders[1..].iter().all(|o| o.episodes.iter().all(|e| e.stochastic) || o.episodes.iter().all(|e| !e.stochastic)));
+    let (eval, mean) = (outcome.eval.unwrap(), outcome.eval_mean.unwrap());
+    assert_eq!((eval.episodes, mean.episodes), (6, 6), "eval_episodes = 2 per task");
+    // Without it, none; and the sampled episodes (context, fine-tuning, final) are the same ones:
+    // the mean-skill episodes draw their seeds from a stream of their own.
+    let (orders, _, mut l, _dir) = sisl_run(&["meta_test.deterministic_eval=false"]);
+    let before = orders.borrow().len();
+    assert!(l.meta_test(3).unwrap().eval_mean.is_none());
+    let without = orders.borrow()[before..].to_vec();
+    assert!(without.iter().flat_map(|o| &o.episodes).all(|e| e.stochastic));
+    let seeds = |o: &[&WorkOrder]| -> Vec<u64> { o.iter().flat_map(|o| o.episodes.iter().map(|e| e.seed)).collect() };
+    let sampled_with: Vec<&WorkOrder> = test_orders.iter().filter(|o| o.episodes.iter().all(|e| e.stochastic)).collect();
+    assert_eq!(seeds(&sampled_with), seeds(&without.iter().collect::<Vec<_>>()));
 }

@@ -35,6 +35,8 @@ pub struct EpisodeOrder {
     pub slot: u32,
     /// Which policy acts (SISL's π_imp ignores `latent` and `slot`).
     pub policy: crate::PolicyKind,
+    /// SISL: the episode is offered to `B_on` (by the learner and the skill-trainer alike).
+    pub online: bool,
 }
 
 /// One batch of work: the episodes of an iteration (or a part of meta-test) and the weight
@@ -48,6 +50,9 @@ pub struct WorkOrder {
     pub skill_version: u64,
     /// ... and, when an episode runs π_imp, π_imp weights of at least this version (0: none needed).
     pub flat_version: u64,
+    /// SISL: the skill-refinement steps the skill-trainer takes for this iteration (the budget the
+    /// learner's previous iteration earned, `sisl.budget`); 0 elsewhere.
+    pub refine_steps: u32,
     pub episodes: Vec<EpisodeOrder>,
 }
 
@@ -86,6 +91,7 @@ mod tests {
             policy_version: 4,
             skill_version: 1,
             flat_version: 2,
+            refine_steps: 40,
             episodes: vec![EpisodeOrder {
                 episode: 9,
                 actor: 1,
@@ -96,6 +102,7 @@ mod tests {
                 stochastic: true,
                 slot: 0,
                 policy: crate::PolicyKind::Flat,
+                online: true,
             }],
         });
         assert_eq!(Control::from_bytes(&order.to_bytes()).unwrap(), order);

@@ -20,7 +20,7 @@ pub use trajectory_view::TrajectoryView;
 
 /// Bumped whenever a message layout or meaning changes; a process of another protocol version is
 /// refused when it opens a service (a service attribute), not met with garbage later.
-pub const PROTOCOL_VERSION: u32 = 4;
+pub const PROTOCOL_VERSION: u32 = 5;
 
 /// Most actors (trajectory publishers) a run can have; every process opens the services with it.
 pub const MAX_ACTORS: usize = 64;

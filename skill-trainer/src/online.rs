@@ -1,4 +1,4 @@
-//! The skill-trainer's copies of `B_on^i`, fed from the same trajectory stream the learner reads (each ordered training episode offered once, anything else dropped), and H_s-step windows drawn from them.
+//! The skill-trainer's copies of `B_on^i`, fed from the same trajectory stream the learner reads (each training episode its order marks for `B_on` offered once, anything else dropped), and H_s-step windows drawn from them.
 
 use std::collections::{BTreeSet, HashMap, VecDeque};
 use std::path::Path;
@@ -18,8 +18,9 @@ type Parked = (u64, (u32, u32), OnlineTrajectory);
 pub struct OnlineCopies {
     pub buffers: Vec<OnlineBuffer>,
     seen: BTreeSet<u64>,
-    /// Training episodes of the work orders read so far and not yet arrived: id → (task, policy).
-    ordered: HashMap<u64, (u32, u32)>,
+    /// Training episodes of the work orders read so far and not yet arrived: id → ((task,
+    /// policy), whether the order offers it to `B_on`).
+    ordered: HashMap<u64, ((u32, u32), bool)>,
     /// Arrived before their order was read.
     parked: VecDeque<Parked>,
     /// Ordered episodes that arrived, waiting for [`OnlineCopies::commit`]: (task, trajectory).
@@ -28,10 +29,12 @@ pub struct OnlineCopies {
     pub dropped: u64,
     subscriber: TrajectorySubscriber,
     dims: TrajectoryDims,
+    /// γ of each trajectory's discounted return (`sisl.online_gamma`, as the learner's).
+    gamma: f64,
 }
 
 impl OnlineCopies {
-    pub fn new(subscriber: TrajectorySubscriber, dims: TrajectoryDims, tasks: usize, capacity: usize) -> Self {
+    pub fn new(subscriber: TrajectorySubscriber, dims: TrajectoryDims, tasks: usize, capacity: usize, gamma: f64) -> Self {
         OnlineCopies {
             buffers: (0..tasks).map(|_| OnlineBuffer::new(capacity, dims.state, dims.action)).collect(),
             seen: BTreeSet::new(),
@@ -41,14 +44,15 @@ impl OnlineCopies {
             dropped: 0,
             subscriber,
             dims,
+            gamma,
         }
     }
 
-    /// Notes the training episodes of a work order (only ordered episodes enter `B_on`, as in the
-    /// learner) and stages those that arrived before it was read.
+    /// Notes the training episodes of a work order (only episodes their order marks `online`
+    /// enter `B_on`, as in the learner) and stages those that arrived before it was read.
     pub fn note_order(&mut self, order: &WorkOrder) -> anyhow::Result<()> {
         for e in order.episodes.iter().filter(|e| e.task_set == EpisodeSet::Train && !self.seen.contains(&e.episode)) {
-            self.ordered.insert(e.episode, (e.task, e.policy as u32));
+            self.ordered.insert(e.episode, ((e.task, e.policy as u32), e.online));
         }
         for (id, claim, traj) in std::mem::take(&mut self.parked) {
             self.accept(id, claim, traj)?;
@@ -66,13 +70,10 @@ impl OnlineCopies {
             if h.task_set != EpisodeSet::Train as u32 || self.seen.contains(&h.episode) {
                 continue;
             }
-            let traj = OnlineTrajectory::from_rows(
-                h.episode,
-                h.ret as f64,
-                self.dims.state,
-                self.dims.action,
-                (0..t.len()).map(|k| t.view().row(k)),
-            );
+            let view = t.view();
+            let rows = (0..t.len()).map(|k| view.row(k));
+            let dims = (self.dims.state, self.dims.action);
+            let traj = OnlineTrajectory::from_rows(h.episode, h.ret as f64, self.gamma, dims, rows, view.final_state());
             n += self.accept(h.episode, (h.task, h.policy), traj)? as usize;
         }
         Ok(n)
@@ -89,14 +90,14 @@ impl OnlineCopies {
                 self.parked.push_back((id, claim, traj));
                 Ok(false)
             }
-            Some(&expected) if expected != claim || claim.0 as usize >= self.buffers.len() => {
+            Some(&(expected, _)) if expected != claim || claim.0 as usize >= self.buffers.len() => {
                 self.dropped += 1;
                 Ok(false)
             }
-            Some(_) => {
+            Some(&(_, online)) => {
                 self.ordered.remove(&id);
                 self.seen.insert(id);
-                if !traj.is_empty() {
+                if online && !traj.is_empty() {
                     self.staged.push((claim.0 as usize, traj));
                 }
                 Ok(true)
@@ -123,8 +124,25 @@ impl OnlineCopies {
     /// least `horizon` long (the 1/N Σ_i of Eq. 6), a window uniformly among its windows.
     /// States `[n, horizon, state]`, actions `[n, horizon, action]`; empty when no window fits.
     pub fn sample_windows(&self, n: usize, horizon: usize, rng: &mut impl rand::Rng) -> (Vec<f32>, Vec<f32>) {
+        self.sample_windows_of(|_| true, n, horizon, rng)
+    }
+
+    /// Like [`Self::sample_windows`] over the online trajectories only (not the offline ones
+    /// `B_on` started from): what the online policies found.
+    pub fn sample_online_windows(&self, n: usize, horizon: usize, rng: &mut impl rand::Rng) -> (Vec<f32>, Vec<f32>) {
+        self.sample_windows_of(|t| !t.is_offline(), n, horizon, rng)
+    }
+
+    fn sample_windows_of(
+        &self,
+        keep: impl Fn(&OnlineTrajectory) -> bool,
+        n: usize,
+        horizon: usize,
+        rng: &mut impl rand::Rng,
+    ) -> (Vec<f32>, Vec<f32>) {
         let (sd, ad) = (self.dims.state, self.dims.action);
-        let windows = |b: &OnlineBuffer| b.trajectories().iter().map(|t| (t.len() + 1).saturating_sub(horizon)).sum::<usize>();
+        let windows =
+            |b: &OnlineBuffer| b.trajectories().iter().filter(|t| keep(t)).map(|t| (t.len() + 1).saturating_sub(horizon)).sum::<usize>();
         let ready: Vec<usize> = (0..self.buffers.len()).filter(|&i| windows(&self.buffers[i]) > 0).collect();
         let (mut s, mut a) = (Vec::new(), Vec::new());
         if ready.is_empty() {
@@ -133,7 +151,7 @@ impl OnlineCopies {
         for _ in 0..n {
             let b = &self.buffers[ready[rng.random_range(0..ready.len())]];
             let mut k = rng.random_range(0..windows(b));
-            for t in b.trajectories() {
+            for t in b.trajectories().iter().filter(|t| keep(t)) {
                 let w = (t.len() + 1).saturating_sub(horizon);
                 if k < w {
                     s.extend_from_slice(&t.states[k * sd..(k + horizon) * sd]);

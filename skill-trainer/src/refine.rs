@@ -26,8 +26,24 @@ use crate::serve::LearnerWatch;
 use crate::trainer::SkillTrainer;
 
 /// Columns of `skills-online.csv`, one row per learner iteration.
-const COLUMNS: &[&str] =
-    &["iteration", "step", "beta", "online_return", "offline_return", "online_windows", "loss", "recon", "kl_q", "kl_prior", "version"];
+const COLUMNS: &[&str] = &[
+    "iteration",
+    "step",
+    "beta",
+    "online_return",
+    "offline_return",
+    "online_windows",
+    "loss",
+    "recon",
+    "kl_q",
+    "kl_prior",
+    "version",
+    "recon_online",
+    "recon_online_initial",
+];
+
+/// Windows of `B_on`'s online trajectories each iteration's row scores the skills on.
+const PROBE_WINDOWS: usize = 256;
 
 /// What one refinement step reports: β, the windows taken from `B_on`, the loss terms.
 type Step = (f64, usize, crate::trainer::StepMetrics);
@@ -45,6 +61,8 @@ struct Refiner {
     reward_template: RewardModel,
     rng: SislRng,
     run_dir: PathBuf,
+    /// The pre-trained skills the refinement started from (what `recon_online_initial` scores).
+    initial: sisl_nets::SkillModel,
 }
 
 impl Refiner {
@@ -71,6 +89,21 @@ impl Refiner {
         }
         let batch = SkillBatch::from_windows(s, a, self.trainer.model().config(), self.trainer.device());
         (beta, n_on, self.trainer.step(&batch))
+    }
+
+    /// Reconstruction MSE of the refining skills and of the pre-trained ones on the same
+    /// [`PROBE_WINDOWS`] windows of `B_on`'s online trajectories, drawn from a stream of their own
+    /// (the refinement's draws stay as they are); NaN without online windows.
+    fn online_recon(&self, iteration: u32) -> (f64, f64) {
+        let h = self.trainer.model().config().horizon;
+        let mut rng = seeded(self.config.run.seed, 0x5eed_0003 + ((iteration as u64) << 32));
+        let (s, a) = self.online.sample_online_windows(PROBE_WINDOWS, h, &mut rng);
+        if a.is_empty() {
+            return (f64::NAN, f64::NAN);
+        }
+        let device = self.trainer.device().clone().without_autodiff();
+        let batch = SkillBatch::from_windows(s, a, self.trainer.model().config(), &device);
+        self.trainer.reconstruction_mse_against(&self.initial, &batch)
     }
 
     /// Takes in the reward models that arrived.
@@ -116,10 +149,11 @@ fn finish_steps(r: &mut Refiner, pending: &mut usize, metrics: &mut MetricsCsv, 
 
 /// Finishes the steps of `iteration`, then does those of every later iteration up to `through`
 /// whose work order this skill-trainer never read (a resumed run whose refinement checkpoint is
-/// behind the learner's checkpoint), on the buffers as they are.
+/// behind the learner's checkpoint), on the buffers as they are, `per_missed` steps each (the
+/// last budget it was told).
 fn catch_up(
     r: &mut Refiner,
-    pending: &mut usize,
+    (pending, per_missed): (&mut usize, usize),
     metrics: &mut MetricsCsv,
     iteration: &mut u32,
     through: u32,
@@ -127,7 +161,7 @@ fn catch_up(
 ) -> anyhow::Result<()> {
     finish_steps(r, pending, metrics, *iteration, version)?;
     for missed in *iteration + 1..=through {
-        *pending = r.config.sisl.skill_steps_per_iteration;
+        *pending = per_missed;
         finish_steps(r, pending, metrics, missed, version)?;
         *iteration = missed;
     }
@@ -138,6 +172,7 @@ fn catch_up(
 /// learner's checkpoint cadence a refinement checkpoint.
 fn iteration_done(metrics: &mut MetricsCsv, r: &Refiner, iteration: u32, (beta, n_on, m): Step, version: u64) -> anyhow::Result<()> {
     let g_on = r.online.mean_return().unwrap_or(f64::NAN);
+    let (recon_online, recon_initial) = r.online_recon(iteration);
     metrics.row(&[
         iteration as f64,
         r.trainer.steps() as f64,
@@ -150,6 +185,8 @@ fn iteration_done(metrics: &mut MetricsCsv, r: &Refiner, iteration: u32, (beta, 
         m.kl_q,
         m.kl_prior,
         version as f64,
+        recon_online,
+        recon_initial,
     ])?;
     if iteration > 0 && (iteration as usize).is_multiple_of(r.config.run.checkpoint_every) {
         let _span = tracing::info_span!("refine_checkpoint").entered();
@@ -211,12 +248,14 @@ pub fn refine_skills(role: &RoleSetup, skills_dir: &Path, dataset: &Path, run_di
             role.dims,
             tasks,
             c.online_capacity,
+            c.online_gamma,
         ),
         rewards: BTreeMap::new(),
         reward_sub: BlobSubscriber::new(&names.reward_model(), BlobKind::RewardModel, &c.reward_model.layout(sd, ad, tasks))?,
         reward_template,
         rng: seeded(config.run.seed, 0x5eed_0002),
         dataset: ds,
+        initial: trainer.model().clone(),
         trainer,
         run_dir: run_dir.to_path_buf(),
     };
@@ -235,13 +274,14 @@ pub fn refine_skills(role: &RoleSetup, skills_dir: &Path, dataset: &Path, run_di
     } else {
         let version = broadcaster.publish(state.step, r.trainer.model(), &bytes)?;
         eprintln!(
-            "skill-trainer: serving skills v{version} (step {}), refining {} steps per iteration",
-            state.step, c.skill_steps_per_iteration
+            "skill-trainer: serving skills v{version} (step {}), refining as the learner's work orders ask ({:?} budget)",
+            state.step, c.budget
         );
         (0, version, MetricsCsv::create(&csv, COLUMNS)?)
     };
     let mut watch = LearnerWatch::new(run);
     let mut pending = 0usize;
+    let mut last_budget = c.skill_steps_per_iteration;
     while !shutdown::requested() {
         broadcaster.refresh()?;
         r.online.drain()?;
@@ -259,7 +299,7 @@ pub fn refine_skills(role: &RoleSetup, skills_dir: &Path, dataset: &Path, run_di
                     if order.episodes.iter().any(|e| e.task_set == EpisodeSet::Train) && order.iteration > iteration =>
                 {
                     // A lagging skill-trainer catches up first: every iteration gets its steps and its row.
-                    catch_up(&mut r, &mut pending, &mut metrics, &mut iteration, order.iteration - 1, version)?;
+                    catch_up(&mut r, (&mut pending, last_budget), &mut metrics, &mut iteration, order.iteration - 1, version)?;
                     // Every episode of the earlier iterations was published before this order: take
                     // them all into B_on now, and R̂ as trained after the last iteration, so the
                     // steps of this iteration do not depend on arrival timing.
@@ -267,7 +307,10 @@ pub fn refine_skills(role: &RoleSetup, skills_dir: &Path, dataset: &Path, run_di
                     r.online.commit()?;
                     r.online.note_order(&order)?;
                     iteration = order.iteration;
-                    pending += c.skill_steps_per_iteration;
+                    // The budget the learner's previous iteration earned (`sisl.budget`); at least one
+                    // step, so every iteration has its row.
+                    last_budget = (order.refine_steps as usize).max(1);
+                    pending += last_budget;
                     if iteration > 1 && !c.has(Ablation::UniformOffline) {
                         let _span = tracing::info_span!("relabel").entered();
                         if let Some(model) = r.reward_of(iteration as u64 - 1)?.cloned() {
@@ -278,7 +321,7 @@ pub fn refine_skills(role: &RoleSetup, skills_dir: &Path, dataset: &Path, run_di
                 }
                 Ok(Control::Refresh { iteration: after }) => {
                     // Finish the steps up to that iteration first, so the refreshed skills do not depend on timing.
-                    catch_up(&mut r, &mut pending, &mut metrics, &mut iteration, after, version)?;
+                    catch_up(&mut r, (&mut pending, last_budget), &mut metrics, &mut iteration, after, version)?;
                     let bytes = r.trainer.model_bytes();
                     version = broadcaster.publish(r.trainer.steps(), r.trainer.model(), &bytes)?;
                     let st = CheckpointState { step: state.step + r.trainer.steps(), holdout_mse: f64::NAN };

@@ -1,4 +1,4 @@
-//! SISL's maximum-return relabelling of the offline data (Eq. 5–7): Ĝ(τ̃) = max_i Σ_t γ^t R̂(s_t, a_t, i) refreshed round-robin, windows drawn by P_B_off = softmax(Ĝ/T), and the mixing weight β.
+//! SISL's maximum-return relabelling of the offline data (Eq. 5–7): Ĝ(τ̃) = max_i Σ_t γ^t R̂(s_t, a_t, i), bounded by the largest return, refreshed round-robin; windows drawn by P_B_off = softmax(Ĝ/T), and the mixing weight β.
 
 use std::ops::Range;
 
@@ -106,8 +106,8 @@ impl OfflinePriorities {
 /// What one task's predicted rewards along an offline episode are worth (`sisl.relabel`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Score {
-    /// Σ_t γ^t R̂ (Eq. 5).
-    Discounted { gamma: f64 },
+    /// Σ_t γ^t R̂ (Eq. 5), at most `cap` (none: unbounded).
+    Discounted { gamma: f64, cap: Option<f64> },
     /// The steps with R̂ > `bound`, at most `max` (the authors' release).
     Events { bound: f64, max: f64 },
 }
@@ -116,14 +116,15 @@ impl Score {
     /// The score `config` asks for, `gamma` discounting Eq. 5.
     pub fn of_config(c: &sisl_config::SislConfig, gamma: f64) -> Self {
         match c.relabel {
-            sisl_config::Relabel::Discounted => Score::Discounted { gamma },
+            sisl_config::Relabel::Discounted => Score::Discounted { gamma, cap: Some(c.return_max) },
+            sisl_config::Relabel::DiscountedUncapped => Score::Discounted { gamma, cap: None },
             sisl_config::Relabel::Events => Score::Events { bound: c.reward_bound, max: c.return_max },
         }
     }
 
     fn of(self, r: &[f32]) -> f64 {
         match self {
-            Score::Discounted { gamma } => discounted(r, gamma),
+            Score::Discounted { gamma, cap } => discounted(r, gamma).min(cap.unwrap_or(f64::INFINITY)),
             Score::Events { bound, max } => (r.iter().filter(|&&x| x as f64 > bound).count() as f64).min(max),
         }
     }
@@ -160,8 +161,12 @@ mod tests {
         assert_eq!(Score::Events { bound: 0.8, max: 4.0 }.of(&r), 3.0);
         assert_eq!(Score::Events { bound: 0.8, max: 1.0 }.of(&r), 1.0);
         assert_eq!(Score::Events { bound: 0.8, max: 1.0 }.of(&[0.5; 100]), 0.0);
-        // The discounted sum of 100 steps of 0.5 is far above any Maze2D return.
-        assert!(Score::Discounted { gamma: 0.99 }.of(&[0.5; 100]) > 30.0);
+        // The discounted sum of 100 steps of 0.5 is far above any Maze2D return, unless bounded.
+        assert!(Score::Discounted { gamma: 0.99, cap: None }.of(&[0.5; 100]) > 30.0);
+        assert_eq!(Score::Discounted { gamma: 0.99, cap: Some(1.0) }.of(&[0.5; 100]), 1.0);
+        assert!((Score::Discounted { gamma: 0.5, cap: Some(1.0) }.of(&[0.0, 0.8]) - 0.4).abs() < 1e-6);
+        let c = sisl_config::SislConfig::default();
+        assert_eq!(Score::of_config(&c, 0.99), Score::Discounted { gamma: 0.99, cap: Some(1.0) }, "Ĝ is bounded by default");
     }
 
     #[test]
@@ -195,7 +200,7 @@ mod tests {
         }
         let model = burn::module::Module::map(model, &mut Const);
         let mut p = OfflinePriorities::new(&ds, 10, 1.0);
-        p.refresh(1, &ds, &model, Score::Discounted { gamma: 0.9 }, &device);
+        p.refresh(1, &ds, &model, Score::Discounted { gamma: 0.9, cap: None }, &device);
         let want = (1.0 - 0.9f64.powi(20)) / (1.0 - 0.9);
         assert!((p.g_hat[0] - want).abs() < 1e-4, "{} vs {want}", p.g_hat[0]);
         assert_eq!(p.g_hat[1], 1.0, "only one episode was refreshed");

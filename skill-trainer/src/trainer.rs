@@ -145,6 +145,12 @@ impl SkillTrainer {
         sum / starts.len() as f64
     }
 
+    /// Mean squared action error on `batch` of the model being trained and of `other` (the same
+    /// windows, z = q's mean): how far training moved the skills on those windows.
+    pub fn reconstruction_mse_against(&self, other: &SkillModel, batch: &SkillBatch) -> (f64, f64) {
+        (scalar(self.model.valid().reconstruction_mse(batch)), scalar(other.valid().reconstruction_mse(batch)))
+    }
+
     /// Model weights as bytes.
     pub fn model_bytes(&self) -> Vec<u8> {
         sisl_nets::weights::to_bytes(&self.model)

@@ -43,6 +43,8 @@ struct RunResult {
     /// The final policies' mean return over `meta_test.eval_episodes` episodes per test task
     /// (`final_eval_return`; absent in runs without the evaluation).
     eval_return: Option<f64>,
+    /// The same episodes at each skill's mean (`final_eval_mean_return`, `meta_test.deterministic_eval`).
+    eval_mean_return: Option<f64>,
     /// Meta-test return per fine-tuning iteration.
     test: Vec<f64>,
     /// Meta-training return of π_h per iteration (and π_imp's, NaN outside SISL).
@@ -59,6 +61,7 @@ fn read_run(dir: &Path) -> anyhow::Result<Option<RunResult>> {
     let final_return =
         summary["final_test_return"].as_f64().ok_or_else(|| bad_input(format!("{}: no final_test_return", dir.display())))?;
     let eval_return = summary["final_eval_return"].as_f64();
+    let eval_mean_return = summary["final_eval_mean_return"].as_f64();
     let metrics = read_labeled(&run.metrics(Pass::Run))?;
     let test = metrics.series("test", "return");
     let train = metrics.series("train", "return").into_iter().zip(metrics.series("train", "return_imp")).collect();
@@ -74,7 +77,7 @@ fn read_run(dir: &Path) -> anyhow::Result<Option<RunResult>> {
         })
         .unwrap_or_default();
     let seed = dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    Ok(Some(RunResult { seed, final_return, eval_return, test, train, beta }))
+    Ok(Some(RunResult { seed, final_return, eval_return, eval_mean_return, test, train, beta }))
 }
 
 /// Mean over runs of series `f`, position by position (as long as the shortest run).
@@ -143,15 +146,28 @@ pub fn write_report(dir: &Path) -> anyhow::Result<()> {
         );
         write_table(&mut table, &datasets, &algos, &grid, |r| r.eval_return, true);
     }
+    if grid.values().flat_map(|a| a.values()).flatten().any(|r| r.eval_mean_return.is_some()) {
+        table.push_str("\n# Final policies evaluated at each skill's mean (mean ± std over seeds, n runs)\n\n");
+        table.push_str(
+            "The same episodes with π_h's mean skill instead of a sampled one (`meta_test.deterministic_eval`): how the \
+             authors' release scores meta-test.\n\n",
+        );
+        write_table(&mut table, &datasets, &algos, &grid, |r| r.eval_mean_return, true);
+    }
     table.push_str("\n# Mean test return over all fine-tuning iterations (mean ± std over seeds, n runs)\n\n");
     table.push_str("Binary successes on a few test goals make the last iteration alone noisy; this is every iteration's.\n\n");
     write_table(&mut table, &datasets, &algos, &grid, |r| Some(mean_test(r)), false);
     write_comparison(&mut table, &datasets, &algos, "sisl", |dataset, other| {
         let by_algo = &grid[dataset];
         let (ours, theirs) = (by_algo.get("sisl").filter(|r| !r.is_empty())?, by_algo.get(other).filter(|r| !r.is_empty())?);
-        let evaluated = ours.iter().chain(theirs).all(|r| r.eval_return.is_some());
-        let (label, value): (_, fn(&RunResult) -> f64) =
-            if evaluated { ("final evaluation", |r| r.eval_return.unwrap_or(f64::NAN)) } else { ("final test return", |r| r.final_return) };
+        let all = |f: fn(&RunResult) -> Option<f64>| ours.iter().chain(theirs).all(|r| f(r).is_some());
+        let (label, value): (_, fn(&RunResult) -> f64) = if all(|r| r.eval_mean_return) {
+            ("final evaluation at the mean skill", |r| r.eval_mean_return.unwrap_or(f64::NAN))
+        } else if all(|r| r.eval_return) {
+            ("final evaluation", |r| r.eval_return.unwrap_or(f64::NAN))
+        } else {
+            ("final test return", |r| r.final_return)
+        };
         Some(Pair { label, ours: ours.iter().map(value).collect(), theirs: theirs.iter().map(value).collect() })
     });
     write_runs(&mut table, &datasets, &algos, &grid);
@@ -243,12 +259,16 @@ fn mean_test(r: &RunResult) -> f64 {
 
 /// Every finished run on its own line, for grids of a few seeds.
 fn write_runs(table: &mut String, datasets: &[&String], algos: &[String], grid: &BTreeMap<String, BTreeMap<String, Vec<RunResult>>>) {
-    table.push_str("\n# Every run\n\n| dataset | algorithm | run | final test return | final evaluation | mean over fine-tuning |\n|---|---|---|---|---|---|\n");
+    table.push_str(
+        "\n# Every run\n\n| dataset | algorithm | run | final test return | final evaluation | at the mean skill | mean over fine-tuning |\n|---|---|---|---|---|---|---|\n",
+    );
     for dataset in datasets {
         for algo in algos {
             for r in grid[*dataset].get(algo).into_iter().flatten() {
-                let eval = r.eval_return.map_or("—".into(), |v| format!("{v:.3}"));
-                let _ = writeln!(table, "| {dataset} | {algo} | {} | {:.2} | {eval} | {:.3} |", r.seed, r.final_return, mean_test(r));
+                let show = |v: Option<f64>| v.map_or("—".into(), |v| format!("{v:.3}"));
+                let (eval, mean) = (show(r.eval_return), show(r.eval_mean_return));
+                let _ =
+                    writeln!(table, "| {dataset} | {algo} | {} | {:.2} | {eval} | {mean} | {:.3} |", r.seed, r.final_return, mean_test(r));
             }
         }
     }
@@ -277,8 +297,13 @@ mod tests {
     }
 
     fn fake_run_with(dir: &Path, final_return: f64, eval: &str) {
+        fake_run_evaluated(dir, final_return, eval, "null");
+    }
+
+    fn fake_run_evaluated(dir: &Path, final_return: f64, eval: &str, eval_mean: &str) {
         std::fs::create_dir_all(dir).unwrap();
-        let summary = format!("{{\"final_test_return\": {final_return}, \"final_eval_return\": {eval}}}");
+        let summary =
+            format!("{{\"final_test_return\": {final_return}, \"final_eval_return\": {eval}, \"final_eval_mean_return\": {eval_mean}}}");
         std::fs::write(dir.join("summary.json"), summary).unwrap();
         std::fs::write(dir.join("metrics.csv"), format!("phase,iteration,return\ntest,1,0\ntest,2,{final_return}\n")).unwrap();
     }
@@ -325,8 +350,9 @@ mod tests {
         assert!(eval.contains("| Maze2D (σ = 1.5) | — | 0.30 ± 0.07 (2) | 0.68 / 0.99 |"), "{eval}");
         // Every run on its line, the unevaluated ones with a dash.
         let (_, runs) = rest.split_once("# Every run").unwrap();
-        assert!(runs.contains("| 1.5 | sisl | seed1 | 0.00 | 0.350 | 0.000 |\n"), "{runs}");
-        assert!(runs.contains("| 1.5 | sisl | seed2 | 0.20 | — | 0.100 |\n"), "{runs}");
+        assert!(runs.contains("| 1.5 | sisl | seed1 | 0.00 | 0.350 | — | 0.000 |\n"), "{runs}");
+        assert!(runs.contains("| 1.5 | sisl | seed2 | 0.20 | — | — | 0.100 |\n"), "{runs}");
+        assert!(!table.contains("at each skill's mean"), "no run has a mean-skill evaluation: {table}");
         assert_eq!(runs.lines().filter(|l| l.starts_with("| 1.5 |")).count(), 4, "{runs}");
         // One SISL run has no evaluation, so SISL and SiMPL are compared on the final test return:
         // SiMPL's 0.3 against SISL's 0.1, 0.0, 0.2; every one of the 4 splits is at least as good for SISL.
@@ -335,6 +361,25 @@ mod tests {
             comparison.contains("| 1.5 | simpl | final test return | 0.100 (3) | 0.300 (1) | -0.200 | 1.00 | 0.250 |\n"),
             "{comparison}"
         );
+    }
+
+    #[test]
+    fn the_mean_skill_evaluation_gets_its_table_and_is_what_sisl_is_compared_on() {
+        let tmp = tempfile::tempdir().unwrap();
+        for (seed, mean) in [0.3, 0.5].iter().enumerate() {
+            fake_run_evaluated(&tmp.path().join(format!("1.5/sisl/seed{seed}")), 0.1, "0.2", &mean.to_string());
+        }
+        fake_run_evaluated(&tmp.path().join("1.5/simpl/seed0"), 0.1, "0.2", "0.1");
+        write_report(tmp.path()).unwrap();
+        let table = std::fs::read_to_string(tmp.path().join("table.md")).unwrap();
+        let (_, mean) = table.split_once("# Final policies evaluated at each skill's mean").expect("a mean-skill table");
+        assert!(mean.contains("0.40 ± 0.14 (2)"), "{mean}");
+        let (_, comparison) = table.split_once("# sisl against each method").unwrap();
+        assert!(
+            comparison.contains("| 1.5 | simpl | final evaluation at the mean skill | 0.400 (2) | 0.100 (1) | +0.300 |"),
+            "{comparison}"
+        );
+        assert!(table.contains("| 1.5 | sisl | seed1 | 0.10 | 0.200 | 0.500 |"), "{table}");
     }
 
     #[test]

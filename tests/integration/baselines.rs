@@ -25,10 +25,11 @@ fn spirl_skips_meta_training_and_trains_a_high_level_policy_per_test_task() {
     let summary: serde_json::Value = serde_json::from_slice(&std::fs::read(run_dir.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["iterations"], 0);
     let returns = std::fs::read_to_string(run_dir.join("returns.csv")).unwrap();
-    // 3 iterations × 3 test tasks, the final evaluation's 2 episodes per task, and nothing else.
-    assert_eq!(returns.lines().skip(1).filter(|l| l.starts_with("test,")).count(), 9, "{returns}");
-    assert_eq!(returns.lines().skip(1).filter(|l| l.starts_with("eval,3,")).count(), 6, "{returns}");
-    assert!(returns.lines().skip(1).all(|l| l.starts_with("test,") || l.starts_with("eval,")), "{returns}");
+    // 3 iterations × 3 test tasks, each followed by its mean-skill episode per task, the final
+    // evaluation's 2 episodes per task sampled and at the mean, and nothing else.
+    let phase = |p: &str| returns.lines().skip(1).filter(|l| l.starts_with(p)).count();
+    assert_eq!([phase("test,"), phase("test_mean,"), phase("eval,3,"), phase("eval_mean,3,")], [9, 9, 6, 6], "{returns}");
+    assert_eq!(returns.lines().skip(1).count(), 30, "{returns}");
     assert_final_eval(&run_dir, "metrics.csv", "summary.json");
     assert_nothing_left(&run_dir);
     // `sisl meta-test` reruns it without a meta-training checkpoint.
@@ -58,9 +59,13 @@ fn flat_baseline(algo: &str, tmp: &std::path::Path) -> Vec<MetricsRow> {
     assert!(metrics_rows(&run_dir, "metrics.csv", "train").is_empty(), "{algo} does not meta-train");
     let returns = std::fs::read_to_string(run_dir.join("returns.csv")).unwrap();
     let episodes: Vec<&str> = returns.lines().skip(1).collect();
-    assert_eq!(episodes.len(), 9 + 6, "3 iterations × 3 test tasks, 2 evaluation episodes per task, nothing else: {returns}");
-    assert!(episodes[..9].iter().all(|l| l.starts_with("test,") && l.ends_with(",imp")), "flat-policy episodes only: {returns}");
-    assert!(episodes[9..].iter().all(|l| l.starts_with("eval,3,") && l.ends_with(",imp")), "then the evaluation: {returns}");
+    // 3 iterations × 3 test tasks, each followed by one episode per task at the policy's mean,
+    // then 2 evaluation episodes per task sampled and 2 at the mean, nothing else.
+    assert_eq!(episodes.len(), 9 + 9 + 6 + 6, "{returns}");
+    assert!(episodes.iter().all(|l| l.ends_with(",imp")), "flat-policy episodes only: {returns}");
+    let phases: Vec<&str> = episodes.iter().map(|l| l.split(',').next().unwrap()).collect();
+    let want: Vec<&str> = ["test", "test_mean"].repeat(3).iter().flat_map(|p| [*p; 3]).chain(["eval"; 6]).chain(["eval_mean"; 6]).collect();
+    assert_eq!(phases, want, "{returns}");
     assert_final_eval(&run_dir, "metrics.csv", "summary.json");
     assert_nothing_left(&run_dir);
     let rows = metrics_rows(&run_dir, "metrics.csv", "test");
@@ -113,8 +118,8 @@ fn pearl(algo: &str, tmp: &std::path::Path) -> (Vec<MetricsRow>, Vec<MetricsRow>
     let returns = std::fs::read_to_string(run_dir.join("returns.csv")).unwrap();
     assert!(returns.lines().skip(1).all(|l| l.ends_with(",imp")), "flat-policy episodes only: {returns}");
     // 4 iterations × 4 tasks × (prior-e, posterior-e), then 3 tasks × 2 context episodes, then 3 × 3
-    // test episodes and 3 × 2 evaluation episodes.
-    assert_eq!(returns.lines().skip(1).count(), 32 + 6 + 9 + 6, "{returns}");
+    // test episodes and as many at the policy's mean, and 3 × 2 evaluation episodes, sampled and at the mean.
+    assert_eq!(returns.lines().skip(1).count(), 32 + 6 + 9 + 9 + 6 + 6, "{returns}");
     let train = metrics_rows(&run_dir, "metrics.csv", "train");
     assert_eq!(train.len(), 4, "4 meta-training iterations");
     for r in &train {

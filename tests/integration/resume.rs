@@ -93,8 +93,10 @@ fn assert_a_whole_resumed_sisl_run(run_dir: &Path) -> Vec<MetricsRow> {
 fn a_killed_sisl_learner_resumes_with_pi_imp_b_on_and_the_refinement_and_refreshes_on() {
     let tmp = tempfile::tempdir().unwrap();
     let (run_dir, cache) = (tmp.path().join("run"), tmp.path().join("cache"));
-    // Refreshes after iterations 3 and 6.
-    let state = kill_the_learner_after_five_iterations(&run_dir, &cache, &["--algo", "sisl", "--set", "sisl.k_iter=3"]);
+    // Refreshes after iterations 3 and 6; the fixed refinement budget (20 steps an iteration) so
+    // the step counts of a resumed run are known in advance.
+    let sisl = ["--algo", "sisl", "--set", "sisl.k_iter=3", "--set", "sisl.budget=\"fixed\""];
+    let state = kill_the_learner_after_five_iterations(&run_dir, &cache, &sisl);
     let at = state["iteration"].as_u64().unwrap();
     let ckpt = run_dir.join("checkpoints/learner");
     // Checkpointed after the refresh of its iteration: v2 acts from iteration 4 on, v3 from 7 on.
@@ -130,7 +132,8 @@ fn a_skill_trainer_killed_during_a_refresh_ends_the_run_and_a_resume_redoes_the_
     // Refinement checkpoints every 2 iterations, refreshes after 3 and 6.
     let child = sisl()
         .args(["run", cfg.to_str().unwrap(), "--algo", "sisl", "--set", "run.iterations=8", "--set", "run.checkpoint_every=2"])
-        .args(["--set", "sisl.k_iter=3", "--out", run_dir.to_str().unwrap(), "--cache", cache.to_str().unwrap()])
+        .args(["--set", "sisl.k_iter=3", "--set", "sisl.budget=\"fixed\""])
+        .args(["--out", run_dir.to_str().unwrap(), "--cache", cache.to_str().unwrap()])
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()

@@ -98,7 +98,9 @@ fn sisl_runs_pi_imp_refines_and_refreshes_the_skills_with_agreeing_online_buffer
     // K_iter = 2: the skills refreshed after iteration 2 and iteration 4 is the last, so v2 acts in 3 and 4.
     assert_eq!(train.iter().map(|r| r["skill_version"]).collect::<Vec<_>>(), vec![1.0, 1.0, 2.0, 2.0], "skill versions");
     let log = stderr(&out);
-    assert!(log.contains("learner: skills v2 after iteration 2; π_h, Q_h, λ and their buffers re-initialised"), "{log}");
+    assert!(log.contains("learner: skills v2 after iteration 2; π_h, Q_h and λ re-initialised, their buffers kept"), "{log}");
+    // The release's warm-up of the new π_h: one posterior episode per training task (40).
+    assert!(log.contains("learner: π_h warmed up on 40 posterior episodes"), "{log}");
     let returns = std::fs::read_to_string(run_dir.join("returns.csv")).unwrap();
     assert_eq!(returns.lines().filter(|l| l.starts_with("train,") && l.ends_with(",imp")).count(), 8, "2 π_imp episodes × 4 iterations");
     // The learner and the skill-trainer built the same B_on from the one trajectory stream.
@@ -108,10 +110,20 @@ fn sisl_runs_pi_imp_refines_and_refreshes_the_skills_with_agreeing_online_buffer
     assert_eq!(learner, trainer, "the two copies of B_on differ");
     // B_on started from the offline data (the default, the paper): offline ids carry bit 63.
     assert!(learner.iter().flatten().any(|&id| id >> 63 == 1), "no offline trajectory in B_on: {learner:?}");
-    // Refinement steps every iteration (20 each), and the refreshed skills were published and saved.
-    let refine = std::fs::read_to_string(run_dir.join("skills-online.csv")).unwrap();
-    let steps: Vec<f64> = refine.lines().skip(1).map(|l| l.split(',').nth(1).unwrap().parse().unwrap()).collect();
-    assert_eq!(steps, vec![20.0, 40.0, 60.0, 80.0]);
+    // Refinement steps every iteration: the first iteration the configured 20, each later one the
+    // budget the learner's previous iteration logged (the paper's: π_h's update count); the
+    // refreshed skills were published and saved.
+    let steps: Vec<f64> = csv_rows(&run_dir, "skills-online.csv").iter().map(|r| r["step"]).collect();
+    let budget: Vec<f64> = train.iter().map(|r| r["refine_steps"]).collect();
+    assert_eq!(budget, train.iter().map(|r| r["updates"]).collect::<Vec<_>>(), "the paper's budget: π_h's count");
+    let want: Vec<f64> = (0..4).map(|k| 20.0 + budget[..k].iter().sum::<f64>()).collect();
+    assert_eq!(steps, want);
+    // The skills scored on B_on's online trajectories wherever it holds any (the refining and
+    // the pre-trained ones on the same windows), NaN where it holds only the offline start.
+    for r in csv_rows(&run_dir, "skills-online.csv") {
+        let held = r["online_return"].is_finite();
+        assert_eq!((r["recon_online"].is_finite(), r["recon_online_initial"].is_finite()), (held, held), "{r:?}");
+    }
     let g_off: Vec<f64> = csv_rows(&run_dir, "skills-online.csv").iter().map(|r| r["offline_return"]).collect();
     assert!(g_off[0] == 1.0 && g_off.iter().any(|&g| g != 1.0), "relabelling moves Ḡ_off from the starting priority 1: {g_off:?}");
     let published = std::fs::read_to_string(run_dir.join("published.jsonl")).unwrap();
@@ -122,7 +134,8 @@ fn sisl_runs_pi_imp_refines_and_refreshes_the_skills_with_agreeing_online_buffer
     // A meta-test rerun acts with the refined skills; an ablation is one flag.
     let out = run(&["meta-test", run_dir.to_str().unwrap()]);
     assert!(out.status.success(), "{}", stderr(&out));
-    assert!(stderr(&out).contains("step 440"), "the refined skills (400 pre-training + 40 refinement steps) are served: {}", stderr(&out));
+    let served = format!("step {}", 400 + steps[1] as usize);
+    assert!(stderr(&out).contains(&served), "the refined skills (400 pre-training + the refinement's steps) are served: {}", stderr(&out));
     let (ablated, _) = sisl_smoke_ablated(tmp.path(), "no_imp");
     let train = metrics_rows(&ablated, "metrics.csv", "train");
     assert!(train.iter().all(|r| r["episodes"] == 8.0 && r["return_imp"].is_nan()), "no_imp: every task runs π_h");

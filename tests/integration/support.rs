@@ -132,6 +132,13 @@ pub fn assert_final_eval(run_dir: &Path, metrics: &str, summary: &str) {
     assert_eq!(summary["final_eval_episodes"], 6);
     let mean = summary["final_eval_return"].as_f64().expect("final_eval_return");
     assert!((mean - ret).abs() < 1e-6 && (0.0..=1.0).contains(&mean), "summary {mean} vs eval row {ret}");
+    // The same at each policy's mean (`meta_test.deterministic_eval`, on by default).
+    let at_mean = metrics_rows(run_dir, metrics, "eval_mean");
+    assert_eq!(at_mean.len(), 1, "one mean-skill evaluation row in {metrics}");
+    assert_eq!((at_mean[0]["iteration"], at_mean[0]["episodes"]), (3.0, 6.0));
+    let mean = summary["final_eval_mean_return"].as_f64().expect("final_eval_mean_return");
+    assert!((mean - at_mean[0]["return"]).abs() < 1e-6, "summary {mean} vs eval_mean row {:?}", at_mean[0]);
+    assert_eq!(metrics_rows(run_dir, metrics, "test_mean").len(), 3, "a mean-skill row after each fine-tuning iteration");
 }
 
 /// Waits until `run_dir`'s metrics.csv has `rows` training rows.

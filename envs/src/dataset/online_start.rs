@@ -27,13 +27,12 @@ pub fn offline_start(ds: &OfflineDataset, tasks: usize, capacity: usize, seed: u
             let fitting = order.into_iter().filter(|&e| !episodes[e].is_empty() && episodes[e].len() <= capacity);
             for (rank, e) in fitting.enumerate() {
                 let rows = episodes[e].clone();
-                let t = OnlineTrajectory {
-                    episode: OFFLINE_ORIGIN | (rank as u64) << 32 | e as u64,
-                    ret: 0.0,
-                    states: ds.observations[rows.start * ds.obs_dim..rows.end * ds.obs_dim].to_vec(),
-                    actions: ds.actions[rows.start * ds.act_dim..rows.end * ds.act_dim].to_vec(),
-                    rewards: vec![0.0; rows.len()],
-                };
+                let t = OnlineTrajectory::offline(
+                    OFFLINE_ORIGIN | (rank as u64) << 32 | e as u64,
+                    ds.observations[rows.start * ds.obs_dim..rows.end * ds.obs_dim].to_vec(),
+                    ds.actions[rows.start * ds.act_dim..rows.end * ds.act_dim].to_vec(),
+                    rows.len(),
+                );
                 // Offered in rank order, each newcomer is the worst: the first that does not fit
                 // leaves at once and becomes the cutoff, so later ones could not enter either.
                 if !b.offer(t).expect("whole episodes of matching width that fit") {
@@ -85,7 +84,7 @@ mod tests {
         for b in &a {
             assert!(b.transitions() <= 20 && b.transitions() > 20 - 5, "{}", b.transitions());
             assert_eq!(b.rewarded_transitions(), 0);
-            assert_eq!(b.mean_return(), Some(0.0));
+            assert_eq!(b.mean_return(), None, "offline placeholders are no online return (Ḡ_on)");
             for t in b.trajectories() {
                 assert!(t.is_offline());
                 // The id names the episode; its rows are that episode's.
@@ -101,12 +100,12 @@ mod tests {
         let ds = dataset(30);
         let mut b = offline_start(&ds, 1, 20, 7).remove(0);
         let before = b.episode_ids();
-        let online = |episode, ret| OnlineTrajectory {
-            episode,
+        let online = |episode, ret: f64| OnlineTrajectory {
             ret,
-            states: vec![9.0; 8],
-            actions: vec![0.5; 4],
+            discounted: ret,
             rewards: vec![0.0, 0.0, 0.0, ret as f32],
+            next_state: vec![9.0; 2],
+            ..OnlineTrajectory::offline(episode, vec![9.0; 8], vec![0.5; 4], 4)
         };
         // A failed episode (return 0) ties with the offline ones, which were there first.
         assert!(!b.offer(online(1, 0.0)).unwrap());

@@ -37,6 +37,10 @@ pub trait MetaTrainer {
     fn orders(&mut self, _c: &mut Clock, _tasks: Vec<usize>) -> Vec<EpisodeOrder> {
         Vec::new()
     }
+    /// The skill-refinement steps this iteration's work order asks of the skill-trainer (SISL).
+    fn refine_steps(&self) -> u32 {
+        0
+    }
     /// Publishes the acting policies; the π_h and flat-policy versions the work order waits for.
     fn publish(&mut self, _c: &mut Clock) -> anyhow::Result<(u64, u64)> {
         Ok((0, 0))
@@ -84,6 +88,7 @@ pub struct Saved {
     pub imp_alpha: Option<KlCoefficient>,
     pub refresh_due: bool,
     pub reward_steps: Option<u64>,
+    pub refine_steps: Option<u32>,
 }
 
 /// The run's algorithm over `train_tasks` training tasks: the one place that names each type.

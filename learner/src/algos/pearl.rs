@@ -119,6 +119,7 @@ impl MetaTrainer for Pearl {
             imp_alpha: None,
             refresh_due: false,
             reward_steps: None,
+            refine_steps: None,
         })
     }
 

@@ -38,10 +38,25 @@ impl Simpl {
         a.result
     }
 
-    /// π_h, Q_h, λ and their buffers start over (SISL's refresh; the encoder and its buffers stay).
-    pub fn reinitialise(&mut self, c: &Clock) {
+    /// π_h, Q_h and λ start over, and their buffers unless `keep_buffers` (SISL's refresh; the
+    /// encoder and its buffers stay).
+    pub fn reinitialise(&mut self, c: &Clock, keep_buffers: bool) {
         self.sac = HighLevelSac::fresh(&c.config, c.dims, &c.device);
-        self.ctx.clear_rl();
+        if !keep_buffers {
+            self.ctx.clear_rl();
+        }
+    }
+
+    /// `n` of π_h's updates (the iteration's, or a warm-up's).
+    pub fn updates(&mut self, c: &mut Clock, n: usize) -> anyhow::Result<UpdateMetrics> {
+        let mut m = UpdateMetrics::default();
+        for _ in 0..n {
+            check_interrupt()?;
+            let _span = tracing::info_span!("update").entered();
+            m.add(high_level_update(c, &mut self.ctx, &mut self.sac, &self.shards));
+        }
+        m.finish(n);
+        Ok(m)
     }
 }
 
@@ -67,14 +82,7 @@ impl MetaTrainer for Simpl {
     fn update(&mut self, c: &mut Clock) -> anyhow::Result<(UpdateMetrics, usize)> {
         let new = self.ctx.new_rows();
         let n = context_updates(&c.config, new, new);
-        let mut m = UpdateMetrics::default();
-        for _ in 0..n {
-            check_interrupt()?;
-            let _span = tracing::info_span!("update").entered();
-            m.add(high_level_update(c, &mut self.ctx, &mut self.sac, &self.shards));
-        }
-        m.finish(n);
-        Ok((m, n))
+        Ok((self.updates(c, n)?, n))
     }
 
     fn beta(&self) -> f64 {
@@ -91,6 +99,7 @@ impl MetaTrainer for Simpl {
             imp_alpha: None,
             refresh_due: false,
             reward_steps: None,
+            refine_steps: None,
         })
     }
 

@@ -68,9 +68,10 @@ pub fn publish_on(l: &mut Clock, service: PolicyService, slot: u32, bytes: &[u8]
     }
 }
 
-/// Test task `task`'s episode under its own policy (slot `1 + task` of `service`).
-pub(crate) fn test_order(l: &mut Clock, service: PolicyService, task: usize, latent: Vec<f32>) -> EpisodeOrder {
-    l.order(service.kind(), EpisodeSet::Test, task, latent, true, 1 + task as u32)
+/// Test task `task`'s episode under its own policy (slot `1 + task` of `service`), sampled or
+/// at the policy's mean.
+pub(crate) fn test_order(l: &mut Clock, service: PolicyService, task: usize, latent: Vec<f32>, stochastic: bool) -> EpisodeOrder {
+    l.order(service.kind(), EpisodeSet::Test, task, latent, stochastic, 1 + task as u32)
 }
 
 /// A work order whose episodes run on `service` at weight version `version` (the other
@@ -80,5 +81,5 @@ pub(crate) fn work_order(l: &Clock, service: PolicyService, iteration: u32, vers
         PolicyService::High => (version, 0),
         PolicyService::Flat => (l.io.policy_version(), version),
     };
-    WorkOrder { iteration, policy_version, skill_version: l.skill_version, flat_version, episodes }
+    WorkOrder { iteration, policy_version, skill_version: l.skill_version, flat_version, refine_steps: 0, episodes }
 }
