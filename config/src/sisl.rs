@@ -77,6 +77,18 @@ pub enum Ablation {
     NoReinit,
 }
 
+/// The likelihood of π_imp's behaviour-cloning term on `B_on`'s pairs (`sisl.imp.bc_likelihood`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BcLikelihood {
+    /// The tanh-Gaussian's exact log π_imp(a|s, i) (the paper's formula, the default): steep where
+    /// the cloned action is ±1, as oracle and decoded actions often are.
+    Tanh,
+    /// log N(a; μ, σ) of the raw action under the pre-tanh Gaussian (the release, `Sisl.py:490`,
+    /// with which λ_kld_imp = 0.001 was tuned): bounded.
+    PreTanh,
+}
+
 /// The flat SAC: SISL's π_imp, and the same network, settings and buffer size for the SAC,
 /// SAC+RND, PEARL and PEARL+RND baselines (`[sisl.imp]` configures them too).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -105,6 +117,8 @@ pub struct ImpConfig {
     pub target_entropy_per_dim: f64,
     /// λ_kld_imp, the weight of −log π_imp on `B_on`'s pairs.
     pub bc: f64,
+    /// Which likelihood that term takes.
+    pub bc_likelihood: BcLikelihood,
     /// Half of each task's RL batch comes from `B_on`'s online trajectories (Eq. B.3: π_imp trains
     /// on `B_imp ∪ B_on`); false: `B_imp` alone (sisl before #24).
     pub replay_online: bool,
@@ -130,6 +144,7 @@ impl Default for ImpConfig {
             entropy_init: 0.1,
             target_entropy_per_dim: -1.5,
             bc: 0.001,
+            bc_likelihood: BcLikelihood::Tanh,
             replay_online: true,
             posterior_episodes: true,
         }

@@ -22,8 +22,17 @@ fn update(c: &mut Criterion) {
         device.seed(0);
         let net = ImpNetConfig::default();
         let input = SHAPE.state + SHAPE.tasks + SHAPE.action;
-        let settings =
-            FlatSettings { gamma: 0.99, tau: 0.005, lr: 3e-4, extrinsic: 1.0, intrinsic: 0.0, bc: 0.0, grad_shards, noise_seed: 0 };
+        let settings = FlatSettings {
+            gamma: 0.99,
+            tau: 0.005,
+            lr: 3e-4,
+            extrinsic: 1.0,
+            intrinsic: 0.0,
+            bc: 0.0,
+            bc_pre_tanh: false,
+            grad_shards,
+            noise_seed: 0,
+        };
         let mut sac = FlatSac::new(
             net.init_policy(SHAPE.state, SHAPE.tasks, SHAPE.action, &device),
             TwinQ::new(input, &net.hidden, &device),

@@ -20,6 +20,9 @@ pub struct FlatSettings {
     pub intrinsic: f64,
     /// λ_kld_imp: weight of −log π_imp(a|s,i) on `(s, a)` from `B_on^i`.
     pub bc: f64,
+    /// The BC term's likelihood is the pre-tanh Gaussian's of the raw action (the release) rather
+    /// than the tanh-Gaussian's exact one (the paper's formula).
+    pub bc_pre_tanh: bool,
     /// Shards of each update's gradients ([`GradShards`]; 1: the whole batch at once).
     pub grad_shards: usize,
     /// Seed of the reparameterisation noise.
@@ -167,6 +170,7 @@ impl FlatSac {
             extrinsic: i.extrinsic,
             intrinsic,
             bc,
+            bc_pre_tanh: i.bc_likelihood == sisl_config::sisl::BcLikelihood::PreTanh,
             grad_shards: config.run.threads,
             noise_seed: config.run.seed,
         };
@@ -335,7 +339,11 @@ impl FlatSac {
         let (a, logp) = policy.forward(x.clone()).rsample_with(eps);
         let q = critic.min(Tensor::cat(vec![x, a], 1));
         let rl = (logp.clone().mul_scalar(self.alpha.value()) - q).mean();
-        let bc = bc.map(|bc| policy.forward(bc.x.clone()).log_prob(bc.a.clone()).neg().mean());
+        let bc = bc.map(|bc| {
+            let pi = policy.forward(bc.x.clone());
+            let log_p = if self.settings.bc_pre_tanh { pi.log_prob_pre_tanh(bc.a.clone()) } else { pi.log_prob(bc.a.clone()) };
+            log_p.neg().mean()
+        });
         let bc_nll = bc.as_ref().map_or(0.0, |t| scalar(t.clone().detach()));
         PolicyTerms { rl, bc, log_pi: scalar(logp.mean().detach()), bc_nll }
     }

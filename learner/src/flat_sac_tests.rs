@@ -25,7 +25,17 @@ fn a_sharded_update_is_the_whole_batch_update_up_to_rounding() {
     // Every term on: critic with RND's reward, policy with the BC pull (9 pairs over 2 shards).
     let device = Device::flex().autodiff();
     device.seed(8);
-    let settings = FlatSettings { gamma: 0.9, tau: 0.05, lr: 3e-3, extrinsic: 1.0, intrinsic: 0.5, bc: 0.7, grad_shards: 1, noise_seed: 8 };
+    let settings = FlatSettings {
+        gamma: 0.9,
+        tau: 0.05,
+        lr: 3e-3,
+        extrinsic: 1.0,
+        intrinsic: 0.5,
+        bc: 0.7,
+        bc_pre_tanh: false,
+        grad_shards: 1,
+        noise_seed: 8,
+    };
     let first = sac(&device, settings);
     // Both start from the same networks and noise generator (a fork), one on the whole batch.
     let run = |mut s: FlatSac, grad_shards: usize| {
@@ -88,8 +98,17 @@ fn learns_the_task_conditioned_bandit() {
     let device = Device::flex().autodiff();
     device.seed(5);
     let mut rng = seeded(5, 0);
-    let settings =
-        FlatSettings { gamma: 0.99, tau: 0.05, lr: 3e-3, extrinsic: 1.0, intrinsic: 0.01, bc: 0.0, grad_shards: 2, noise_seed: 0 };
+    let settings = FlatSettings {
+        gamma: 0.99,
+        tau: 0.05,
+        lr: 3e-3,
+        extrinsic: 1.0,
+        intrinsic: 0.01,
+        bc: 0.0,
+        bc_pre_tanh: false,
+        grad_shards: 2,
+        noise_seed: 0,
+    };
     let mut s = sac(&device, settings);
     let mut last = FlatMetrics::default();
     for _ in 0..300 {
@@ -107,8 +126,17 @@ fn the_bc_term_pulls_toward_online_actions() {
     let device = Device::flex().autodiff();
     device.seed(6);
     let mut rng = seeded(6, 0);
-    let settings =
-        FlatSettings { gamma: 0.99, tau: 0.05, lr: 3e-3, extrinsic: 0.0, intrinsic: 0.0, bc: 1.0, grad_shards: 2, noise_seed: 0 };
+    let settings = FlatSettings {
+        gamma: 0.99,
+        tau: 0.05,
+        lr: 3e-3,
+        extrinsic: 0.0,
+        intrinsic: 0.0,
+        bc: 1.0,
+        bc_pre_tanh: false,
+        grad_shards: 2,
+        noise_seed: 0,
+    };
     let mut s = sac(&device, settings);
     let bc = BcBatch { x: task_inputs(1, 64, &device), a: Tensor::<2>::ones([64, 1], &device).mul_scalar(0.6) };
     let before = share_of_samples_near(&s, 1, 0.6, &device);
@@ -127,6 +155,33 @@ fn the_bc_term_pulls_toward_online_actions() {
     assert!(nll.iter().all(|v| v.is_finite()), "{nll:?}");
 }
 
+#[test]
+fn the_pre_tanh_likelihood_keeps_the_bc_term_bounded_at_saturated_actions() {
+    // Cloned actions of exactly ±1: the exact tanh likelihood's NLL is atanh's edge (≈ +12.7 per
+    // dimension of log-det alone), the release's pre-tanh Gaussian one stays near its value at 1.
+    let device = Device::flex().autodiff();
+    device.seed(6);
+    let nll = |pre_tanh: bool| {
+        let settings = FlatSettings {
+            gamma: 0.99,
+            tau: 0.05,
+            lr: 3e-3,
+            extrinsic: 0.0,
+            intrinsic: 0.0,
+            bc: 1.0,
+            bc_pre_tanh: pre_tanh,
+            grad_shards: 1,
+            noise_seed: 0,
+        };
+        let mut s = sac(&device, settings);
+        let bc = BcBatch { x: task_inputs(1, 64, &device), a: Tensor::<2>::ones([64, 1], &device) };
+        let (rows, tasks) = bandit(64, &mut seeded(6, 0));
+        s.update(&FlatBatch::from_rows(&rows, &tasks, SHAPE, &device), Some(&bc)).bc_nll
+    };
+    let (exact, pre) = (nll(false), nll(true));
+    assert!(exact > 10.0 && pre < 5.0 && pre.is_finite(), "exact {exact}, pre-tanh {pre}");
+}
+
 /// The share of 1,000 sampled actions for `task` within 0.15 of `target`.
 fn share_of_samples_near(s: &FlatSac, task: usize, target: f32, device: &Device) -> f32 {
     let a = s.policy.forward(task_inputs(task, 1000, device)).rsample().0.into_data().try_to_vec::<f32>().unwrap();
@@ -139,8 +194,17 @@ fn a_latent_conditioned_policy_learns_the_bandit_and_passes_gradients_to_the_lat
     let device = Device::flex().autodiff();
     device.seed(7);
     let mut rng = seeded(7, 0);
-    let settings =
-        FlatSettings { gamma: 0.99, tau: 0.05, lr: 3e-3, extrinsic: 1.0, intrinsic: 0.0, bc: 0.0, grad_shards: 1, noise_seed: 0 };
+    let settings = FlatSettings {
+        gamma: 0.99,
+        tau: 0.05,
+        lr: 3e-3,
+        extrinsic: 1.0,
+        intrinsic: 0.0,
+        bc: 0.0,
+        bc_pre_tanh: false,
+        grad_shards: 1,
+        noise_seed: 0,
+    };
     let net = ImpNetConfig { hidden: vec![32, 32] };
     let mut s = FlatSac::new(
         net.init_policy(1, 1, 1, &device),

@@ -81,6 +81,14 @@ impl TanhGaussian {
         self.log_prob_of_pre_squash(u)
     }
 
+    /// log N(a; mean, std) of the given actions under the pre-tanh Gaussian, without the squash
+    /// (the authors' release's behaviour-cloning likelihood: bounded where a = ±1, where the exact
+    /// [`Self::log_prob`] is not). Shape `[n, 1]`.
+    pub fn log_prob_pre_tanh(&self, actions: Tensor<2>) -> Tensor<2> {
+        let z = (actions - self.mean.clone()) / self.log_std.clone().exp();
+        (z.square().mul_scalar(-0.5) - self.log_std.clone()).sub_scalar(HALF_LN_2PI).sum_dim(1)
+    }
+
     /// The deterministic action tanh(mean).
     pub fn mode(&self) -> Tensor<2> {
         self.mean.clone().tanh()
