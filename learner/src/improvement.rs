@@ -37,6 +37,9 @@ pub struct ImprovementMetrics {
     pub online_return: f64,
     /// The same mean of their lengths (after the cut at the last reward).
     pub online_length: f64,
+    /// Mean over tasks of the share of `B_on^i`'s transitions that are online ones (not the
+    /// offline start): how far `B_on` is "dominated by improved trajectories" (§3.1).
+    pub online_fraction: f64,
     /// Mean transitions per task in `B_on`.
     pub online_size: f64,
 }
@@ -62,6 +65,7 @@ impl ImprovementMetrics {
             reward_mse: nan,
             online_return: nan,
             online_length: nan,
+            online_fraction: nan,
             online_size: nan,
             ..ImprovementMetrics::default()
         }
@@ -164,6 +168,9 @@ impl Improvement {
         let mean = |v: Vec<f64>| if v.is_empty() { f64::NAN } else { v.iter().sum::<f64>() / v.len() as f64 };
         m.online_return = mean(self.online.iter().filter_map(OnlineBuffer::mean_return).collect());
         m.online_length = mean(self.online.iter().filter_map(OnlineBuffer::mean_online_length).collect());
+        m.online_fraction = mean(
+            self.online.iter().filter(|b| b.transitions() > 0).map(|b| b.rewarded_transitions() as f64 / b.transitions() as f64).collect(),
+        );
         m.online_size = self.online.iter().map(|b| b.transitions() as f64).sum::<f64>() / self.online.len().max(1) as f64;
         m
     }

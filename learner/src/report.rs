@@ -66,6 +66,7 @@ pub fn row_cells(r: &RowInputs) -> Vec<(&'static str, f64)> {
         ("refine_steps", imp.map_or(nan, |x| x.refine_steps as f64)),
         ("online_return", imp.map_or(nan, |x| x.online_return)),
         ("online_length", imp.map_or(nan, |x| x.online_length)),
+        ("online_fraction", imp.map_or(nan, |x| x.online_fraction)),
         ("online_size", imp.map_or(nan, |x| x.online_size)),
         ("skill_version", r.skill_version as f64),
     ]

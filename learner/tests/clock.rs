@@ -313,6 +313,8 @@ fn sisl_offers_posterior_and_imp_episodes_to_b_on_budgets_by_pi_h_and_replays_b_
     assert!(share[1] > 0.0 && share[1] < 1.0, "{share:?}");
     assert!(rows.series("train", "online_return").iter().all(|v| (0.0..=1.0).contains(v)));
     assert!(rows.series("train", "online_length")[1] > 0.0);
+    // B_on started empty here: every transition it holds is an online one.
+    assert_eq!(rows.series("train", "online_fraction"), [1.0, 1.0]);
     // After the second iteration: the refresh, then the warm-up, one posterior episode per
     // training task, none offered to B_on, under the refined skills.
     assert_eq!(orders.len(), 3);

@@ -4,7 +4,8 @@ use std::path::Path;
 
 use plotters::prelude::*;
 
-/// Draws `columns` of `rows` (by header name) against the first column, one panel per group.
+/// Draws `columns` of `rows` (by header name) against the first column (named on the x axis by the
+/// header's first name), one panel per group.
 pub fn metrics_png(path: &Path, title: &str, header: &[String], rows: &[Vec<f64>], groups: &[(&str, &[&str])]) -> anyhow::Result<()> {
     super::init_fonts();
     let root = BitMapBackend::new(path, (1000, 320 * groups.len() as u32)).into_drawing_area();
@@ -29,7 +30,13 @@ pub fn metrics_png(path: &Path, title: &str, header: &[String], rows: &[Vec<f64>
             .y_label_area_size(60)
             .build_cartesian_2d(x0..x1, lo - pad..hi + pad)
             .map_err(super::err)?;
-        chart.configure_mesh().x_desc("step").y_desc(*ylabel).label_style(("sans-serif", 12)).draw().map_err(super::err)?;
+        chart
+            .configure_mesh()
+            .x_desc(header.first().map_or("step", String::as_str))
+            .y_desc(*ylabel)
+            .label_style(("sans-serif", 12))
+            .draw()
+            .map_err(super::err)?;
         for (i, (name, pts)) in series.into_iter().enumerate() {
             let color = Palette99::pick(i).to_rgba();
             chart

@@ -31,6 +31,7 @@ pub fn learning_curves(run_dir: &Path) -> anyhow::Result<()> {
             if online.is_some_and(|k| train.iter().any(|r| r.get(k).is_some_and(|v| v.is_finite()))) {
                 let groups: &[(&str, &[&str])] = &[
                     ("B_on: mean return of its online trajectories", &["online_return"]),
+                    ("B_on: share of its transitions that are online", &["online_fraction"]),
                     ("B_on: their mean length (steps)", &["online_length"]),
                     ("success: π_h and π_imp episodes", &["success", "return_imp"]),
                     ("share of π_imp's rows from B_on", &["imp_online_share"]),
