@@ -56,17 +56,14 @@ pub fn evaluate(
     let _span = tracing::info_span!("evaluate", phase = pass.phase, episodes = pass.per_task * weights.len()).entered();
     let version = publish_task_policies(l, service, weights)?;
     let mut episodes = Vec::with_capacity(pass.per_task * weights.len());
-    let clock_rng = pass.own_stream.map(|_| l.rng.clone());
+    // The orders draw their seeds from the clock's stream: lend it the pass's own for them.
+    let clock_rng = pass.own_stream.map(|stream| std::mem::replace(&mut l.rng, sisl_core::rng::seeded(l.config.run.seed, stream)));
     for (task, latent) in latents.iter().enumerate().take(weights.len()) {
         for _ in 0..pass.per_task {
             episodes.push(test_order(l, service, task, latent.clone(), pass.stochastic));
         }
     }
-    if let (Some(stream), Some(rng)) = (pass.own_stream, clock_rng) {
-        let mut own = sisl_core::rng::seeded(l.config.run.seed, stream);
-        for e in &mut episodes {
-            e.seed = rand::RngExt::random(&mut own);
-        }
+    if let Some(rng) = clock_rng {
         l.rng = rng;
     }
     let (collected, arrived) = l.collect_in_order(work_order(l, service, pass.order_iteration, version, episodes))?;

@@ -7,6 +7,20 @@ use sisl_nets::{ImpNetConfig, RndConfig};
 
 const SHAPE: FlatShape = FlatShape { state: 1, action: 1, tasks: 2 };
 
+/// What the tests share: γ 0.99, τ 0.05, lr 3e-3, the task reward only, the exact BC
+/// likelihood, the whole batch at once; each test sets what it is about.
+const BASE: FlatSettings = FlatSettings {
+    gamma: 0.99,
+    tau: 0.05,
+    lr: 3e-3,
+    extrinsic: 1.0,
+    intrinsic: 0.0,
+    bc: 0.0,
+    bc_pre_tanh: false,
+    grad_shards: 1,
+    noise_seed: 0,
+};
+
 fn sac(device: &Device, settings: FlatSettings) -> FlatSac {
     let net = ImpNetConfig { hidden: vec![32, 32] };
     let input = SHAPE.state + SHAPE.tasks + SHAPE.action;
@@ -25,17 +39,7 @@ fn a_sharded_update_is_the_whole_batch_update_up_to_rounding() {
     // Every term on: critic with RND's reward, policy with the BC pull (9 pairs over 2 shards).
     let device = Device::flex().autodiff();
     device.seed(8);
-    let settings = FlatSettings {
-        gamma: 0.9,
-        tau: 0.05,
-        lr: 3e-3,
-        extrinsic: 1.0,
-        intrinsic: 0.5,
-        bc: 0.7,
-        bc_pre_tanh: false,
-        grad_shards: 1,
-        noise_seed: 8,
-    };
+    let settings = FlatSettings { gamma: 0.9, intrinsic: 0.5, bc: 0.7, noise_seed: 8, ..BASE };
     let first = sac(&device, settings);
     // Both start from the same networks and noise generator (a fork), one on the whole batch.
     let run = |mut s: FlatSac, grad_shards: usize| {
@@ -98,17 +102,7 @@ fn learns_the_task_conditioned_bandit() {
     let device = Device::flex().autodiff();
     device.seed(5);
     let mut rng = seeded(5, 0);
-    let settings = FlatSettings {
-        gamma: 0.99,
-        tau: 0.05,
-        lr: 3e-3,
-        extrinsic: 1.0,
-        intrinsic: 0.01,
-        bc: 0.0,
-        bc_pre_tanh: false,
-        grad_shards: 2,
-        noise_seed: 0,
-    };
+    let settings = FlatSettings { intrinsic: 0.01, grad_shards: 2, ..BASE };
     let mut s = sac(&device, settings);
     let mut last = FlatMetrics::default();
     for _ in 0..300 {
@@ -126,17 +120,7 @@ fn the_bc_term_pulls_toward_online_actions() {
     let device = Device::flex().autodiff();
     device.seed(6);
     let mut rng = seeded(6, 0);
-    let settings = FlatSettings {
-        gamma: 0.99,
-        tau: 0.05,
-        lr: 3e-3,
-        extrinsic: 0.0,
-        intrinsic: 0.0,
-        bc: 1.0,
-        bc_pre_tanh: false,
-        grad_shards: 2,
-        noise_seed: 0,
-    };
+    let settings = FlatSettings { extrinsic: 0.0, bc: 1.0, grad_shards: 2, ..BASE };
     let mut s = sac(&device, settings);
     let bc = BcBatch { x: task_inputs(1, 64, &device), a: Tensor::<2>::ones([64, 1], &device).mul_scalar(0.6) };
     let before = share_of_samples_near(&s, 1, 0.6, &device);
@@ -162,17 +146,7 @@ fn the_pre_tanh_likelihood_keeps_the_bc_term_bounded_at_saturated_actions() {
     let device = Device::flex().autodiff();
     device.seed(6);
     let nll = |pre_tanh: bool| {
-        let settings = FlatSettings {
-            gamma: 0.99,
-            tau: 0.05,
-            lr: 3e-3,
-            extrinsic: 0.0,
-            intrinsic: 0.0,
-            bc: 1.0,
-            bc_pre_tanh: pre_tanh,
-            grad_shards: 1,
-            noise_seed: 0,
-        };
+        let settings = FlatSettings { extrinsic: 0.0, bc: 1.0, bc_pre_tanh: pre_tanh, ..BASE };
         let mut s = sac(&device, settings);
         let bc = BcBatch { x: task_inputs(1, 64, &device), a: Tensor::<2>::ones([64, 1], &device) };
         let (rows, tasks) = bandit(64, &mut seeded(6, 0));
@@ -194,17 +168,7 @@ fn a_latent_conditioned_policy_learns_the_bandit_and_passes_gradients_to_the_lat
     let device = Device::flex().autodiff();
     device.seed(7);
     let mut rng = seeded(7, 0);
-    let settings = FlatSettings {
-        gamma: 0.99,
-        tau: 0.05,
-        lr: 3e-3,
-        extrinsic: 1.0,
-        intrinsic: 0.0,
-        bc: 0.0,
-        bc_pre_tanh: false,
-        grad_shards: 1,
-        noise_seed: 0,
-    };
+    let settings = BASE;
     let net = ImpNetConfig { hidden: vec![32, 32] };
     let mut s = FlatSac::new(
         net.init_policy(1, 1, 1, &device),

@@ -63,6 +63,9 @@ struct Refiner {
     run_dir: PathBuf,
     /// The pre-trained skills the refinement started from (what `recon_online_initial` scores).
     initial: sisl_nets::SkillModel,
+    /// The steps of the newest work order read (`sisl.budget`; before any,
+    /// `skill_steps_per_iteration`): what an iteration whose order was never read takes.
+    budget: usize,
 }
 
 impl Refiner {
@@ -149,11 +152,10 @@ fn finish_steps(r: &mut Refiner, pending: &mut usize, metrics: &mut MetricsCsv, 
 
 /// Finishes the steps of `iteration`, then does those of every later iteration up to `through`
 /// whose work order this skill-trainer never read (a resumed run whose refinement checkpoint is
-/// behind the learner's checkpoint), on the buffers as they are, `per_missed` steps each (the
-/// last budget it was told).
+/// behind the learner's checkpoint), on the buffers as they are, the last budget it was told each.
 fn catch_up(
     r: &mut Refiner,
-    (pending, per_missed): (&mut usize, usize),
+    pending: &mut usize,
     metrics: &mut MetricsCsv,
     iteration: &mut u32,
     through: u32,
@@ -161,7 +163,7 @@ fn catch_up(
 ) -> anyhow::Result<()> {
     finish_steps(r, pending, metrics, *iteration, version)?;
     for missed in *iteration + 1..=through {
-        *pending = per_missed;
+        *pending = r.budget;
         finish_steps(r, pending, metrics, missed, version)?;
         *iteration = missed;
     }
@@ -256,6 +258,7 @@ pub fn refine_skills(role: &RoleSetup, skills_dir: &Path, dataset: &Path, run_di
         rng: seeded(config.run.seed, 0x5eed_0002),
         dataset: ds,
         initial: trainer.model().clone(),
+        budget: c.skill_steps_per_iteration,
         trainer,
         run_dir: run_dir.to_path_buf(),
     };
@@ -281,7 +284,6 @@ pub fn refine_skills(role: &RoleSetup, skills_dir: &Path, dataset: &Path, run_di
     };
     let mut watch = LearnerWatch::new(run);
     let mut pending = 0usize;
-    let mut last_budget = c.skill_steps_per_iteration;
     while !shutdown::requested() {
         broadcaster.refresh()?;
         r.online.drain()?;
@@ -299,7 +301,7 @@ pub fn refine_skills(role: &RoleSetup, skills_dir: &Path, dataset: &Path, run_di
                     if order.episodes.iter().any(|e| e.task_set == EpisodeSet::Train) && order.iteration > iteration =>
                 {
                     // A lagging skill-trainer catches up first: every iteration gets its steps and its row.
-                    catch_up(&mut r, (&mut pending, last_budget), &mut metrics, &mut iteration, order.iteration - 1, version)?;
+                    catch_up(&mut r, &mut pending, &mut metrics, &mut iteration, order.iteration - 1, version)?;
                     // Every episode of the earlier iterations was published before this order: take
                     // them all into B_on now, and R̂ as trained after the last iteration, so the
                     // steps of this iteration do not depend on arrival timing.
@@ -309,8 +311,8 @@ pub fn refine_skills(role: &RoleSetup, skills_dir: &Path, dataset: &Path, run_di
                     iteration = order.iteration;
                     // The budget the learner's previous iteration earned (`sisl.budget`); at least one
                     // step, so every iteration has its row.
-                    last_budget = (order.refine_steps as usize).max(1);
-                    pending += last_budget;
+                    r.budget = (order.refine_steps as usize).max(1);
+                    pending += r.budget;
                     if iteration > 1 && !c.has(Ablation::UniformOffline) {
                         let _span = tracing::info_span!("relabel").entered();
                         if let Some(model) = r.reward_of(iteration as u64 - 1)?.cloned() {
@@ -321,7 +323,7 @@ pub fn refine_skills(role: &RoleSetup, skills_dir: &Path, dataset: &Path, run_di
                 }
                 Ok(Control::Refresh { iteration: after }) => {
                     // Finish the steps up to that iteration first, so the refreshed skills do not depend on timing.
-                    catch_up(&mut r, (&mut pending, last_budget), &mut metrics, &mut iteration, after, version)?;
+                    catch_up(&mut r, &mut pending, &mut metrics, &mut iteration, after, version)?;
                     let bytes = r.trainer.model_bytes();
                     version = broadcaster.publish(r.trainer.steps(), r.trainer.model(), &bytes)?;
                     let st = CheckpointState { step: state.step + r.trainer.steps(), holdout_mse: f64::NAN };

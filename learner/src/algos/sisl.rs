@@ -1,6 +1,5 @@
 //! SISL: SiMPL plus the skill-improvement policy π_imp (SAC with RND) on half the tasks, the online buffers `B_on`, the reward model R̂ for the skill-trainer's relabelling, and the skill refresh every K_iter iterations.
 
-use std::collections::BTreeSet;
 use std::path::Path;
 
 use burn::module::Module;
@@ -29,9 +28,6 @@ pub struct Sisl {
     new_posterior_rows: usize,
     /// Transitions of this iteration's episodes that entered `B_on`.
     entered_online: usize,
-    /// This iteration's episodes offered to `B_on`, and its posterior-e π_h episodes.
-    online_ids: BTreeSet<u64>,
-    posterior_ids: BTreeSet<u64>,
     /// The refinement steps the next work order carries.
     refine_steps: u32,
 }
@@ -46,11 +42,21 @@ impl Sisl {
             new_imp_rows: 0,
             new_posterior_rows: 0,
             entered_online: 0,
-            online_ids: BTreeSet::new(),
-            posterior_ids: BTreeSet::new(),
             // The first iteration has earned no budget yet.
             refine_steps: c.config.sisl.skill_steps_per_iteration as u32,
         }
+    }
+
+    /// Whether this iteration's `episode` of `policy` runs π_h with e ~ q_e(·|c) (SiMPL's
+    /// orders mark the prior-e ones).
+    fn is_posterior(&self, policy: PolicyKind, episode: u64) -> bool {
+        policy == PolicyKind::High && !self.simpl.ctx.is_prior(episode)
+    }
+
+    /// Whether this iteration's `episode` of `policy` is offered to `B_on`: π_imp's and the
+    /// posterior-e π_h episodes, the prior-e ones too under `online_intake = "all"`.
+    fn offered_online(&self, c: &Clock, policy: PolicyKind, episode: u64) -> bool {
+        policy == PolicyKind::Flat || self.is_posterior(policy, episode) || c.config.sisl.online_intake == OnlineIntake::All
     }
 
     /// This iteration's π_imp and R̂ updates and the next iteration's refinement steps, as
@@ -169,18 +175,8 @@ impl MetaTrainer for Sisl {
             episodes.push(c.order(PolicyKind::Flat, EpisodeSet::Train, task, Vec::new(), true, 0));
         }
         (self.new_imp_rows, self.new_posterior_rows, self.entered_online) = (0, 0, 0);
-        self.online_ids.clear();
-        self.posterior_ids.clear();
-        let all = c.config.sisl.online_intake == OnlineIntake::All;
         for o in &mut episodes {
-            let posterior = o.policy == PolicyKind::High && !self.simpl.ctx.is_prior(o.episode);
-            o.online = o.policy == PolicyKind::Flat || posterior || all;
-            if posterior {
-                self.posterior_ids.insert(o.episode);
-            }
-            if o.online {
-                self.online_ids.insert(o.episode);
-            }
+            o.online = self.offered_online(c, o.policy, o.episode);
         }
         episodes
     }
@@ -205,14 +201,15 @@ impl MetaTrainer for Sisl {
         for mut a in arrived {
             let task = a.result.task as usize;
             let is_imp = a.policy == PolicyKind::Flat as u32;
+            let policy = if is_imp { PolicyKind::Flat } else { PolicyKind::High };
             if let Some((low, traj)) = a.low.take() {
                 if is_imp {
                     self.new_imp_rows += self.imp.store_improvement_rows(task, &low);
-                } else if posterior_to_imp && self.posterior_ids.contains(&a.episode) {
+                } else if posterior_to_imp && self.is_posterior(policy, a.episode) {
                     self.new_posterior_rows += self.imp.store_improvement_rows(task, &low);
                 }
                 let len = traj.len();
-                if self.online_ids.contains(&a.episode) && self.imp.offer_online(task, traj)? {
+                if self.offered_online(c, policy, a.episode) && self.imp.offer_online(task, traj)? {
                     self.entered_online += len;
                 }
             }
