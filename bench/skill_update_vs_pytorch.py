@@ -26,8 +26,8 @@ class Skills(nn.Module):
         self.embed = nn.Linear(S + A, 128)
         self.lstm = nn.LSTM(128, 128, batch_first=True)
         self.head = nn.Linear(128, 2 * Z)
-        self.decoder = mlp(S + Z, [128] * 6, A)
-        self.prior = mlp(S, [128] * 7, 2 * Z)
+        self.decoder = mlp(S + Z, [128] * 6, A, leaky=True)
+        self.prior = mlp(S, [128] * 7, 2 * Z, leaky=True)
 
     def loss(self, s, a, kl_weight=5e-4):
         out, _ = self.lstm(self.embed(torch.cat([s, a], -1)))

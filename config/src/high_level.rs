@@ -5,6 +5,16 @@ use sisl_nets::{HighLevelNetConfig, TaskEncoderConfig};
 
 use crate::checks::{at_least_one, positive};
 
+/// Which of a task's encoder transitions a rollout's posterior latent is encoded from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RolloutContext {
+    /// `context_size` drawn at random from the task's encoder buffer (the authors' release).
+    Sampled,
+    /// The newest `context_size` (sisl before #24).
+    Newest,
+}
+
 /// Meta-training of the high level; the defaults are the paper's Maze2D values.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -19,6 +29,8 @@ pub struct HighLevelConfig {
     pub batch_size: usize,
     /// Context transitions a posterior latent is encoded from.
     pub context_size: usize,
+    /// Which of them a rollout's posterior-e episode is encoded from (updates always sample).
+    pub rollout_context: RolloutContext,
     /// Context transitions of the "prior" tasks of a batch (SiMPL encodes some tasks from very few).
     pub prior_context_size: usize,
     /// Tasks per update encoded from `prior_context_size` transitions.
@@ -41,6 +53,10 @@ pub struct HighLevelConfig {
     /// β_e at the start and its target KL(q_e ‖ N(0, I)).
     pub encoder_kl_init: f64,
     pub encoder_target_kl: f64,
+    /// One β_e per training task, each tuned on its own task's KL (the authors' release,
+    /// `Sisl.py`'s `betas`); false: one β_e for all tasks, tuned on the mean KL (SiMPL's code and
+    /// sisl before #24).
+    pub encoder_kl_per_task: bool,
 }
 
 impl Default for HighLevelConfig {
@@ -51,6 +67,7 @@ impl Default for HighLevelConfig {
             buffer_size: 20_000,
             batch_size: 1024,
             context_size: 8192,
+            rollout_context: RolloutContext::Sampled,
             prior_context_size: 4,
             prior_tasks: 4,
             posterior_tasks: 26,
@@ -64,6 +81,7 @@ impl Default for HighLevelConfig {
             kl_clip: 5.0,
             encoder_kl_init: 3e-6,
             encoder_target_kl: 10.0,
+            encoder_kl_per_task: true,
         }
     }
 }

@@ -242,6 +242,12 @@ impl SislConfig {
         self.online_start == OnlineStart::Offline && !self.has(Ablation::NoOnline)
     }
 
+    /// Whether the offline data is relabelled by R̂ (and so R̂ trained): not with the uniform
+    /// `P_B_off` or without `B_off` (the paper's ablations "do not perform reward model training").
+    pub fn relabels(&self) -> bool {
+        !self.has(Ablation::UniformOffline) && !self.has(Ablation::NoOffline)
+    }
+
     /// δ_int after the ablations.
     pub fn intrinsic(&self) -> f64 {
         if self.has(Ablation::NoRnd) { 0.0 } else { self.imp.intrinsic }
@@ -258,6 +264,7 @@ impl SislConfig {
         }
         let counts = [
             ("imp.rnd.output", i.rnd.output),
+            ("imp.rnd.train_every", i.rnd.train_every as usize),
             ("imp.buffer_size", i.buffer_size),
             ("imp.batch_size", i.batch_size),
             ("imp.tasks_per_update", i.tasks_per_update),
@@ -319,6 +326,9 @@ mod tests {
         let mut c = SislConfig::default();
         c.imp.rnd.input_dropout = 1.0;
         assert!(c.validate().unwrap_err().contains("input_dropout"));
+        let mut c = SislConfig::default();
+        c.imp.rnd.train_every = 0;
+        assert_eq!(c.validate().unwrap_err(), "invalid setting sisl.imp.rnd.train_every: must be at least 1");
     }
 
     #[test]

@@ -1,7 +1,7 @@
 //! The `[skills]` section: the skill model's sizes and how the skill-trainer trains it (SPEC §1–2).
 
 use serde::{Deserialize, Serialize};
-use sisl_nets::{DeviceKind, SkillModelConfig};
+use sisl_nets::{DeviceKind, LossReduction, SkillModelConfig};
 
 use crate::checks::at_least_one;
 
@@ -19,6 +19,10 @@ pub struct SkillTrainConfig {
     pub lr: f64,
     /// λ_kld_l, the weight of KL(q ‖ N(0, I)).
     pub kl_weight: f64,
+    /// Eq. 1 summed over a window's elements (`sum`, the paper) or averaged (`mean`, the release).
+    /// Left out of the settings' JSON at its default, so the skills cached before it keep their key.
+    #[serde(skip_serializing_if = "is_sum")]
+    pub loss_reduction: LossReduction,
     /// Fraction of the dataset's episodes kept aside for held-out reconstruction error.
     pub holdout_fraction: f64,
     /// Steps between held-out evaluations (an "epoch" in the metrics).
@@ -44,6 +48,7 @@ impl Default for SkillTrainConfig {
             batch_size: 128,
             lr: 1e-3,
             kl_weight: 5e-4,
+            loss_reduction: LossReduction::Sum,
             holdout_fraction: 0.05,
             eval_every: 1000,
             checkpoint_every: 5000,
@@ -52,6 +57,10 @@ impl Default for SkillTrainConfig {
             threads: 1,
         }
     }
+}
+
+fn is_sum(r: &LossReduction) -> bool {
+    *r == LossReduction::Sum
 }
 
 impl SkillTrainConfig {

@@ -35,9 +35,9 @@ fn update(c: &mut Criterion) {
         };
         let mut sac = FlatSac::new(
             net.init_policy(SHAPE.state, SHAPE.tasks, SHAPE.action, &device),
-            TwinQ::new(input, &net.hidden, &device),
-            TwinQ::new(input, &net.hidden, &device),
-            RndConfig::default().init(SHAPE.state, &device),
+            TwinQ::new(input, &net.hidden, net.activation, &device),
+            TwinQ::new(input, &net.hidden, net.activation, &device),
+            RndConfig::default().init(SHAPE.state, SHAPE.tasks, SHAPE.tasks, &device),
             KlCoefficient::entropy(0.1, -(SHAPE.action as f64), 3e-4),
             settings,
         );

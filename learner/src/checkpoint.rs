@@ -16,7 +16,8 @@ pub struct LearnerState {
     /// Meta-training iterations completed.
     pub iteration: usize,
     pub alpha: KlCoefficient,
-    pub beta: KlCoefficient,
+    /// β_e, one or one per training task (a single coefficient in older checkpoints).
+    pub beta: crate::encoder_kl::EncoderKl,
     pub policy_version: u64,
     pub skill_version: u64,
     pub episodes: u64,

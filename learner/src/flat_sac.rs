@@ -7,7 +7,7 @@ use sisl_core::rng::{SislRng, seeded};
 use sisl_nets::gaussian::standard_normal;
 use sisl_nets::imp_policy::with_task_one_hot;
 use sisl_nets::shards::sum_parts;
-use sisl_nets::{GradShards, ImpPolicy, KlCoefficient, Rnd, Shard, TwinQ, polyak};
+use sisl_nets::{GradShards, ImpPolicy, KlCoefficient, Rnd, RowGroup, Shard, TwinQ, polyak, row_groups};
 
 /// Hyper-parameters of π_imp's SAC (SPEC §2 per world).
 #[derive(Debug, Clone, Copy)]
@@ -44,6 +44,8 @@ pub struct FlatBatch {
     pub done: Tensor<2>,
     pub s2: Tensor<2>,
     pub x2: Tensor<2>,
+    /// The rows of each task, in order (what RND normalises per task).
+    pub groups: Vec<RowGroup>,
 }
 
 /// Row geometry of `[s, a, r, done, s']` transitions.
@@ -84,11 +86,13 @@ impl FlatBatch {
             done: tensor(d, 1),
             s2: tensor(s2, sd),
             x2: tensor(x2, sd + shape.tasks),
+            groups: row_groups(tasks),
         }
     }
 
     /// PEARL's batch: rows `[s, a, r, done, s']` conditioned on the latents `e` (`[n, e_dim]`,
     /// with the encoder's graph in meta-training, constant at meta-test); `x2` sees `e` detached.
+    /// One row group: the rows carry a latent, not a task index.
     pub fn with_latent(rows: &[f32], e: Tensor<2>, state: usize, action: usize, device: &Device) -> Self {
         let n = rows.len() / (2 * state + action + 2);
         let [s, a, r, d, s2] = columns(rows, state, action);
@@ -101,6 +105,7 @@ impl FlatBatch {
             r: tensor(r, 1),
             done: tensor(d, 1),
             s2,
+            groups: vec![RowGroup { group: 0, start: 0, len: n }],
         }
     }
 }
@@ -177,9 +182,9 @@ impl FlatSac {
         let alpha = KlCoefficient::entropy(i.entropy_init, i.target_entropy_per_dim * ad as f64, config.high_level.coefficient_lr);
         FlatSac::new(
             i.net.init_policy(sd, tasks, ad, device),
-            TwinQ::new(input, &i.net.hidden, device),
-            TwinQ::new(input, &i.net.hidden, device),
-            i.rnd.init(sd, device),
+            TwinQ::new(input, &i.net.hidden, i.net.activation, device),
+            TwinQ::new(input, &i.net.hidden, i.net.activation, device),
+            i.rnd.init(sd, tasks, tasks, device),
             alpha,
             settings,
         )
@@ -221,7 +226,7 @@ impl FlatSac {
         }
     }
 
-    /// One update of critic, target, policy, α and the RND predictor. A batch without a graph
+    /// One update of the RND predictor (on its cadence), critic, target, policy and α. A batch without a graph
     /// (every caller but PEARL's meta-training) has its critic and policy gradients computed in
     /// `grad_shards` shards, one thread each ([`GradShards`]).
     pub fn update(&mut self, b: &FlatBatch, bc: Option<&BcBatch>) -> FlatMetrics {
@@ -231,8 +236,7 @@ impl FlatSac {
         let st = self.settings;
         let n = b.x.dims()[0];
         let mut m = FlatMetrics::default();
-        let r_int = self.intrinsic_reward(b);
-        m.intrinsic = scalar(r_int.clone().mean());
+        let r_int = self.rnd_step(b, &mut m);
         let eps2 = self.noise(b);
         let (policy, target) = (self.policy.valid(), self.target.valid());
         let (params, parts) = self.shards.grads(&self.critic, n, |critic: &TwinQ, s| {
@@ -257,7 +261,7 @@ impl FlatSac {
         });
         [m.policy_loss, m.log_pi, m.bc_nll] = sum_parts(&parts);
         self.policy = self.policy_optim.step(st.lr, self.policy.clone(), params);
-        self.finish_update(b, &mut m);
+        self.finish_update(&mut m);
         m
     }
 
@@ -268,8 +272,7 @@ impl FlatSac {
     pub fn update_with(&mut self, b: &FlatBatch, bc: Option<&BcBatch>, extra: Option<Tensor<1>>) -> (FlatMetrics, Gradients) {
         let st = self.settings;
         let mut m = FlatMetrics::default();
-        let r_int = self.intrinsic_reward(b);
-        m.intrinsic = scalar(r_int.clone().mean());
+        let r_int = self.rnd_step(b, &mut m);
         let eps2 = self.noise(b);
         let (policy, target) = (self.policy.valid(), self.target.valid());
         let inputs = CriticInputs { b: b.shard(Shard { index: 0, count: 1 }), r_int, eps: eps2 };
@@ -295,13 +298,27 @@ impl FlatSac {
         let mut grads = loss.backward();
         let params = GradientsParams::from_module(&mut grads, &self.policy);
         self.policy = self.policy_optim.step(st.lr, self.policy.clone(), params);
-        self.finish_update(b, &mut m);
+        self.finish_update(&mut m);
         (m, critic_grads)
     }
 
-    /// δ_int's reward of the batch's next states (zeros without RND).
-    fn intrinsic_reward(&self, b: &FlatBatch) -> Tensor<2> {
-        if self.settings.intrinsic != 0.0 { self.rnd.intrinsic_reward(b.s2.clone()) } else { b.r.zeros_like() }
+    /// δ_int's reward of the batch's next states (zeros without RND), and the RND predictor's step
+    /// when this batch is one of its `train_every` ([`Rnd::step`]); the bonus and the predictor's
+    /// loss into `m`. RND sees s′ with the policy's task columns (`x2` past the state).
+    fn rnd_step(&mut self, b: &FlatBatch, m: &mut FlatMetrics) -> Tensor<2> {
+        if self.settings.intrinsic == 0.0 {
+            return b.r.zeros_like();
+        }
+        let (sd, w) = (b.s2.dims()[1], b.x2.dims()[1]);
+        let step = self.rnd.step(b.s2.clone(), b.x2.clone().narrow(1, sd, w - sd), &b.groups);
+        m.intrinsic = scalar(step.bonus.clone().mean());
+        m.rnd_loss = scalar(step.loss.clone().detach());
+        if step.train {
+            let mut grads = step.loss.backward();
+            let params = GradientsParams::from_module(&mut grads, &self.rnd);
+            self.rnd = self.rnd_optim.step(self.settings.lr, self.rnd.clone(), params);
+        }
+        step.bonus
     }
 
     /// Standard-normal noise for one reparameterised action per row, drawn for the whole batch.
@@ -348,17 +365,9 @@ impl FlatSac {
         PolicyTerms { rl, bc, log_pi: scalar(logp.mean().detach()), bc_nll }
     }
 
-    /// α's step from the batch's log π, and the RND predictor's on the next states.
-    fn finish_update(&mut self, b: &FlatBatch, m: &mut FlatMetrics) {
-        let st = self.settings;
+    /// α's step from the batch's log π.
+    fn finish_update(&mut self, m: &mut FlatMetrics) {
         m.alpha = self.alpha.update(m.log_pi);
-        if st.intrinsic != 0.0 {
-            let loss = self.rnd.loss(b.s2.clone());
-            m.rnd_loss = scalar(loss.clone().detach());
-            let mut grads = loss.backward();
-            let params = GradientsParams::from_module(&mut grads, &self.rnd);
-            self.rnd = self.rnd_optim.step(st.lr, self.rnd.clone(), params);
-        }
     }
 }
 
@@ -379,7 +388,7 @@ struct PolicyTerms {
 }
 
 impl FlatBatch {
-    /// The rows of one shard.
+    /// The rows of one shard, for the critic's loss (RND ran on the whole batch: no row groups).
     fn shard(&self, s: Shard) -> FlatBatch {
         FlatBatch {
             x: s.take(&self.x),
@@ -388,6 +397,7 @@ impl FlatBatch {
             done: s.take(&self.done),
             s2: s.take(&self.s2),
             x2: s.take(&self.x2),
+            groups: Vec::new(),
         }
     }
 }

@@ -22,13 +22,18 @@ const BASE: FlatSettings = FlatSettings {
 };
 
 fn sac(device: &Device, settings: FlatSettings) -> FlatSac {
-    let net = ImpNetConfig { hidden: vec![32, 32] };
+    let net = ImpNetConfig { hidden: vec![32, 32], ..ImpNetConfig::default() };
     let input = SHAPE.state + SHAPE.tasks + SHAPE.action;
     FlatSac::new(
         net.init_policy(SHAPE.state, SHAPE.tasks, SHAPE.action, device),
-        TwinQ::new(input, &net.hidden, device),
-        TwinQ::new(input, &net.hidden, device),
-        RndConfig { hidden: vec![16], output: 4, input_dropout: 0.0 }.init(SHAPE.state, device),
+        TwinQ::new(input, &net.hidden, net.activation, device),
+        TwinQ::new(input, &net.hidden, net.activation, device),
+        RndConfig { hidden: vec![16], output: 4, input_dropout: 0.0, ..RndConfig::default() }.init(
+            SHAPE.state,
+            SHAPE.tasks,
+            SHAPE.tasks,
+            device,
+        ),
         KlCoefficient::entropy(0.05, -1.0, 3e-4),
         settings,
     )
@@ -169,12 +174,12 @@ fn a_latent_conditioned_policy_learns_the_bandit_and_passes_gradients_to_the_lat
     device.seed(7);
     let mut rng = seeded(7, 0);
     let settings = BASE;
-    let net = ImpNetConfig { hidden: vec![32, 32] };
+    let net = ImpNetConfig { hidden: vec![32, 32], ..ImpNetConfig::default() };
     let mut s = FlatSac::new(
         net.init_policy(1, 1, 1, &device),
-        TwinQ::new(3, &net.hidden, &device),
-        TwinQ::new(3, &net.hidden, &device),
-        RndConfig { hidden: vec![16], output: 4, input_dropout: 0.0 }.init(1, &device),
+        TwinQ::new(3, &net.hidden, net.activation, &device),
+        TwinQ::new(3, &net.hidden, net.activation, &device),
+        RndConfig { hidden: vec![16], output: 4, input_dropout: 0.0, ..RndConfig::default() }.init(1, 1, 1, &device),
         KlCoefficient::entropy(0.05, -1.0, 3e-4),
         settings,
     );

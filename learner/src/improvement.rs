@@ -210,9 +210,12 @@ impl Improvement {
 
     /// `updates` MSE steps of R̂ on the rewarded transitions of `B_imp^i ∪ B_on^i` (the first
     /// time there are any, `reward_pretrain_steps` more before them); returns the mean MSE (NaN
-    /// without data) and the steps taken.
+    /// without data) and the steps taken. None in the ablations that do not relabel.
     fn update_reward_model(&mut self, updates: usize, rng: &mut SislRng) -> (f64, usize) {
         let c = &self.config.sisl;
+        if !c.relabels() {
+            return (f64::NAN, 0);
+        }
         let (sd, ad) = (self.shape.state, self.shape.action);
         let ready: Vec<usize> =
             (0..self.imp.len()).filter(|&t| !self.imp[t].is_empty() || self.online[t].rewarded_transitions() > 0).collect();

@@ -4,6 +4,7 @@ pub mod algos;
 pub mod buffer;
 pub mod checkpoint;
 pub mod clock;
+pub mod encoder_kl;
 pub mod final_eval;
 pub mod flat_sac;
 pub mod improvement;

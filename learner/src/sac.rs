@@ -81,8 +81,8 @@ impl HighLevelSac {
         let hl = &config.high_level;
         let input = dims.state + hl.net.e_dim + dims.z;
         let policy = hl.net.init_policy(dims.state, dims.z, device);
-        let critic = TwinQ::new(input, &hl.net.hidden, device);
-        let target = TwinQ::new(input, &hl.net.hidden, device);
+        let critic = TwinQ::new(input, &hl.net.hidden, hl.net.activation, device);
+        let target = TwinQ::new(input, &hl.net.hidden, hl.net.activation, device);
         let settings = SacSettings { gamma: hl.gamma, tau: hl.tau, lr: hl.lr, kl_clip: hl.kl_clip };
         let alpha = KlCoefficient::new(hl.policy_kl_init, hl.policy_target_kl, hl.coefficient_lr);
         HighLevelSac::new(policy, critic, target, alpha, settings)
@@ -223,10 +223,10 @@ mod tests {
             .for_dims(4, 2)
             .init(&device)
             .no_grad();
-        let net = HighLevelNetConfig { hidden: vec![16], e_dim: 2 };
+        let net = HighLevelNetConfig { hidden: vec![16], e_dim: 2, ..HighLevelNetConfig::default() };
         let policy = net.init_policy(4, 10, &device);
-        let critic = TwinQ::new(4 + 2 + 10, &[16], &device);
-        let target = TwinQ::new(4 + 2 + 10, &[16], &device);
+        let critic = TwinQ::new(4 + 2 + 10, &[16], net.activation, &device);
+        let target = TwinQ::new(4 + 2 + 10, &[16], net.activation, &device);
         // γ = 0: the TD target is the reward itself, so the critic must fit it.
         let settings = SacSettings { gamma: 0.0, tau: 0.5, lr: 1e-2, kl_clip: 5.0 };
         (HighLevelSac::new(policy, critic, target, KlCoefficient::new(0.01, 1.0, 3e-4), settings), skills, device)
@@ -240,7 +240,7 @@ mod tests {
         let e = Tensor::<2>::zeros([32, 2], &device);
         let first = sac.update_fixed(&batch, e.clone(), &skills).critic_loss;
         let mut last = first;
-        for _ in 0..200 {
+        for _ in 0..300 {
             last = sac.update_fixed(&batch, e.clone(), &skills).critic_loss;
         }
         assert!(last < 0.1 * first, "critic loss {first} -> {last}");

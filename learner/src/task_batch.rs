@@ -2,14 +2,10 @@
 
 use std::ops::Range;
 
-use burn::tensor::Tensor;
+use burn::tensor::{Tensor, TensorData};
 use sisl_nets::{DiagGaussian, TaskEncoder};
 
 use crate::sac::SacBatch;
-
-fn scalar(t: Tensor<1>) -> f64 {
-    t.into_scalar::<f32>() as f64
-}
 
 /// e per row: each task's posterior sampled independently for each of its `batch` rows, with
 /// standard-normal `eps` (`[tasks · batch, e]`).
@@ -60,15 +56,19 @@ pub(crate) struct TaskBatch {
     /// The same rows in the buffers' layout (PEARL's flat batch is made from them).
     pub(crate) raw_rows: Vec<f32>,
     pub(crate) per_task: usize,
+    /// The training task of each of the update's tasks, and its β_e.
+    pub(crate) task_ids: Vec<usize>,
+    pub(crate) betas: Vec<f64>,
 }
 
-/// A shard's tasks encoded: e per row (with the encoder's graph), the sum of their KLs (graph
-/// too) and its value, and the posterior group's share of that value.
+/// A shard's tasks encoded: e per row (with the encoder's graph), the sum of their KLs each
+/// weighted by its task's β_e (graph too), the unweighted sum's value, and each task's
+/// `(training task, KL)` of the posterior group (of every group when there is no posterior one).
 pub(crate) struct Encoded {
     pub(crate) e: Tensor<2>,
-    pub(crate) kl_sum: Tensor<1>,
+    pub(crate) weighted_kl: Tensor<1>,
     pub(crate) kl_value: f64,
-    pub(crate) posterior_kl_value: f64,
+    pub(crate) tuning_kls: Vec<(usize, f64)>,
 }
 
 impl TaskBatch {
@@ -83,27 +83,36 @@ impl TaskBatch {
     /// The tasks `tasks` (of the update's task list) through `encoder`.
     pub(crate) fn encode(&self, encoder: &TaskEncoder, tasks: Range<usize>) -> Encoded {
         let mut es = Vec::new();
-        let mut kl_sum: Option<Tensor<1>> = None;
-        let (mut kl_value, mut posterior_kl_value) = (0.0, 0.0);
+        let mut weighted: Option<Tensor<1>> = None;
+        let mut kl_value = 0.0;
+        let (mut posterior, mut prior) = (Vec::new(), Vec::new());
+        let tuned_by_posterior = self.posterior_tasks() > 0;
         for g in &self.groups {
             let (lo, hi) = (tasks.start.max(g.offset), tasks.end.min(g.offset + g.count));
             if lo >= hi {
                 continue;
             }
             let q = encoder.forward(g.sets.clone().narrow(0, lo - g.offset, hi - lo));
-            let kl = q.kl_standard().sum();
-            let value = scalar(kl.clone().detach());
-            kl_value += value;
+            let kl = q.kl_standard();
+            let values: Vec<f32> = kl.clone().detach().into_data().iter::<f32>().collect();
+            kl_value += values.iter().map(|&v| v as f64).sum::<f64>();
+            let pairs = self.task_ids[lo..hi].iter().copied().zip(values.iter().map(|&v| v as f64));
             if g.posterior {
-                posterior_kl_value += value;
+                posterior.extend(pairs)
+            } else {
+                prior.extend(pairs)
             }
-            kl_sum = Some(match kl_sum {
-                Some(acc) => acc + kl,
-                None => kl,
+            let betas: Vec<f32> = self.betas[lo..hi].iter().map(|&b| b as f32).collect();
+            let betas = Tensor::<2>::from_data(TensorData::new(betas, [hi - lo, 1]), &kl.device());
+            let term = (kl * betas).sum();
+            weighted = Some(match weighted {
+                Some(acc) => acc + term,
+                None => term,
             });
             let eps = self.rows.eps_e.clone().narrow(0, lo * self.per_task, (hi - lo) * self.per_task);
             es.push(per_row_sample(&q, self.per_task, eps));
         }
-        Encoded { e: Tensor::cat(es, 0), kl_sum: kl_sum.expect("a shard has at least one task"), kl_value, posterior_kl_value }
+        let tuning_kls = if tuned_by_posterior { posterior } else { prior };
+        Encoded { e: Tensor::cat(es, 0), weighted_kl: weighted.expect("a shard has at least one task"), kl_value, tuning_kls }
     }
 }

@@ -1,4 +1,4 @@
-//! What the context-based meta-learners (SiMPL, SISL, PEARL) share: per-task RL and encoder buffers, the Set Transformer task encoder q_e with its β, latents drawn from it, the episode orders of a context iteration, and an update's batch of tasks.
+//! What the context-based meta-learners (SiMPL, SISL, PEARL) share: per-task RL and encoder buffers, the Set Transformer task encoder q_e with its β_e, latents drawn from it, the episode orders of a context iteration, and an update's batch of tasks.
 
 use std::collections::BTreeSet;
 use std::path::Path;
@@ -9,22 +9,25 @@ use burn::tensor::{Distribution, Tensor, TensorData};
 use rand::RngExt;
 use rand_distr::StandardNormal;
 use sisl_nets::weights::load_bytes;
-use sisl_nets::{KlCoefficient, NetsError, TaskEncoder};
+use sisl_nets::{NetsError, TaskEncoder};
 use sisl_protocol::{EpisodeOrder, EpisodeSet, PolicyKind};
+
+use sisl_config::high_level::RolloutContext;
 
 use crate::buffer::{RowLayout, TransitionRing};
 use crate::checkpoint::{self, LearnerState, LearnerWeights};
 use crate::clock::Clock;
+use crate::encoder_kl::EncoderKl;
 use crate::sac::SacBatch;
 use crate::task_batch::{TaskBatch, TaskGroup, TaskRows};
 use crate::test_agents::{PolicyService, posterior_means};
 
-/// The task encoder, its optimizer and β, and per training task an RL buffer and an encoder
+/// The task encoder, its optimizer and β_e, and per training task an RL buffer and an encoder
 /// buffer (the prior-e episodes' transitions, what contexts are drawn from).
 pub struct TaskContexts {
     pub encoder: TaskEncoder,
     encoder_optim: ModuleOptimizer,
-    pub beta: KlCoefficient,
+    pub beta: EncoderKl,
     pub rl: Vec<TransitionRing>,
     pub enc: Vec<TransitionRing>,
     layout: RowLayout,
@@ -43,7 +46,7 @@ impl TaskContexts {
         TaskContexts {
             encoder: hl.encoder.init(c.layout.width(), hl.net.e_dim, &c.device),
             encoder_optim: AdamConfig::new().init(),
-            beta: KlCoefficient::new(hl.encoder_kl_init, hl.encoder_target_kl, hl.coefficient_lr),
+            beta: EncoderKl::new(hl, tasks),
             rl: (0..tasks).map(|_| TransitionRing::new(c.layout, capacity)).collect(),
             enc: (0..tasks).map(|_| TransitionRing::new(c.layout, capacity)).collect(),
             layout: c.layout,
@@ -62,15 +65,22 @@ impl TaskContexts {
         self.rl = (0..self.rl.len()).map(|_| TransitionRing::new(self.layout, self.capacity)).collect();
     }
 
-    /// e ~ q_e(· | c) with c the task's newest `context_size` encoder transitions; e ~ N(0, I)
-    /// while it has none.
+    /// e ~ q_e(· | c) with c up to `context_size` of the task's encoder transitions, drawn at random
+    /// (`rollout_context = "sampled"`) or the newest; e ~ N(0, I) while it has none.
     pub fn latent(&self, c: &mut Clock, task: usize) -> Vec<f32> {
         if self.enc[task].is_empty() {
             return c.prior_latent();
         }
         let n = c.config.high_level.context_size;
         let w = c.layout.width();
-        let rows = self.enc[task].newest(n);
+        let rows = match c.config.high_level.rollout_context {
+            RolloutContext::Newest => self.enc[task].newest(n),
+            RolloutContext::Sampled => {
+                let mut rows = Vec::with_capacity(n * w);
+                self.enc[task].sample_into(n.min(self.enc[task].len()), &mut c.rng, &mut rows);
+                rows
+            }
+        };
         let m = rows.len() / w;
         let model = self.encoder.valid();
         let device = c.device.clone().without_autodiff();
@@ -132,6 +142,7 @@ impl TaskContexts {
         let w = c.layout.width();
         let mut groups = Vec::new();
         let mut rows_all = Vec::new();
+        let mut task_ids = Vec::new();
         let mut offset = 0;
         for (tasks, context, posterior) in [(&tasks[0], hl.prior_context_size, false), (&tasks[1], hl.context_size, true)] {
             if tasks.is_empty() {
@@ -147,12 +158,14 @@ impl TaskContexts {
             groups.push(TaskGroup { offset, count: tasks.len(), sets, posterior });
             offset += tasks.len();
             rows_all.extend(rows);
+            task_ids.extend_from_slice(tasks);
         }
         let batch = SacBatch::from_rows(rows_all.clone(), c.layout.state, c.layout.z, &c.device);
         let n = batch.s.dims()[0];
         let normal = |cols: usize| Tensor::<2>::random([n, cols], Distribution::Normal(0.0, 1.0), &c.device);
         let rows = TaskRows { eps_e: normal(hl.net.e_dim), noise2: normal(c.layout.z), noise: normal(c.layout.z), batch };
-        TaskBatch { groups, rows, raw_rows: rows_all, per_task: hl.batch_size }
+        let betas = task_ids.iter().map(|&t| self.beta.of(t)).collect();
+        TaskBatch { groups, rows, raw_rows: rows_all, per_task: hl.batch_size, task_ids, betas }
     }
 
     /// The tasks of one update: the prior group's (short contexts) and the posterior group's.
@@ -164,23 +177,30 @@ impl TaskContexts {
         [pick(hl.prior_tasks), pick(hl.posterior_tasks)]
     }
 
-    /// The encoder's step from its gradients, and β's.
-    pub fn step_encoder(&mut self, lr: f64, params: GradientsParams, posterior_kl: f64) {
+    /// The encoder's step from its gradients, and β_e's from the update's `(task, KL)` pairs.
+    pub fn step_encoder(&mut self, lr: f64, params: GradientsParams, kls: &[(usize, f64)]) {
         self.encoder = self.encoder_optim.step(lr, self.encoder.clone(), params);
-        self.beta.update(posterior_kl);
+        self.beta.update(kls);
     }
 
-    /// The encoder's weights and β from a checkpoint (`load` says which file failed).
+    /// The encoder's weights and β_e from a checkpoint (`load` says which file failed).
     pub fn restore(&mut self, w: &LearnerWeights, state: &LearnerState, load: impl Fn(NetsError) -> anyhow::Error) -> anyhow::Result<()> {
         self.encoder = load_bytes(self.encoder.clone(), &w.encoder).map_err(load)?;
-        self.beta = state.beta;
+        if state.beta.len() != self.beta.len() {
+            anyhow::bail!(
+                "the checkpoint holds {} encoder β_e, this run's high_level.encoder_kl_per_task needs {}",
+                state.beta.len(),
+                self.beta.len()
+            );
+        }
+        self.beta = state.beta.clone();
         Ok(())
     }
 
     /// Meta-test's latents: context episodes under the meta-trained `policy` (slot 0 of
     /// `service`), then each test task's posterior mean ([`posterior_means`]).
     pub fn test_latents(&self, c: &mut Clock, n_tasks: usize, service: PolicyService, policy: &[u8]) -> anyhow::Result<Vec<Vec<f32>>> {
-        posterior_means(c, &self.encoder, self.beta.value(), n_tasks, service, policy)
+        posterior_means(c, &self.encoder, self.beta.mean(), n_tasks, service, policy)
     }
 
     /// Writes the RL and encoder buffers into the checkpoint directory `dir`.

@@ -23,12 +23,12 @@ pub(crate) fn high_level_update(c: &mut Clock, ctx: &mut TaskContexts, sac: &mut
     let b = ctx.task_batch(c);
     let skills = c.skills.valid();
     let critic_span = tracing::info_span!("critic_and_encoder").entered();
-    let (mut params, parts) = critic_grads(shards, sac, &ctx.encoder, &skills, &b, ctx.beta.value());
+    let (mut params, parts) = critic_grads(shards, sac, &ctx.encoder, &skills, &b);
     let critic_params = split_off(&mut params, &sac.critic);
     sac.step_critic(critic_params);
     let kl: f64 = parts.iter().map(|p| p.kl).sum();
-    let posterior_kl = if b.posterior_tasks() > 0 { parts.iter().map(|p| p.posterior_kl).sum() } else { kl };
-    ctx.step_encoder(c.config.high_level.lr, params, posterior_kl);
+    let kls: Vec<(usize, f64)> = parts.iter().flat_map(|p| p.tuning_kls.iter().copied()).collect();
+    ctx.step_encoder(c.config.high_level.lr, params, &kls);
     drop(critic_span);
     let _span = tracing::info_span!("policy").entered();
     let e = Tensor::cat(parts.iter().map(|p| p.e.clone()).collect(), 0);
@@ -40,18 +40,18 @@ pub(crate) fn high_level_update(c: &mut Clock, ctx: &mut TaskContexts, sac: &mut
     (SacMetrics { critic_loss, policy_loss, q_mean, kl: policy_kl, alpha: sac.alpha.value() }, kl)
 }
 
-/// The gradient of the critic's TD loss plus β·(mean KL of the encoder) over Q_h's and the
-/// encoder's parameters, in `shards` shards of the tasks (each encodes its own tasks' contexts);
-/// each shard's metrics, weighted, and its rows' e. `skills` is a plain copy.
+/// The gradient of the critic's TD loss plus the mean over tasks of β_e·KL of the encoder (each
+/// task's own β_e) over Q_h's and the encoder's parameters, in `shards` shards of the tasks (each
+/// encodes its own tasks' contexts); each shard's metrics, weighted, and its rows' e. `skills`
+/// is a plain copy.
 fn critic_grads(
     shards: &GradShards,
     sac: &HighLevelSac,
     encoder: &TaskEncoder,
     skills: &SkillModel,
     b: &TaskBatch,
-    beta: f64,
 ) -> (GradientsParams, Vec<ShardParts>) {
-    let (t_all, t_post) = (b.tasks(), b.posterior_tasks());
+    let t_all = b.tasks();
     let plain = sac.plain_nets();
     let nets = (encoder.clone(), sac.critic.clone());
     shards.grads(&nets, t_all, |(encoder, critic): &(TaskEncoder, TwinQ), shard| {
@@ -61,12 +61,12 @@ fn critic_grads(
         let (critic_loss, q_mean) = sac.critic_loss(critic, &plain, &part.batch, enc.e.clone(), skills, part.noise2.clone());
         // Every task has `per_task` rows: the shard's share of the rows is its share of the tasks.
         let w = tasks.len() as f64 / t_all as f64;
-        let loss = critic_loss.clone().mul_scalar(w) + enc.kl_sum.mul_scalar(beta / t_all as f64);
+        let loss = critic_loss.clone().mul_scalar(w) + enc.weighted_kl.div_scalar(t_all as f64);
         let parts = ShardParts {
             critic_loss: scalar(critic_loss.detach()) * w,
             q_mean: q_mean * w,
             kl: enc.kl_value / t_all as f64,
-            posterior_kl: enc.posterior_kl_value / t_post.max(1) as f64,
+            tuning_kls: enc.tuning_kls,
             e: enc.e.detach().inner(),
         };
         (loss, parts)
@@ -95,7 +95,8 @@ struct ShardParts {
     critic_loss: f64,
     q_mean: f64,
     kl: f64,
-    posterior_kl: f64,
+    /// The `(training task, KL)` pairs that tune β_e.
+    tuning_kls: Vec<(usize, f64)>,
     e: Tensor<2>,
 }
 
@@ -142,17 +143,17 @@ mod tests {
         // shards split them unevenly (1 + 2) across the groups.
         let device = Device::flex().autodiff();
         device.seed(11);
-        let net = HighLevelNetConfig { hidden: vec![16], e_dim: E };
+        let net = HighLevelNetConfig { hidden: vec![16], e_dim: E, ..HighLevelNetConfig::default() };
         let input = STATE + E + Z;
         let settings = SacSettings { gamma: 0.9, tau: 0.5, lr: 1e-2, kl_clip: 5.0 };
         let sac = HighLevelSac::new(
             net.init_policy(STATE, Z, &device),
-            TwinQ::new(input, &[16], &device),
-            TwinQ::new(input, &[16], &device),
+            TwinQ::new(input, &[16], net.activation, &device),
+            TwinQ::new(input, &[16], net.activation, &device),
             KlCoefficient::new(0.1, 1.0, 3e-4),
             settings,
         );
-        let encoder = TaskEncoderConfig { hidden: 8, inducing_points: 4, heads: 2 }.init(WIDTH, E, &device);
+        let encoder = TaskEncoderConfig { hidden: 8, inducing_points: 4, heads: 2, ..TaskEncoderConfig::default() }.init(WIDTH, E, &device);
         let skills = SkillModelConfig { decoder_hidden: vec![8], prior_hidden: vec![8], encoder_hidden: 8, ..Default::default() }
             .for_dims(STATE, 2)
             .init(&device)
@@ -175,17 +176,20 @@ mod tests {
             },
             raw_rows: Vec::new(),
             per_task: PER_TASK,
+            // Per-task β_e: task 7 appears twice (in both groups) with the same β.
+            task_ids: vec![7, 7, 2],
+            betas: vec![0.3, 0.3, 0.05],
         };
         let nets = (encoder.clone(), sac.critic.clone());
         let run = |count: usize| {
             let shards = GradShards::new(count);
-            let (grads, parts) = critic_grads(&shards, &sac, &encoder, &skills, &b, 0.3);
+            let (grads, parts) = critic_grads(&shards, &sac, &encoder, &skills, &b);
             let e = Tensor::cat(parts.iter().map(|p| p.e.clone()).collect(), 0);
             let (policy, [loss, kl]) = policy_grads(&shards, &sac, &skills, &b, &e);
             let sums = [
                 parts.iter().map(|p| p.critic_loss).sum::<f64>(),
                 parts.iter().map(|p| p.kl).sum(),
-                parts.iter().map(|p| p.posterior_kl).sum(),
+                parts.iter().flat_map(|p| p.tuning_kls.iter().map(|(_, k)| k)).sum(),
                 loss,
                 kl,
             ];

@@ -379,3 +379,57 @@ fn a_sisl_refresh_keeps_pi_h_buffers_unless_told_and_meta_test_scores_at_the_mea
     let sampled_with: Vec<&WorkOrder> = test_orders.iter().filter(|o| o.episodes.iter().all(|e| e.stochastic)).collect();
     assert_eq!(seeds(&sampled_with), seeds(&without.iter().collect::<Vec<_>>()));
 }
+
+#[test]
+fn the_release_settings_of_the_encoder_rnd_and_activations_change_what_they_name() {
+    let _one = ONE_LEARNER.lock().unwrap_or_else(|e| e.into_inner());
+    let file = |d: &tempfile::TempDir, name: &str| d.path().join("checkpoints/learner").join(name);
+    // Finite numbers only: a NaN would make every comparison below unequal.
+    let series = |rows: &sisl_config::metrics_csv::LabeledRows, name: &str| -> Vec<f64> {
+        let v = rows.series("train", name);
+        assert!(v.iter().all(|x| x.is_finite()), "{name}: {v:?}");
+        v
+    };
+    let (_, base, l, release) = sisl_run(&[]);
+    // β_e: one per training task (the release) in the checkpoint, or one for all of them.
+    let betas = |d: &tempfile::TempDir| -> usize {
+        let state: serde_json::Value = serde_json::from_slice(&std::fs::read(file(d, "state.json")).unwrap()).unwrap();
+        state["beta"].as_array().expect("β_e is a list").len()
+    };
+    let (_, _, _, shared) = sisl_run(&["high_level.encoder_kl_per_task=false"]);
+    assert_eq!((betas(&release), betas(&shared)), (l.clock.train_tasks, 1));
+    // RND per task: its networks see s′ normalised per task ⊕ the task one-hot, so they are wider
+    // than the unconditioned ones on s′ alone; the bonus differs.
+    let (_, plain, _, plain_dir) = sisl_run(&["sisl.imp.rnd.per_task=false"]);
+    let size = |d: &tempfile::TempDir| std::fs::metadata(file(d, "imp-rnd.bpk")).unwrap().len();
+    assert!(size(&release) > size(&plain_dir), "{} vs {}", size(&release), size(&plain_dir));
+    assert_ne!(series(&base, "intrinsic_reward"), series(&plain, "intrinsic_reward"));
+    // The predictor trains on its first batch and then every 2,000th (none more in two
+    // iterations): its weights are those of one step, unlike a predictor trained every update.
+    let (_, every, _, every_dir) = sisl_run(&["sisl.imp.rnd.train_every=1"]);
+    assert_ne!(std::fs::read(file(&release, "imp-rnd.bpk")).unwrap(), std::fs::read(file(&every_dir, "imp-rnd.bpk")).unwrap());
+    assert_ne!(series(&base, "rnd_loss"), series(&every, "rnd_loss"));
+    // The bonus from the pass without dropout: another bonus, the same predictor's loss.
+    let (_, no_dropout, _, _d) = sisl_run(&["sisl.imp.rnd.bonus_dropout=false"]);
+    assert_ne!(series(&base, "intrinsic_reward"), series(&no_dropout, "intrinsic_reward"));
+    // ReLU (the release) or LeakyReLU, network by network: the same shapes, other values.
+    let (_, leaky, _, leaky_dir) = sisl_run(&["high_level.net.activation=\"leaky_relu\""]);
+    assert_eq!(size(&release), size(&leaky_dir));
+    assert_ne!(series(&base, "q_mean"), series(&leaky, "q_mean"));
+    for (key, column) in [
+        ("high_level.encoder.activation", "encoder_kl"),
+        ("sisl.imp.net.activation", "imp_critic_loss"),
+        ("sisl.reward_model.activation", "reward_mse"),
+        ("sisl.imp.rnd.activation", "intrinsic_reward"),
+    ] {
+        let (_, leaky, _, _d) = sisl_run(&[&format!("{key}=\"leaky_relu\"")]);
+        assert_ne!(series(&base, column), series(&leaky, column), "{key}");
+    }
+    // A rollout's posterior latent from a random context (the release) or the newest one: the
+    // second iteration's latents differ (the first encodes nothing: no context yet).
+    let (sampled, _, _, _d) = sisl_run(&[]);
+    let (newest, _, _, _d) = sisl_run(&["high_level.rollout_context=\"newest\""]);
+    let latents = |o: &Orders, k: usize| -> Vec<Vec<f32>> { o.borrow()[k].episodes.iter().map(|e| e.latent.clone()).collect() };
+    assert_eq!(latents(&sampled, 0), latents(&newest, 0));
+    assert_ne!(latents(&sampled, 1), latents(&newest, 1));
+}

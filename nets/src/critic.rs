@@ -3,7 +3,7 @@
 use burn::module::Module;
 use burn::tensor::{Device, Tensor};
 
-use crate::mlp::Mlp;
+use crate::mlp::{Activation, Mlp};
 
 /// Two independent MLP critics on the same input.
 #[derive(Module, Debug)]
@@ -13,8 +13,8 @@ pub struct TwinQ {
 }
 
 impl TwinQ {
-    pub fn new(input: usize, hidden: &[usize], device: &Device) -> Self {
-        TwinQ { q1: Mlp::new(input, hidden, 1, device), q2: Mlp::new(input, hidden, 1, device) }
+    pub fn new(input: usize, hidden: &[usize], activation: Activation, device: &Device) -> Self {
+        TwinQ { q1: Mlp::new(input, hidden, 1, activation, device), q2: Mlp::new(input, hidden, 1, activation, device) }
     }
 
     /// Both estimates. # Shapes `[n, input] → ([n, 1], [n, 1])`

@@ -6,7 +6,7 @@ use burn::tensor::{Device, Tensor};
 use serde::{Deserialize, Serialize};
 
 use crate::gaussian::DiagGaussian;
-use crate::mlp::{Mlp, layers_label};
+use crate::mlp::{Activation, Mlp, layers_label};
 
 /// Sizes of π_h and Q_h; the defaults are the paper's Maze2D values (Table 8).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -16,11 +16,13 @@ pub struct HighLevelNetConfig {
     pub hidden: Vec<usize>,
     /// dim(e), the task latent.
     pub e_dim: usize,
+    /// After every hidden layer of π_h and Q_h (the release and SiMPL: ReLU).
+    pub activation: Activation,
 }
 
 impl Default for HighLevelNetConfig {
     fn default() -> Self {
-        HighLevelNetConfig { hidden: vec![256; 4], e_dim: 6 }
+        HighLevelNetConfig { hidden: vec![256; 4], e_dim: 6, activation: Activation::Relu }
     }
 }
 
@@ -31,7 +33,7 @@ impl HighLevelNetConfig {
     }
 
     pub fn init_policy(&self, state_dim: usize, z_dim: usize, device: &Device) -> HighPolicy {
-        HighPolicy { mlp: Mlp::new(state_dim + self.e_dim, &self.hidden, 2 * z_dim, device), z_dim }
+        HighPolicy { mlp: Mlp::new(state_dim + self.e_dim, &self.hidden, 2 * z_dim, self.activation, device), z_dim }
     }
 }
 
@@ -82,7 +84,7 @@ mod tests {
     #[test]
     fn a_zero_residual_gives_the_prior_plus_the_std_floor() {
         let device = Device::flex();
-        let cfg = HighLevelNetConfig { hidden: vec![8], e_dim: 2 };
+        let cfg = HighLevelNetConfig { hidden: vec![8], e_dim: 2, ..HighLevelNetConfig::default() };
         let pi = cfg.init_policy(3, 4, &device);
         // Zero every weight: the residual vanishes.
         struct Zero;

@@ -4,22 +4,25 @@ use burn::module::Module;
 use burn::tensor::{Device, Distribution, Tensor};
 use serde::{Deserialize, Serialize};
 
-use crate::mlp::{Mlp, layers_label};
+use crate::mlp::{Activation, Mlp, layers_label};
 
 /// Sizes of π_imp and Q_imp; the defaults are the paper's (`[256]×4`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ImpNetConfig {
     pub hidden: Vec<usize>,
+    /// After every hidden layer of π_imp and Q_imp (the release: ReLU).
+    pub activation: Activation,
 }
 
 impl Default for ImpNetConfig {
     fn default() -> Self {
-        ImpNetConfig { hidden: vec![256; 4] }
+        ImpNetConfig { hidden: vec![256; 4], activation: Activation::Relu }
     }
 }
 
-const LOG_STD_MIN: f64 = -20.0;
+/// π_imp's log-std range (the release's; sisl before #24 clamped at −20).
+const LOG_STD_MIN: f64 = -10.0;
 const LOG_STD_MAX: f64 = 2.0;
 /// Actions are kept inside (−1, 1) by this margin before atanh.
 const EDGE: f64 = 1e-6;
@@ -27,7 +30,7 @@ const EDGE: f64 = 1e-6;
 impl ImpNetConfig {
     /// π_imp on `[s, one-hot(task)]`.
     pub fn init_policy(&self, state_dim: usize, tasks: usize, action_dim: usize, device: &Device) -> ImpPolicy {
-        ImpPolicy { mlp: Mlp::new(state_dim + tasks, &self.hidden, 2 * action_dim, device), action_dim }
+        ImpPolicy { mlp: Mlp::new(state_dim + tasks, &self.hidden, 2 * action_dim, self.activation, device), action_dim }
     }
 
     /// The π_imp layout string (a service attribute).
@@ -157,7 +160,7 @@ mod tests {
     fn one_hot_rows() {
         let rows = with_task_one_hot(&[1.0, 2.0, 3.0, 4.0], 2, &[2, 0], 3);
         assert_eq!(rows, vec![1.0, 2.0, 0.0, 0.0, 1.0, 3.0, 4.0, 1.0, 0.0, 0.0]);
-        let pi = ImpNetConfig { hidden: vec![8] }.init_policy(2, 3, 2, &Device::flex());
+        let pi = ImpNetConfig { hidden: vec![8], ..ImpNetConfig::default() }.init_policy(2, 3, 2, &Device::flex());
         let g = pi.forward(t(rows, 5));
         assert_eq!(g.mean.dims(), [2, 2]);
         assert!(values(g.log_std).iter().all(|&v| (LOG_STD_MIN as f32..=LOG_STD_MAX as f32).contains(&v)));

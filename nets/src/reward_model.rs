@@ -4,24 +4,26 @@ use burn::module::Module;
 use burn::tensor::{Device, Tensor};
 use serde::{Deserialize, Serialize};
 
-use crate::mlp::{Mlp, layers_label};
+use crate::mlp::{Activation, Mlp, layers_label};
 
 /// Sizes of R̂; the default is the paper's `[128]×3`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct RewardModelConfig {
     pub hidden: Vec<usize>,
+    /// After every hidden layer (the release: ReLU).
+    pub activation: Activation,
 }
 
 impl Default for RewardModelConfig {
     fn default() -> Self {
-        RewardModelConfig { hidden: vec![128; 3] }
+        RewardModelConfig { hidden: vec![128; 3], activation: Activation::Relu }
     }
 }
 
 impl RewardModelConfig {
     pub fn init(&self, state_dim: usize, action_dim: usize, tasks: usize, device: &Device) -> RewardModel {
-        RewardModel { mlp: Mlp::new(state_dim + action_dim + tasks, &self.hidden, 1, device), tasks }
+        RewardModel { mlp: Mlp::new(state_dim + action_dim + tasks, &self.hidden, 1, self.activation, device), tasks }
     }
 
     /// The R̂ layout string (a service attribute).
@@ -80,7 +82,7 @@ mod tests {
         let n = rewards.len();
         let x = Tensor::<2>::from_data(TensorData::new(rows, [n, 4]), &device);
         let y = Tensor::<2>::from_data(TensorData::new(rewards, [n, 1]), &device);
-        let mut model = RewardModelConfig { hidden: vec![64, 64] }.init(1, 1, 2, &device);
+        let mut model = RewardModelConfig { hidden: vec![64, 64], ..RewardModelConfig::default() }.init(1, 1, 2, &device);
         let mut opt = AdamConfig::new().init();
         let first = model.loss(x.clone(), y.clone()).into_scalar::<f32>();
         for _ in 0..400 {

@@ -112,7 +112,7 @@ pub fn polyak<M: Module>(target: M, online: &M, tau: f64) -> M {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mlp::Mlp;
+    use crate::mlp::{Activation, Mlp};
     use burn::tensor::{Device, TensorData};
 
     #[test]
@@ -161,8 +161,8 @@ mod tests {
     #[test]
     fn polyak_blends_every_parameter() {
         let device = Device::flex();
-        let online = Mlp::new(3, &[4], 2, &device);
-        let target = Mlp::new(3, &[4], 2, &device);
+        let online = Mlp::new(3, &[4], 2, Activation::Relu, &device);
+        let target = Mlp::new(3, &[4], 2, Activation::Relu, &device);
         let flat = |m: &Mlp| {
             let mut c = Collect { values: Vec::new() };
             m.visit(&mut c);

@@ -7,7 +7,7 @@ use burn::tensor::{Device, Distribution, Tensor};
 use serde::{Deserialize, Serialize};
 
 use crate::gaussian::DiagGaussian;
-use crate::mlp::Mlp;
+use crate::mlp::{Activation, Mlp};
 
 /// Sizes of the task encoder; the defaults are SiMPL's.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -16,11 +16,13 @@ pub struct TaskEncoderConfig {
     pub hidden: usize,
     pub inducing_points: usize,
     pub heads: usize,
+    /// After the head MLP's hidden layers (the release and SiMPL: ReLU).
+    pub activation: Activation,
 }
 
 impl Default for TaskEncoderConfig {
     fn default() -> Self {
-        TaskEncoderConfig { hidden: 128, inducing_points: 32, heads: 4 }
+        TaskEncoderConfig { hidden: 128, inducing_points: 32, heads: 4, activation: Activation::Relu }
     }
 }
 
@@ -32,7 +34,7 @@ impl TaskEncoderConfig {
             isab1: Isab::new(input, h, self.heads, self.inducing_points, device),
             isab2: Isab::new(h, h, self.heads, self.inducing_points, device),
             pma: Pma::new(h, self.heads, device),
-            head: Mlp::new(h, &[h, h], 2 * e_dim, device),
+            head: Mlp::new(h, &[h, h], 2 * e_dim, self.activation, device),
             e_dim,
         }
     }
@@ -176,7 +178,7 @@ mod tests {
     fn the_posterior_does_not_depend_on_the_order_of_the_set() {
         let device = Device::flex();
         device.seed(1);
-        let enc = TaskEncoderConfig { hidden: 16, inducing_points: 4, heads: 4 }.init(5, 3, &device);
+        let enc = TaskEncoderConfig { hidden: 16, inducing_points: 4, heads: 4, ..TaskEncoderConfig::default() }.init(5, 3, &device);
         let rows: Vec<f32> = (0..6 * 5).map(|i| ((i * 7 % 11) as f32) / 11.0).collect();
         let mut reversed = Vec::new();
         for r in (0..6).rev() {

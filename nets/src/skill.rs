@@ -7,7 +7,27 @@ use serde::{Deserialize, Serialize};
 
 use crate::gaussian::DiagGaussian;
 use crate::lstm::LastStateLstm;
-use crate::mlp::Mlp;
+use crate::mlp::{Activation, Mlp};
+
+/// How Eq. 1's terms are reduced over a window's elements.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LossReduction {
+    /// The paper's Eq. 1: π_l's NLL summed over the window's H·|a| action elements, KL(q ‖ N(0, I))
+    /// summed over z's dimensions.
+    #[default]
+    Sum,
+    /// The authors' release (`Spirl.py`): the NLL averaged per action element and KL(q ‖ N(0, I))
+    /// per z dimension (λ_kld_l = 5e-4 was tuned with it); KL(⌊q⌋ ‖ p) summed either way.
+    Mean,
+}
+
+/// The weights of Eq. 1: λ_kld_l and the reduction.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SkillObjective {
+    pub kl_weight: f64,
+    pub reduction: LossReduction,
+}
 
 /// Sizes of the skill model; the defaults are the paper's.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -81,8 +101,8 @@ impl SkillModelConfig {
             embed: LinearConfig::new(s + a, h).init(device),
             lstm: LastStateLstm::new(h, h, device),
             head: LinearConfig::new(h, 2 * z).init(device),
-            decoder: Mlp::new(s + z, &self.decoder_hidden, a, device),
-            prior: Mlp::new(s, &self.prior_hidden, 2 * z, device),
+            decoder: Mlp::new(s + z, &self.decoder_hidden, a, Activation::LeakyRelu, device),
+            prior: Mlp::new(s, &self.prior_hidden, 2 * z, Activation::LeakyRelu, device),
             config: self.clone(),
         }
     }
@@ -181,25 +201,29 @@ impl SkillModel {
     }
 
     /// Eq. 1 on a batch, with z drawn by reparameterisation from q.
-    pub fn loss(&self, batch: &SkillBatch, kl_weight: f64) -> SkillLoss {
+    pub fn loss(&self, batch: &SkillBatch, objective: SkillObjective) -> SkillLoss {
         let b = batch.states.dims()[0];
         let eps = Tensor::random([b, self.config.z_dim], Distribution::Normal(0.0, 1.0), &batch.states.device());
-        self.loss_with_noise(batch, kl_weight, eps)
+        self.loss_with_noise(batch, objective, eps)
     }
 
     /// [`Self::loss`] with the reparameterisation noise given: `eps` `[batch, z_dim]`, standard normal.
-    pub fn loss_with_noise(&self, batch: &SkillBatch, kl_weight: f64, eps: Tensor<2>) -> SkillLoss {
+    pub fn loss_with_noise(&self, batch: &SkillBatch, objective: SkillObjective, eps: Tensor<2>) -> SkillLoss {
         let [b, h, s] = batch.states.dims();
         let q = self.encode(batch.states.clone(), batch.actions.clone());
         let z = q.rsample_with(eps);
         let mu = self.decode_window(batch.states.clone(), z);
         let sq = (batch.actions.clone() - mu).square().sum_dim(2).sum_dim(1).reshape([b]);
         let const_term = 0.5 * (h * self.config.action_dim) as f64 * (2.0 * std::f64::consts::PI).ln();
-        let recon = sq.mul_scalar(0.5).add_scalar(const_term).mean();
-        let kl_q = q.kl_standard().mean();
+        let (per_action, per_z) = match objective.reduction {
+            LossReduction::Sum => (1.0, 1.0),
+            LossReduction::Mean => (1.0 / (h * self.config.action_dim) as f64, 1.0 / self.config.z_dim as f64),
+        };
+        let recon = sq.mul_scalar(0.5).add_scalar(const_term).mean().mul_scalar(per_action);
+        let kl_q = q.kl_standard().mean().mul_scalar(per_z);
         let s0 = batch.states.clone().narrow(1, 0, 1).reshape([b, s]);
         let kl_prior = q.detach().kl(&self.prior(s0)).mean();
-        let total = recon.clone() + kl_q.clone().mul_scalar(kl_weight) + kl_prior.clone();
+        let total = recon.clone() + kl_q.clone().mul_scalar(objective.kl_weight) + kl_prior.clone();
         SkillLoss { total, recon, kl_q, kl_prior }
     }
 

@@ -6,6 +6,9 @@ use burn::tensor::Device;
 use super::*;
 use crate::weights;
 
+/// Eq. 1 as the paper writes it, λ_kld_l = 5e-4.
+const SUM: SkillObjective = SkillObjective { kl_weight: 5e-4, reduction: LossReduction::Sum };
+
 fn config() -> SkillModelConfig {
     SkillModelConfig { decoder_hidden: vec![32; 2], prior_hidden: vec![32; 2], encoder_hidden: 32, ..SkillModelConfig::default() }
         .for_dims(4, 2)
@@ -63,11 +66,11 @@ fn loss_decreases_on(device: Device) {
     let floor = 0.5 * (cfg.horizon * cfg.action_dim) as f32 * (2.0 * std::f32::consts::PI).ln();
     let held_out = synthetic_batch(&cfg, 64, 999, &device);
     let first_mse = m.reconstruction_mse(&held_out).into_scalar::<f32>();
-    let first = m.loss(&synthetic_batch(&cfg, 64, 0, &device), 5e-4);
+    let first = m.loss(&synthetic_batch(&cfg, 64, 0, &device), SUM);
     let (first_total, first_recon) = (first.total.into_scalar::<f32>(), first.recon.into_scalar::<f32>() - floor);
     let mut last = (0.0, 0.0);
     for step in 0..300 {
-        let loss = m.loss(&synthetic_batch(&cfg, 64, step, &device), 5e-4);
+        let loss = m.loss(&synthetic_batch(&cfg, 64, step, &device), SUM);
         last = (loss.total.clone().into_scalar::<f32>(), loss.recon.clone().into_scalar::<f32>() - floor);
         let grads = GradientsParams::from_grads(loss.total.backward(), &m);
         m = optim.step(1e-3, m, grads);
@@ -76,6 +79,26 @@ fn loss_decreases_on(device: Device) {
     assert!(last.0 < first_total, "total {first_total} -> {}", last.0);
     assert!(last.1 < first_recon * 0.3, "recon above its floor {first_recon} -> {}", last.1);
     assert!(last_mse < first_mse * 0.3, "held-out mse {first_mse} -> {last_mse}");
+}
+
+#[test]
+fn the_mean_reduction_averages_the_nll_per_action_element_and_kl_q_per_z_dimension() {
+    let device = Device::flex();
+    device.seed(4);
+    let cfg = config();
+    let m = cfg.init(&device);
+    let b = synthetic_batch(&cfg, 16, 3, &device);
+    let eps = Tensor::random([16, cfg.z_dim], Distribution::Normal(0.0, 1.0), &device);
+    let mean = SkillObjective { reduction: LossReduction::Mean, ..SUM };
+    let (s, m) = (m.loss_with_noise(&b, SUM, eps.clone()), m.loss_with_noise(&b, mean, eps));
+    let v = |t: Tensor<1>| t.into_scalar::<f32>() as f64;
+    let (elements, dims) = ((cfg.horizon * cfg.action_dim) as f64, cfg.z_dim as f64);
+    let close = |a: f64, b: f64| (a - b).abs() <= 1e-5 * b.abs().max(1.0);
+    assert!(close(v(m.recon.clone()) * elements, v(s.recon.clone())), "recon");
+    assert!(close(v(m.kl_q.clone()) * dims, v(s.kl_q.clone())), "kl_q");
+    assert_eq!(v(m.kl_prior.clone()), v(s.kl_prior.clone()), "KL(⌊q⌋ ‖ p) is summed either way");
+    let want = v(m.recon) + 5e-4 * v(m.kl_q) + v(m.kl_prior);
+    assert!(close(v(m.total), want), "total");
 }
 
 #[test]

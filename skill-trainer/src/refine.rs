@@ -23,7 +23,7 @@ use crate::online::OnlineCopies;
 use crate::refine_checkpoint::{self, RefinementState};
 use crate::relabel::{OfflinePriorities, Score, mixing_weight};
 use crate::serve::LearnerWatch;
-use crate::trainer::SkillTrainer;
+use crate::trainer::{SkillTrainer, StepMetrics};
 
 /// Columns of `skills-online.csv`, one row per learner iteration.
 const COLUMNS: &[&str] = &[
@@ -33,6 +33,7 @@ const COLUMNS: &[&str] = &[
     "online_return",
     "offline_return",
     "online_windows",
+    "offline_windows",
     "loss",
     "recon",
     "kl_q",
@@ -45,8 +46,9 @@ const COLUMNS: &[&str] = &[
 /// Windows of `B_on`'s online trajectories each iteration's row scores the skills on.
 const PROBE_WINDOWS: usize = 256;
 
-/// What one refinement step reports: β, the windows taken from `B_on`, the loss terms.
-type Step = (f64, usize, crate::trainer::StepMetrics);
+/// What one refinement step reports: β, the windows taken from `B_on` and from `B_off`, the loss
+/// terms (NaN for a step that had no windows to take and did not train).
+type Step = (f64, usize, usize, StepMetrics);
 
 /// Everything the refinement holds.
 struct Refiner {
@@ -70,7 +72,7 @@ struct Refiner {
 
 impl Refiner {
     /// One step of Eq. 6 on a batch split (1 − β) : β between P_B_off and the online buffers;
-    /// returns (β, windows taken from B_on, the step's loss terms).
+    /// returns (β, windows taken from B_on and from B_off, the step's loss terms).
     fn step(&mut self) -> Step {
         let c = &self.config.sisl;
         let h = self.trainer.model().config().horizon;
@@ -82,8 +84,18 @@ impl Refiner {
         } else {
             mixing_weight(self.online.mean_return(), self.priorities.mean(), c.temperature)
         };
-        let (mut s, mut a) = self.online.sample_windows(((beta * n as f64).round() as usize).min(n), h, &mut self.rng);
         let (sd, ad) = (self.dataset.obs_dim, self.dataset.act_dim);
+        if c.has(Ablation::NoOffline) {
+            // The skills ignore B_off: windows of the online trajectories only (not the offline
+            // episodes B_on started from), and no step until an online policy has found one.
+            let (s, a) = self.online.sample_online_windows(n, h, &mut self.rng);
+            if a.is_empty() {
+                return (beta, 0, 0, StepMetrics::skipped());
+            }
+            let batch = SkillBatch::from_windows(s, a, self.trainer.model().config(), self.trainer.device());
+            return (beta, n, 0, self.trainer.step(&batch));
+        }
+        let (mut s, mut a) = self.online.sample_windows(((beta * n as f64).round() as usize).min(n), h, &mut self.rng);
         let n_on = a.len() / (h * ad);
         let n_off = n - n_on;
         for start in self.priorities.sample_starts(n_off, c.temperature, c.has(Ablation::UniformOffline), &mut self.rng) {
@@ -91,7 +103,7 @@ impl Refiner {
             a.extend_from_slice(&self.dataset.actions[start * ad..(start + h) * ad]);
         }
         let batch = SkillBatch::from_windows(s, a, self.trainer.model().config(), self.trainer.device());
-        (beta, n_on, self.trainer.step(&batch))
+        (beta, n_on, n_off, self.trainer.step(&batch))
     }
 
     /// Reconstruction MSE of the refining skills and of the pre-trained ones on the same
@@ -172,7 +184,7 @@ fn catch_up(
 
 /// An iteration's steps are done: its `skills-online.csv` row, from its last step, and at the
 /// learner's checkpoint cadence a refinement checkpoint.
-fn iteration_done(metrics: &mut MetricsCsv, r: &Refiner, iteration: u32, (beta, n_on, m): Step, version: u64) -> anyhow::Result<()> {
+fn iteration_done(metrics: &mut MetricsCsv, r: &Refiner, iteration: u32, (beta, n_on, n_off, m): Step, version: u64) -> anyhow::Result<()> {
     let g_on = r.online.mean_return().unwrap_or(f64::NAN);
     let (recon_online, recon_initial) = r.online_recon(iteration);
     metrics.row(&[
@@ -182,6 +194,7 @@ fn iteration_done(metrics: &mut MetricsCsv, r: &Refiner, iteration: u32, (beta, 
         g_on,
         r.priorities.mean(),
         n_on as f64,
+        n_off as f64,
         m.loss,
         m.recon,
         m.kl_q,
@@ -313,7 +326,7 @@ pub fn refine_skills(role: &RoleSetup, skills_dir: &Path, dataset: &Path, run_di
                     // step, so every iteration has its row.
                     r.budget = (order.refine_steps as usize).max(1);
                     pending += r.budget;
-                    if iteration > 1 && !c.has(Ablation::UniformOffline) {
+                    if iteration > 1 && c.relabels() {
                         let _span = tracing::info_span!("relabel").entered();
                         if let Some(model) = r.reward_of(iteration as u64 - 1)?.cloned() {
                             let score = Score::of_config(c, config.high_level.gamma);

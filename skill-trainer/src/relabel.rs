@@ -191,7 +191,7 @@ mod tests {
         // R̂ with zero weights outputs its last bias; make it 1 so Σ γ^t over 20 steps is known.
         let device = Device::flex();
         let ds = dataset(&[20, 20]);
-        let model = sisl_nets::RewardModelConfig { hidden: vec![4] }.init(1, 1, 3, &device);
+        let model = sisl_nets::RewardModelConfig { hidden: vec![4], ..Default::default() }.init(1, 1, 3, &device);
         struct Const;
         impl burn::module::ModuleMapper for Const {
             fn map_float<const D: usize>(&mut self, p: burn::module::Param<Tensor<D>>) -> burn::module::Param<Tensor<D>> {

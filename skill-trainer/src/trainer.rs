@@ -7,7 +7,7 @@ use sisl_config::SkillTrainConfig;
 use sisl_core::rng::{SislRng, seeded};
 use sisl_nets::gaussian::standard_normal;
 use sisl_nets::shards::sum_parts;
-use sisl_nets::{GradShards, SkillBatch, SkillModel};
+use sisl_nets::{GradShards, SkillBatch, SkillModel, SkillObjective};
 
 use crate::windows::Windows;
 
@@ -23,6 +23,13 @@ pub struct StepMetrics {
     pub kl_prior: f64,
     /// Global L2 norm of the gradient over all parameters.
     pub grad_norm: f64,
+}
+
+impl StepMetrics {
+    /// A step that had nothing to train on: every number NaN.
+    pub fn skipped() -> Self {
+        StepMetrics { loss: f64::NAN, recon: f64::NAN, kl_q: f64::NAN, kl_prior: f64::NAN, grad_norm: f64::NAN }
+    }
 }
 
 /// The skill model with its optimizer, on a training device.
@@ -107,9 +114,9 @@ impl SkillTrainer {
     pub fn step(&mut self, batch: &SkillBatch) -> StepMetrics {
         let b = batch.states.dims()[0];
         let eps = standard_normal(&mut self.noise, [b, self.model.config().z_dim], &self.device);
-        let kl_weight = self.cfg.kl_weight;
+        let objective = SkillObjective { kl_weight: self.cfg.kl_weight, reduction: self.cfg.loss_reduction };
         let (params, parts) = self.shards.grads(&self.model, b, |model: &SkillModel, shard| {
-            let loss = model.loss_with_noise(&batch.shard(shard), kl_weight, shard.take(&eps));
+            let loss = model.loss_with_noise(&batch.shard(shard), objective, shard.take(&eps));
             let w = shard.weight(b);
             let terms = [loss.total.clone(), loss.recon, loss.kl_q, loss.kl_prior].map(|t| scalar(t.detach()) * w);
             (loss.total.mul_scalar(w), terms)

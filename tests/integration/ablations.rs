@@ -20,10 +20,15 @@ fn each_sisl_ablation_changes_what_it_names() {
     let train = metrics_rows(&dir, "metrics.csv", "train");
     assert!(train.iter().all(|r| r["rnd_loss"] == 0.0 && r["intrinsic_reward"] == 0.0 && r["imp_updates"] >= 1.0), "{train:?}");
 
-    // no_offline: β = 1, every refinement window from B_on.
+    // no_offline: β = 1 and no window from B_off, not even through the offline episodes B_on
+    // starts from: a row either trained on online windows only or, with no online trajectory
+    // yet, took no step (NaN loss, the step count unchanged).
     let (dir, _) = ablated(tmp.path(), "no_offline");
     let rows = refinement(&dir);
-    assert!(rows.iter().all(|r| r["beta"] == 1.0 && r["online_windows"] > 0.0), "{rows:?}");
+    assert!(rows.iter().all(|r| r["beta"] == 1.0 && r["offline_windows"] == 0.0), "{rows:?}");
+    assert!(rows.iter().all(|r| r["online_windows"] > 0.0 || r["loss"].is_nan()), "{rows:?}");
+    let untrained = rows.iter().take_while(|r| r["online_windows"] == 0.0).collect::<Vec<_>>();
+    assert!(untrained.iter().all(|r| r["step"] == 0.0), "steps before any online window: {rows:?}");
 
     // no_online: β = 0, no window from B_on.
     let (dir, _) = ablated(tmp.path(), "no_online");
@@ -35,6 +40,12 @@ fn each_sisl_ablation_changes_what_it_names() {
     let (dir, _) = ablated(tmp.path(), "uniform_offline");
     let rows = refinement(&dir);
     assert!(rows.iter().all(|r| r["offline_return"] == 1.0), "{rows:?}");
+    // Neither it nor no_offline trains R̂ (the paper's compute table: they "do not perform reward
+    // model training"); the full SISL run does (learner/tests/clock.rs).
+    for ablation in ["uniform_offline", "no_offline"] {
+        let train = metrics_rows(&tmp.path().join(ablation), "metrics.csv", "train");
+        assert!(train.iter().all(|r| r["reward_updates"] == 0.0), "{ablation}: {train:?}");
+    }
 
     // no_reinit: the refresh after iteration 2 swaps the skills and keeps π_h.
     let (dir, log) = ablated(tmp.path(), "no_reinit");

@@ -126,6 +126,8 @@ fn sisl_runs_pi_imp_refines_and_refreshes_the_skills_with_agreeing_online_buffer
     }
     let g_off: Vec<f64> = csv_rows(&run_dir, "skills-online.csv").iter().map(|r| r["offline_return"]).collect();
     assert!(g_off[0] == 1.0 && g_off.iter().any(|&g| g != 1.0), "relabelling moves Ḡ_off from the starting priority 1: {g_off:?}");
+    let windows: Vec<f64> = csv_rows(&run_dir, "skills-online.csv").iter().map(|r| r["offline_windows"]).collect();
+    assert!(windows.iter().all(|&n| n > 0.0), "(1 − β) of every batch from B_off: {windows:?}");
     let published = std::fs::read_to_string(run_dir.join("published.jsonl")).unwrap();
     assert_eq!(published.lines().count(), 2, "v1 (pre-trained) and v2 (refined)");
     assert!(run_dir.join("skills/checkpoints/model.bpk").exists());
@@ -195,6 +197,9 @@ fn bad_run_flags_get_one_line_and_exit_2() {
         (vec!["--set", "high_level.net.hidden=[0]"], "high_level.net.hidden"),
         (vec!["--set", "run.device=\"tpu\""], "run.device"),
         (vec!["--set", "skills.device=\"tpu\""], "skills.device"),
+        (vec!["--set", "high_level.net.activation=\"tanh\""], "unknown variant `tanh`"),
+        (vec!["--set", "skills.loss_reduction=\"max\""], "unknown variant `max`"),
+        (vec!["--set", "sisl.imp.rnd.train_every=0"], "sisl.imp.rnd.train_every"),
     ]
     .into_iter()
     .chain(cfg!(not(feature = "wgpu")).then(|| (vec!["--set", "run.device=\"wgpu\""], "--features wgpu")))

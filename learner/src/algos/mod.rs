@@ -84,7 +84,7 @@ pub trait MetaTrainer {
 pub struct Saved {
     pub weights: LearnerWeights,
     pub alpha: KlCoefficient,
-    pub beta: KlCoefficient,
+    pub beta: crate::encoder_kl::EncoderKl,
     pub imp_alpha: Option<KlCoefficient>,
     pub refresh_due: bool,
     pub reward_steps: Option<u64>,

@@ -4,7 +4,6 @@ use std::path::Path;
 
 use burn::module::Module;
 use burn::optim::GradientsParams;
-use burn::tensor::Tensor;
 use sisl_nets::weights::{load_bytes, to_bytes};
 use sisl_protocol::{EpisodeOrder, PolicyKind};
 
@@ -36,24 +35,18 @@ impl Pearl {
     /// loss. `kl` is NaN (there is no prior to be close to); `alpha` is the entropy temperature.
     fn update_once(&mut self, c: &mut Clock) -> (SacMetrics, f64, FlatMetrics) {
         let b = self.ctx.task_batch(c);
-        let (t_all, t_post) = (b.tasks(), b.posterior_tasks());
+        let t_all = b.tasks();
         let enc = b.encode(&self.ctx.encoder, 0..t_all);
-        let kl = enc.kl_sum.div_scalar(t_all as f64);
-        let posterior_kl = if t_post > 0 { enc.posterior_kl_value / t_post as f64 } else { enc.kl_value / t_all as f64 };
         let batch = FlatBatch::with_latent(&b.raw_rows, enc.e, c.layout.state, c.layout.z, &c.device);
-        let extra = kl.clone().mul_scalar(self.ctx.beta.value());
+        let extra = enc.weighted_kl.div_scalar(t_all as f64);
         let _span = tracing::info_span!("flat_sac_and_encoder").entered();
         let (m, mut grads) = self.flat.update_with(&batch, None, Some(extra));
         let params = GradientsParams::from_module(&mut grads, &self.ctx.encoder);
-        self.ctx.step_encoder(c.config.high_level.lr, params, posterior_kl);
+        self.ctx.step_encoder(c.config.high_level.lr, params, &enc.tuning_kls);
         c.updates += 1;
         let sac = SacMetrics { critic_loss: m.critic_loss, policy_loss: m.policy_loss, q_mean: m.q_mean, kl: f64::NAN, alpha: m.alpha };
-        (sac, scalar(kl.detach()), m)
+        (sac, enc.kl_value / t_all as f64, m)
     }
-}
-
-fn scalar(t: Tensor<1>) -> f64 {
-    t.into_scalar::<f32>() as f64
 }
 
 impl MetaTrainer for Pearl {
@@ -101,7 +94,7 @@ impl MetaTrainer for Pearl {
     }
 
     fn beta(&self) -> f64 {
-        self.ctx.beta.value()
+        self.ctx.beta.mean()
     }
 
     fn save(&self, _c: &Clock, dir: &Path) -> anyhow::Result<Saved> {
@@ -115,7 +108,7 @@ impl MetaTrainer for Pearl {
                 encoder: to_bytes(&self.ctx.encoder),
             },
             alpha: f.alpha,
-            beta: self.ctx.beta,
+            beta: self.ctx.beta.clone(),
             imp_alpha: None,
             refresh_due: false,
             reward_steps: None,

@@ -86,7 +86,7 @@ impl MetaTrainer for Simpl {
     }
 
     fn beta(&self) -> f64 {
-        self.ctx.beta.value()
+        self.ctx.beta.mean()
     }
 
     fn save(&self, _c: &Clock, dir: &Path) -> anyhow::Result<Saved> {
@@ -95,7 +95,7 @@ impl MetaTrainer for Simpl {
         Ok(Saved {
             weights: LearnerWeights { policy, critic, target, encoder: to_bytes(&self.ctx.encoder) },
             alpha: self.sac.alpha,
-            beta: self.ctx.beta,
+            beta: self.ctx.beta.clone(),
             imp_alpha: None,
             refresh_due: false,
             reward_steps: None,
