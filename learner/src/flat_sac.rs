@@ -312,9 +312,9 @@ impl FlatSac {
         let (sd, w) = (b.s2.dims()[1], b.x2.dims()[1]);
         let step = self.rnd.step(b.s2.clone(), b.x2.clone().narrow(1, sd, w - sd), &b.groups);
         m.intrinsic = scalar(step.bonus.clone().mean());
-        m.rnd_loss = scalar(step.loss.clone().detach());
-        if step.train {
-            let mut grads = step.loss.backward();
+        m.rnd_loss = step.loss_value;
+        if let Some(loss) = step.loss {
+            let mut grads = loss.backward();
             let params = GradientsParams::from_module(&mut grads, &self.rnd);
             self.rnd = self.rnd_optim.step(self.settings.lr, self.rnd.clone(), params);
         }

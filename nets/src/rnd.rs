@@ -90,26 +90,38 @@ pub struct Rnd {
 /// What [`Rnd::step`] hands the SAC update: the bonus, and the predictor's loss to train on
 /// when this batch is one of its `train_every`.
 pub struct RndStep {
-    /// `[n, 1]`, in [0, 1], gradients stopped.
+    /// `[n, 1]`, in [0, 1], without autodiff.
     pub bonus: Tensor<2>,
-    /// The predictor's loss on the batch (with its graph).
-    pub loss: Tensor<1>,
-    pub train: bool,
+    /// The predictor's loss with its graph, on a batch it trains on; none otherwise.
+    pub loss: Option<Tensor<1>>,
+    /// The predictor's loss on the batch, trained on or not.
+    pub loss_value: f64,
 }
 
 impl Rnd {
     /// One batch's RND: the input ([`Self::input`], updating the statistics), the error with
-    /// dropout (the loss's), the bonus from it (`bonus_dropout`) or from a forward without dropout,
-    /// and whether the predictor trains on this batch (the first and every `train_every`-th).
+    /// dropout, the bonus from it (`bonus_dropout`) or from a pass without dropout, and — when the
+    /// predictor trains on this batch (the first and every `train_every`-th) — its loss. Only such a
+    /// batch's pass is tracked: a graph that never reaches a backward pass is never freed (a
+    /// learner grew by gigabytes in a dozen iterations before this).
     pub fn step(&mut self, s2: Tensor<2>, conditions: Tensor<2>, groups: &[RowGroup]) -> RndStep {
         let input = self.input(s2, conditions, groups);
         let calls = self.calls.val().into_scalar::<f32>() as u64;
-        let device = self.calls.val().device();
-        self.calls = Param::from_tensor(Tensor::full([1], (calls + 1) as f32, &device)).set_require_grad(false);
-        let error = self.error(input.clone(), true);
-        let bonus_error = if self.bonus_dropout { error.clone() } else { self.error(input, false) };
+        let counter_device = self.calls.val().device();
+        self.calls = Param::from_tensor(Tensor::full([1], (calls + 1) as f32, &counter_device)).set_require_grad(false);
+        let train = calls.is_multiple_of(self.train_every);
+        let plain = self.valid();
+        let (error, loss) = if train {
+            let error = self.error(input.clone(), true);
+            (error.clone().detach().inner(), Some(self.loss(error)))
+        } else {
+            (plain.error(input.clone().inner(), true), None)
+        };
+        let loss_value =
+            loss.as_ref().map_or_else(|| plain.loss(error.clone()), |l| l.clone().detach().inner()).into_scalar::<f32>() as f64;
+        let bonus_error = if self.bonus_dropout { error } else { plain.error(input.inner(), false) };
         let bonus = self.intrinsic_reward(bonus_error, groups);
-        RndStep { bonus, loss: self.loss(error), train: calls.is_multiple_of(self.train_every) }
+        RndStep { bonus, loss, loss_value }
     }
 
     /// The networks' input for a batch of next states `s2` (`[n, state_dim]`) with the policy's
@@ -288,13 +300,26 @@ mod tests {
         let mut rnd = RndConfig { hidden: vec![8], output: 2, train_every: 3, ..RndConfig::default() }.init(2, 1, 1, &device);
         let groups = [RowGroup { group: 0, start: 0, len: 4 }];
         let due: Vec<bool> =
-            (0..7).map(|_| rnd.step(Tensor::ones([4, 2], &device), Tensor::ones([4, 1], &device), &groups).train).collect();
+            (0..7).map(|_| rnd.step(Tensor::ones([4, 2], &device), Tensor::ones([4, 1], &device), &groups).loss.is_some()).collect();
         assert_eq!(due, [true, false, false, true, false, false, true]);
         // The count is part of the module's record, so a checkpoint resumes the cadence.
         let bytes = crate::weights::to_bytes(&rnd);
         let fresh = RndConfig { hidden: vec![8], output: 2, train_every: 3, ..RndConfig::default() }.init(2, 1, 1, &device);
         let mut back = crate::weights::load_bytes(fresh, &bytes).unwrap().with_fixed_target();
-        assert!(!back.step(Tensor::ones([4, 2], &device), Tensor::ones([4, 1], &device), &groups).train, "call 7 is not due");
+        assert!(back.step(Tensor::ones([4, 2], &device), Tensor::ones([4, 1], &device), &groups).loss.is_none(), "call 7 is not due");
+    }
+
+    #[test]
+    fn only_a_batch_the_predictor_trains_on_is_tracked() {
+        // A tracked pass that never reaches a backward pass is never freed: the learner grew by
+        // ~0.3 GB per iteration when every batch's pass was tracked and 1 in 2,000 trained.
+        let device = Device::flex().autodiff();
+        let mut rnd = RndConfig { hidden: vec![8], output: 2, train_every: 2, ..RndConfig::default() }.init(2, 1, 1, &device);
+        let groups = [RowGroup { group: 0, start: 0, len: 4 }];
+        let mut step = || rnd.step(Tensor::ones([4, 2], &device), Tensor::ones([4, 1], &device), &groups);
+        let (due, skipped) = (step(), step());
+        assert!(due.loss.as_ref().is_some_and(|l| l.is_tracked()) && !due.bonus.is_tracked());
+        assert!(skipped.loss.is_none() && !skipped.bonus.is_tracked() && skipped.loss_value > 0.0);
     }
 
     #[test]
