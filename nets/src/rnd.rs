@@ -117,8 +117,7 @@ impl Rnd {
         } else {
             (plain.error(input.clone().inner(), true), None)
         };
-        let loss_value =
-            loss.as_ref().map_or_else(|| plain.loss(error.clone()), |l| l.clone().detach().inner()).into_scalar::<f32>() as f64;
+        let loss_value = plain.loss(error.clone()).into_scalar::<f32>() as f64;
         let bonus_error = if self.bonus_dropout { error } else { plain.error(input.inner(), false) };
         let bonus = self.intrinsic_reward(bonus_error, groups);
         RndStep { bonus, loss, loss_value }

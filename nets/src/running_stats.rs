@@ -78,7 +78,8 @@ impl RunningStats {
         }
         .no_grad();
         // Normalised by the f32 values stored, so a checkpointed run normalises the same.
-        let (mean, var) = (Self::read(&self.mean), Self::read(&self.var));
+        let stored = |v: Vec<f64>| -> Vec<f64> { v.into_iter().map(|x| x as f32 as f64).collect() };
+        let (mean, var) = (stored(mean), stored(var));
         let mut out = x.to_vec();
         for g in groups {
             for row in out[g.start * dim..(g.start + g.len) * dim].chunks_exact_mut(dim) {
