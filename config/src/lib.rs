@@ -15,6 +15,7 @@ pub mod trace;
 use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
+use sisl_envs::antmaze::AntMazeConfig;
 use sisl_envs::dataset::DatasetConfig;
 use sisl_envs::maze2d::Maze2dConfig;
 use sisl_envs::{WORLDS, WorldConfig};
@@ -42,6 +43,9 @@ struct ConfigFile {
     /// Maze2D settings (defaults: D4RL's point mass with SiMPL's tasks).
     #[serde(default)]
     maze2d: Option<Maze2dConfig>,
+    /// AntMaze settings (defaults: the D4RL ant on the authors' 10×10 maze).
+    #[serde(default)]
+    antmaze: Option<AntMazeConfig>,
     /// Dataset budget, seed and presets.
     dataset: DatasetConfig,
     /// Skill-model sizes and training (defaults: the paper's).
@@ -140,8 +144,13 @@ impl Config {
             }
         })?;
         let base_dir = file.base_dir.as_deref().unwrap_or(base_dir);
+        let sections = [("maze2d", file.maze2d.is_some()), ("antmaze", file.antmaze.is_some())];
+        if let Some((name, _)) = sections.iter().find(|(name, given)| *given && *name != file.world) {
+            return Err(ConfigError(format!("config {shown}: section [{name}] does not apply to world '{}'", file.world)));
+        }
         let world = match file.world.as_str() {
             "maze2d" => WorldConfig::Maze2d(file.maze2d.unwrap_or_default()),
+            "antmaze" => WorldConfig::AntMaze(file.antmaze.unwrap_or_default()),
             other => return Err(ConfigError(format!("config {shown}: unknown world '{other}' (known: {})", WORLDS.join(", ")))),
         };
         file.dataset.validate().map_err(|e| ConfigError(format!("config {shown}: {e}")))?;

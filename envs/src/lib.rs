@@ -1,9 +1,11 @@
 //! sisl's worlds on rapier3d behind one [`Env`] trait, their scripted oracles, action-noise models and the offline datasets they produce.
 
+pub mod antmaze;
 pub mod dataset;
 pub mod env;
 pub mod error;
 pub mod expert;
+pub mod grid;
 pub mod maze2d;
 pub mod noise;
 pub mod world;

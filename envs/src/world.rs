@@ -3,17 +3,19 @@
 use std::path::Path;
 use std::sync::Arc;
 
+use crate::antmaze::{AntMaze, AntMazeConfig, AntMazeExpert, AntMazeWorld};
 use crate::expert::Expert;
 use crate::maze2d::{Maze2d, Maze2dConfig, Maze2dExpert, Maze2dWorld};
 use crate::{Env, EnvError, EnvSpec, TaskSet};
 
 /// The worlds this build knows, as named by a config's `world` key.
-pub const WORLDS: &[&str] = &["maze2d"];
+pub const WORLDS: &[&str] = &["maze2d", "antmaze"];
 
 /// A world's resolved settings.
 #[derive(Debug, Clone, PartialEq)]
 pub enum WorldConfig {
     Maze2d(Maze2dConfig),
+    AntMaze(AntMazeConfig),
 }
 
 impl WorldConfig {
@@ -21,6 +23,7 @@ impl WorldConfig {
     pub fn load(&self, base_dir: &Path) -> Result<LoadedWorld, EnvError> {
         match self {
             WorldConfig::Maze2d(c) => Ok(LoadedWorld::Maze2d(Maze2dWorld::load(c, base_dir)?)),
+            WorldConfig::AntMaze(c) => Ok(LoadedWorld::AntMaze(AntMazeWorld::load(c, base_dir)?)),
         }
     }
 }
@@ -29,6 +32,7 @@ impl WorldConfig {
 #[derive(Debug, Clone)]
 pub enum LoadedWorld {
     Maze2d(Arc<Maze2dWorld>),
+    AntMaze(Arc<AntMazeWorld>),
 }
 
 impl LoadedWorld {
@@ -36,6 +40,7 @@ impl LoadedWorld {
     pub fn name(&self) -> &'static str {
         match self {
             LoadedWorld::Maze2d(_) => "maze2d",
+            LoadedWorld::AntMaze(_) => "antmaze",
         }
     }
 
@@ -43,6 +48,7 @@ impl LoadedWorld {
     pub fn spec(&self) -> &EnvSpec {
         match self {
             LoadedWorld::Maze2d(w) => &w.spec,
+            LoadedWorld::AntMaze(w) => &w.spec,
         }
     }
 
@@ -50,6 +56,7 @@ impl LoadedWorld {
     pub fn num_tasks(&self, set: TaskSet) -> usize {
         match self {
             LoadedWorld::Maze2d(w) => w.tasks.get(set).len(),
+            LoadedWorld::AntMaze(w) => w.tasks.get(set).len(),
         }
     }
 
@@ -57,6 +64,7 @@ impl LoadedWorld {
     pub fn make_env(&self) -> Box<dyn Env + Send> {
         match self {
             LoadedWorld::Maze2d(w) => Box::new(Maze2d::new(w.clone())),
+            LoadedWorld::AntMaze(w) => Box::new(AntMaze::new(w.clone())),
         }
     }
 
@@ -64,6 +72,7 @@ impl LoadedWorld {
     pub fn make_expert(&self) -> Box<dyn Expert + Send> {
         match self {
             LoadedWorld::Maze2d(w) => Box::new(Maze2dExpert::new(w.clone())),
+            LoadedWorld::AntMaze(w) => Box::new(AntMazeExpert::new(w.clone())),
         }
     }
 
@@ -71,6 +80,7 @@ impl LoadedWorld {
     pub fn config_json(&self) -> serde_json::Value {
         match self {
             LoadedWorld::Maze2d(w) => serde_json::to_value(&w.config).unwrap_or_default(),
+            LoadedWorld::AntMaze(w) => serde_json::to_value(&w.config).unwrap_or_default(),
         }
     }
 }

@@ -51,9 +51,15 @@ fn open(run_dir: &Path) -> anyhow::Result<SkillRun> {
 pub fn run(args: SkillsPlotArgs) -> anyhow::Result<()> {
     let run = open(&args.run_dir)?;
     // The pictures are drawn on the maze map: each new world adds its arm here.
-    #[allow(clippy::infallible_destructuring_match)]
     let world = match run.world.clone() {
         LoadedWorld::Maze2d(w) => w,
+        other => {
+            return Err(bad_input(format!(
+                "{}: skills-plot draws Maze2D runs only, this run is on {}",
+                args.run_dir.display(),
+                other.name()
+            )));
+        }
     };
     plot::init_fonts();
     let out = args.run_dir.join("plots");

@@ -1,11 +1,8 @@
 //! Maze2D: D4RL's point mass on SiMPL's 20×20 layout, simulated with rapier3d, and its waypoint expert.
 
 pub mod config;
-pub mod layout;
 pub mod oracle;
 pub mod physics;
-pub mod planner;
-pub mod tasks;
 
 use std::path::Path;
 use std::sync::Arc;
@@ -13,13 +10,13 @@ use std::sync::Arc;
 use rand::RngExt;
 use rand_distr::StandardNormal;
 
+pub use crate::grid::{MazeLayout, MazeTask, MazeTasks, WallBlock};
 pub use config::{Maze2dConfig, OracleConfig};
-pub use layout::{MazeLayout, WallBlock};
 pub use oracle::WaypointOracle;
 pub use physics::PointMass;
-pub use tasks::{MazeTask, MazeTasks};
 
 use crate::expert::Expert;
+use crate::grid::TaskFiles;
 use crate::{Env, EnvError, EnvSpec, Step, TaskSet};
 use sisl_core::rng::{SislRng, seeded};
 
@@ -39,19 +36,8 @@ impl Maze2dWorld {
     pub fn load(config: &Maze2dConfig, base_dir: &Path) -> Result<Arc<Self>, EnvError> {
         config.validate()?;
         let layout = MazeLayout::load(&base_dir.join(&config.layout))?;
-        let tasks = MazeTasks {
-            train: tasks::load_goals(&base_dir.join(&config.train_goals), config.start, &layout)?,
-            test: tasks::load_goals(&base_dir.join(&config.test_goals), config.start, &layout)?,
-            offline: tasks::load_pairs(&base_dir.join(&config.offline_pairs), &layout)?,
-        };
-        for (set, file) in
-            [(TaskSet::Train, &config.train_goals), (TaskSet::Test, &config.test_goals), (TaskSet::Offline, &config.offline_pairs)]
-        {
-            for t in tasks.get(set) {
-                planner::plan_path(&layout, t.start, t.goal, config.oracle.discount)
-                    .map_err(|e| EnvError::malformed(base_dir.join(file), e.to_string()))?;
-            }
-        }
+        let files = TaskFiles { train: &config.train_goals, test: &config.test_goals, offline: &config.offline_pairs };
+        let tasks = MazeTasks::load(base_dir, &files, config.start, &layout, config.oracle.discount)?;
         let walls = layout.wall_blocks();
         let off = config.coordinate_offset as f32;
         let (mass, dt) = (config.mass(), config.dt);

@@ -3,9 +3,9 @@
 use rand::{Rng, RngExt};
 
 use super::config::OracleConfig;
-use super::layout::MazeLayout;
-use super::planner::plan_path;
 use crate::EnvError;
+use crate::grid::MazeLayout;
+use crate::grid::plan_path;
 
 /// D4RL's `WaypointController`, planned once per episode.
 #[derive(Debug, Clone)]

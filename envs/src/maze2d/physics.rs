@@ -3,7 +3,7 @@
 use rapier3d_f64::prelude::*;
 
 use super::config::Maze2dConfig;
-use super::layout::WallBlock;
+use crate::grid::WallBlock;
 
 /// Half-height of the wall boxes (D4RL's `size=[0.5, 0.5, 0.2]`).
 const WALL_HALF_HEIGHT: f64 = 0.2;

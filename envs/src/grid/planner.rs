@@ -1,4 +1,4 @@
-//! Grid planning for the Maze2D oracle: tabular Q-iteration toward the goal cell and the greedy path it implies.
+//! Grid planning for the maze oracles: tabular Q-iteration toward the goal cell and the greedy path it implies.
 
 use super::layout::MazeLayout;
 use crate::EnvError;
@@ -64,6 +64,29 @@ pub fn plan_path(layout: &MazeLayout, start: [i64; 2], goal: [i64; 2], discount:
     Ok(path)
 }
 
+/// Steps from every cell to `goal` over 4-connected free cells (breadth-first from the goal, as
+/// SISL's AntMaze controller searches); `None` for walls and cells that cannot reach it. Row-major.
+pub fn distances_to(layout: &MazeLayout, goal: [i64; 2]) -> Vec<Option<u32>> {
+    let cols = layout.cols() as i64;
+    let mut dist = vec![None; layout.rows() * layout.cols()];
+    if !layout.is_free(goal[0], goal[1]) {
+        return dist;
+    }
+    let mut queue = std::collections::VecDeque::from([goal]);
+    dist[(goal[0] * cols + goal[1]) as usize] = Some(0);
+    while let Some(c) = queue.pop_front() {
+        let d = dist[(c[0] * cols + c[1]) as usize].unwrap_or(0);
+        for m in &MOVES[1..] {
+            let n = [c[0] + m[0], c[1] + m[1]];
+            if layout.is_free(n[0], n[1]) && dist[(n[0] * cols + n[1]) as usize].is_none() {
+                dist[(n[0] * cols + n[1]) as usize] = Some(d + 1);
+                queue.push_back(n);
+            }
+        }
+    }
+    dist
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -78,6 +101,15 @@ mod tests {
         let l = layout("#####\n#OOO#\n###O#\n#OOO#\n#####\n");
         let path = plan_path(&l, [1, 1], [3, 1], 0.99).unwrap();
         assert_eq!(path, vec![[1, 2], [1, 3], [2, 3], [3, 3], [3, 2], [3, 1]]);
+    }
+
+    #[test]
+    fn breadth_first_distances_agree_with_the_planned_path() {
+        let l = layout("#####\n#OOO#\n###O#\n#OOO#\n#####\n");
+        let d = distances_to(&l, [3, 1]);
+        let at = |r: usize, c: usize| d[r * 5 + c];
+        assert_eq!(at(1, 1), Some(plan_path(&l, [1, 1], [3, 1], 0.99).unwrap().len() as u32));
+        assert_eq!((at(3, 1), at(2, 3), at(0, 0), at(2, 1)), (Some(0), Some(3), None, None));
     }
 
     #[test]

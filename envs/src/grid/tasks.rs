@@ -1,11 +1,12 @@
-//! Maze2D task lists: goal CSVs and offline (start, goal) pair CSVs, each cell checked against the layout.
+//! Maze task lists: goal CSVs and offline (start, goal) pair CSVs, each cell checked against the layout and every goal planned from its start.
 
 use std::path::Path;
 
 use super::layout::MazeLayout;
+use super::planner::plan_path;
 use crate::{EnvError, TaskSet};
 
-/// One Maze2D task: reach the goal cell from the start cell.
+/// One maze task: reach the goal cell from the start cell.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub struct MazeTask {
     pub start: [i64; 2],
@@ -29,6 +30,31 @@ impl MazeTasks {
             TaskSet::Offline => &self.offline,
         }
     }
+
+    /// Reads the three lists (paths relative to `base_dir`; train and test goals start at `start`)
+    /// and checks that every goal can be reached from its start: an unreachable one is an error
+    /// naming its file.
+    pub fn load(base_dir: &Path, files: &TaskFiles<'_>, start: [i64; 2], layout: &MazeLayout, discount: f64) -> Result<Self, EnvError> {
+        let tasks = MazeTasks {
+            train: load_goals(&base_dir.join(files.train), start, layout)?,
+            test: load_goals(&base_dir.join(files.test), start, layout)?,
+            offline: load_pairs(&base_dir.join(files.offline), layout)?,
+        };
+        for (set, file) in [(TaskSet::Train, files.train), (TaskSet::Test, files.test), (TaskSet::Offline, files.offline)] {
+            for t in tasks.get(set) {
+                plan_path(layout, t.start, t.goal, discount).map_err(|e| EnvError::malformed(base_dir.join(file), e.to_string()))?;
+            }
+        }
+        Ok(tasks)
+    }
+}
+
+/// The three task files of a maze world, as its config names them.
+#[derive(Debug, Clone, Copy)]
+pub struct TaskFiles<'a> {
+    pub train: &'a str,
+    pub test: &'a str,
+    pub offline: &'a str,
 }
 
 /// Parses a CSV of integers with the exact `header`; returns the rows.

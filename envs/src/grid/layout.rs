@@ -1,10 +1,10 @@
-//! The maze grid: parsing the layout file, cell queries, and the wall cells merged into few boxes for the physics.
+//! A maze grid: parsing the layout file, cell queries, and the wall cells merged into few boxes for the physics.
 
 use std::path::Path;
 
 use crate::EnvError;
 
-/// A maze grid; row index is the state's x, column index its y (D4RL's convention).
+/// A maze grid of (row, col) cells; each world maps cells to its own coordinates.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MazeLayout {
     rows: usize,
