@@ -32,6 +32,8 @@ pub enum Command {
     SkillsWatch(SkillsWatchArgs),
     /// Draw a skill run: prior rollouts on the maze, held-out reconstructions, learning curves (PNGs in RUN_DIR/plots).
     SkillsPlot(SkillsPlotArgs),
+    /// Run one episode of the world's oracle and draw it (the path on the maze; the ant's bodies from the side and above).
+    Episode(EpisodeArgs),
 }
 
 #[derive(Debug, Args)]
@@ -143,6 +145,30 @@ pub struct MetaTestArgs {
     /// Actor processes (default: as the run had).
     #[arg(long, value_name = "N")]
     pub actors: Option<usize>,
+}
+
+#[derive(Debug, Args)]
+pub struct EpisodeArgs {
+    /// World config, e.g. configs/antmaze.toml.
+    pub config: PathBuf,
+    /// Task set: train, test or offline.
+    #[arg(long, default_value = "offline")]
+    pub tasks: String,
+    /// Task index in the set.
+    #[arg(long, default_value_t = 0)]
+    pub task: usize,
+    /// Seed of the reset noise, the oracle's jitter and the action noise.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Gaussian action noise σ on the oracle's actions.
+    #[arg(long, value_name = "SIGMA", default_value_t = 0.0, allow_negative_numbers = true)]
+    pub noise: f64,
+    /// Frames in the strip.
+    #[arg(long, default_value_t = 8)]
+    pub frames: usize,
+    /// Output PNG (written atomically).
+    #[arg(long, value_name = "FILE")]
+    pub out: PathBuf,
 }
 
 #[derive(Debug, Args)]

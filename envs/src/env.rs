@@ -77,4 +77,8 @@ pub trait Env {
     fn observation(&self) -> &[f32];
     /// Steps taken since the last reset.
     fn elapsed_steps(&self) -> usize;
+    /// Places the world at the state `obs` describes, for replaying data from a recorded state
+    /// (pictures, fidelity checks); the step count and the task stay. Worlds whose observation is
+    /// not their whole state say so in the error.
+    fn set_from_observation(&mut self, obs: &[f32]) -> Result<(), EnvError>;
 }

@@ -23,6 +23,9 @@ pub enum EnvError {
     /// A task index outside the task set.
     #[error("task {index} is out of range: the {set} set has {len} tasks")]
     TaskOutOfRange { set: &'static str, index: usize, len: usize },
+    /// An observation handed to a world has the wrong length or a non-finite value.
+    #[error("observation: {0}")]
+    BadObservation(String),
     /// The planner found no path on the grid.
     #[error("goal cell ({goal_row}, {goal_col}) cannot be reached from cell ({start_row}, {start_col})")]
     Unreachable { start_row: i64, start_col: i64, goal_row: i64, goal_col: i64 },
@@ -37,5 +40,16 @@ impl EnvError {
     /// Shorthand for [`EnvError::InvalidSetting`].
     pub fn setting(key: impl Into<String>, message: impl Into<String>) -> Self {
         EnvError::InvalidSetting { key: key.into(), message: message.into() }
+    }
+}
+
+/// Checks an observation handed back to a world: `dim` finite values.
+pub fn check_observation(obs: &[f32], dim: usize) -> Result<(), EnvError> {
+    if obs.len() != dim {
+        return Err(EnvError::BadObservation(format!("{} values, the world's observation has {dim}", obs.len())));
+    }
+    match obs.iter().position(|x| !x.is_finite()) {
+        Some(i) => Err(EnvError::BadObservation(format!("entry {i} is not finite"))),
+        None => Ok(()),
     }
 }

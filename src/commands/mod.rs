@@ -1,6 +1,7 @@
 //! Dispatch of the subcommands.
 
 mod dataset;
+mod episode;
 mod experiment;
 mod meta_test;
 mod report;
@@ -27,5 +28,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Skills(args) => skills::run(args),
         Command::SkillsWatch(args) => skills_watch::run(args),
         Command::SkillsPlot(args) => skills_plot::run(args),
+        Command::Episode(args) => episode::run(args),
     }
 }

@@ -1,4 +1,4 @@
-//! `sisl report DIR`: reads an experiment directory (`DATASET/ALGO/seedS/` runs) and writes `table.md` (final test return mean ± std over seeds, laid out like the paper's Table 1, the paper's Maze2D numbers beside), learning curves per dataset and SISL's β per dataset.
+//! `sisl report DIR`: reads an experiment directory (`DATASET/ALGO/seedS/` runs) and writes `table.md` (final test return mean ± std over seeds, laid out like the paper's Table 1, the paper's numbers for the runs' world beside), learning curves per dataset and SISL's β per dataset.
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -14,18 +14,44 @@ use crate::grid::NO_DATA;
 use crate::plot::curves::metrics_png;
 use crate::stats::mean_std;
 
-/// The paper's Maze2D final test returns (Table 1): (dataset, SPiRL, SiMPL, SISL).
-const PAPER: &[(&str, f64, f64, f64)] =
-    &[("expert", 0.77, 0.80, 0.87), ("0.5", 0.89, 0.87, 0.89), ("1.0", 0.80, 0.87, 0.93), ("1.5", 0.81, 0.68, 0.99)];
-/// Table 1's Maze2D numbers of the methods without offline data, one for every dataset.
-const PAPER_NO_DATA: &[(&str, f64)] = &[("sac", 0.20), ("sac-rnd", 0.35), ("pearl", 0.10), ("pearl-rnd", 0.11)];
+/// The paper's final test returns (Table 1): (world, dataset, SPiRL, SiMPL, SISL).
+const PAPER: &[(&str, &str, f64, f64, f64)] = &[
+    ("maze2d", "expert", 0.77, 0.80, 0.87),
+    ("maze2d", "0.5", 0.89, 0.87, 0.89),
+    ("maze2d", "1.0", 0.80, 0.87, 0.93),
+    ("maze2d", "1.5", 0.81, 0.68, 0.99),
+    ("antmaze", "expert", 0.64, 0.67, 0.81),
+    ("antmaze", "0.5", 0.76, 0.77, 0.82),
+    ("antmaze", "1.0", 0.50, 0.33, 0.60),
+    ("antmaze", "1.5", 0.30, 0.27, 0.41),
+];
+/// Table 1's numbers of the methods without offline data, one for every dataset of a world.
+const PAPER_NO_DATA: &[(&str, &str, f64)] = &[
+    ("maze2d", "sac", 0.20),
+    ("maze2d", "sac-rnd", 0.35),
+    ("maze2d", "pearl", 0.10),
+    ("maze2d", "pearl-rnd", 0.11),
+    ("antmaze", "sac", 0.00),
+    ("antmaze", "sac-rnd", 0.00),
+    ("antmaze", "pearl", 0.00),
+    ("antmaze", "pearl-rnd", 0.00),
+];
 
-/// The paper's final test return of `algo` on `dataset`, if it has one.
-fn paper(algo: &str, dataset: &str) -> Option<f64> {
-    if let Some((_, v)) = PAPER_NO_DATA.iter().find(|(a, _)| *a == algo) {
+/// How Table 1 names a world.
+fn world_label(world: &str) -> &str {
+    match world {
+        "maze2d" => "Maze2D",
+        "antmaze" => "AntMaze",
+        other => other,
+    }
+}
+
+/// The paper's final test return of `algo` on `dataset` of `world`, if it has one.
+fn paper(world: &str, algo: &str, dataset: &str) -> Option<f64> {
+    if let Some((_, _, v)) = PAPER_NO_DATA.iter().find(|(w, a, _)| *w == world && *a == algo) {
         return Some(*v);
     }
-    let (_, spirl, simpl, sisl) = PAPER.iter().find(|p| p.0 == dataset)?;
+    let (_, _, spirl, simpl, sisl) = PAPER.iter().find(|p| p.0 == world && p.1 == dataset)?;
     match algo {
         "spirl" => Some(*spirl),
         "simpl" => Some(*simpl),
@@ -39,6 +65,8 @@ fn paper(algo: &str, dataset: &str) -> Option<f64> {
 struct RunResult {
     /// The run directory's name (`seedS`).
     seed: String,
+    /// The world of its config (`maze2d` where the config does not say).
+    world: String,
     final_return: f64,
     /// The final policies' mean return over `meta_test.eval_episodes` episodes per test task
     /// (`final_eval_return`; absent in runs without the evaluation).
@@ -77,7 +105,12 @@ fn read_run(dir: &Path) -> anyhow::Result<Option<RunResult>> {
         })
         .unwrap_or_default();
     let seed = dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    Ok(Some(RunResult { seed, final_return, eval_return, eval_mean_return, test, train, beta }))
+    let world = std::fs::read_to_string(dir.join("config.toml"))
+        .ok()
+        .and_then(|t| t.parse::<toml::Table>().ok())
+        .and_then(|t| t.get("world").and_then(|w| w.as_str()).map(str::to_string))
+        .unwrap_or_else(|| "maze2d".into());
+    Ok(Some(RunResult { seed, world, final_return, eval_return, eval_mean_return, test, train, beta }))
 }
 
 /// Mean over runs of series `f`, position by position (as long as the shortest run).
@@ -226,6 +259,7 @@ fn write_table(
     let _ = writeln!(table, "|---|{}{}", "---|".repeat(algos.len()), if paper_column { "---|" } else { "" });
     for dataset in datasets {
         let by_algo = &grid[*dataset];
+        let world = by_algo.values().flatten().next().map_or("maze2d", |r| r.world.as_str());
         let cells: Vec<String> = algos
             .iter()
             .map(|a| {
@@ -238,15 +272,16 @@ fn write_table(
             })
             .collect();
         let paper = if paper_column {
-            let v: Vec<String> = algos.iter().map(|a| paper(a, dataset).map_or("—".into(), |v| format!("{v:.2}"))).collect();
+            let v: Vec<String> = algos.iter().map(|a| paper(world, a, dataset).map_or("—".into(), |v| format!("{v:.2}"))).collect();
             format!(" {} |", v.join(" / "))
         } else {
             String::new()
         };
+        let name = world_label(world);
         let label = match dataset.as_str() {
-            "expert" => "Maze2D (expert)".to_string(),
-            NO_DATA => "Maze2D (no offline data)".to_string(),
-            sigma => format!("Maze2D (σ = {sigma})"),
+            "expert" => format!("{name} (expert)"),
+            NO_DATA => format!("{name} (no offline data)"),
+            sigma => format!("{name} (σ = {sigma})"),
         };
         let _ = writeln!(table, "| {label} | {} |{paper}", cells.join(" | "));
     }

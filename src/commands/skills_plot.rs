@@ -1,4 +1,4 @@
-//! `sisl skills-plot`: pictures of a skill run — prior rollouts of π_l on the maze, held-out window reconstructions, learning curves.
+//! `sisl skills-plot`: pictures of a skill run — prior rollouts of π_l on the maze (Maze2D, AntMaze), held-out window reconstructions, learning curves.
 
 use std::path::{Path, PathBuf};
 
@@ -7,8 +7,7 @@ use plotters::prelude::*;
 use sisl_config::Config;
 use sisl_config::cli::bad_input;
 use sisl_config::metrics_csv as metrics;
-use sisl_envs::maze2d::Maze2d;
-use sisl_envs::{Env, LoadedWorld, TaskSet};
+use sisl_envs::{LoadedWorld, TaskSet};
 use sisl_nets::SkillModel;
 use sisl_skill_trainer::rollout::{prior_rollout, reconstruct_window};
 use sisl_skill_trainer::{Windows, run::load_dataset};
@@ -48,19 +47,21 @@ fn open(run_dir: &Path) -> anyhow::Result<SkillRun> {
     Ok(SkillRun { config, world, dataset, model, device })
 }
 
+/// The offline (start, goal) pairs of a maze world.
+fn offline_tasks(world: &LoadedWorld) -> Vec<sisl_envs::grid::MazeTask> {
+    match world {
+        LoadedWorld::Maze2d(w) => w.tasks.offline.clone(),
+        LoadedWorld::AntMaze(w) => w.tasks.offline.clone(),
+    }
+}
+
 pub fn run(args: SkillsPlotArgs) -> anyhow::Result<()> {
     let run = open(&args.run_dir)?;
-    // The pictures are drawn on the maze map: each new world adds its arm here.
-    let world = match run.world.clone() {
-        LoadedWorld::Maze2d(w) => w,
-        other => {
-            return Err(bad_input(format!(
-                "{}: skills-plot draws Maze2D runs only, this run is on {}",
-                args.run_dir.display(),
-                other.name()
-            )));
-        }
-    };
+    // The pictures are drawn on the maze map (plot::maze::MazeView adds each world's arm).
+    let world = run.world.clone();
+    let view = maze::MazeView::of(&world).ok_or_else(|| {
+        bad_input(format!("{}: skills-plot draws maze worlds only, this run is on {}", args.run_dir.display(), world.name()))
+    })?;
     plot::init_fonts();
     let out = args.run_dir.join("plots");
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
@@ -73,22 +74,22 @@ pub fn run(args: SkillsPlotArgs) -> anyhow::Result<()> {
         let root = BitMapBackend::new(&path, (900, 900)).into_drawing_area();
         root.fill(&WHITE).map_err(plot::err)?;
         let title = format!("π_l with z ~ p(z|s), {} skills of {horizon} steps, {} rollouts per start", args.skills, args.rollouts);
-        let mut chart = maze::maze_chart(&root, &world, &title)?;
-        let mut starts: Vec<[i64; 2]> = Vec::new();
-        for t in &world.tasks.offline {
-            if !starts.contains(&t.start) && starts.len() < args.starts {
-                starts.push(t.start);
+        let mut chart = maze::maze_chart(&root, &view, &title)?;
+        // One offline pair per distinct start cell, reset with its start noise.
+        let mut starts: Vec<(usize, [i64; 2])> = Vec::new();
+        for (i, t) in offline_tasks(&world).into_iter().enumerate() {
+            if !starts.iter().any(|(_, s)| *s == t.start) && starts.len() < args.starts {
+                starts.push((i, t.start));
             }
         }
-        let mut env = Maze2d::new(world.clone());
-        for (i, s) in starts.iter().enumerate() {
+        let mut env = world.make_env();
+        for (i, (task, _)) in starts.iter().enumerate() {
             let color = Palette99::pick(i).to_rgba();
             let color = RGBColor(color.0, color.1, color.2);
-            for _ in 0..args.rollouts {
-                env.reset(TaskSet::Offline, 0, 0).map_err(bad_input)?;
-                env.set_state([s[0] as f64, s[1] as f64], [0.0, 0.0]);
-                let p = prior_rollout(&run.model, &mut env, args.skills, &run.device);
-                maze::draw_path(&mut chart, &p, color, 2)?;
+            for r in 0..args.rollouts {
+                env.reset(TaskSet::Offline, *task, r as u64).map_err(bad_input)?;
+                let p = prior_rollout(&run.model, env.as_mut(), args.skills, &run.device);
+                maze::draw_path(&mut chart, &view, &p, color, 2)?;
             }
         }
         root.present().map_err(plot::err)?;
@@ -105,7 +106,7 @@ pub fn run(args: SkillsPlotArgs) -> anyhow::Result<()> {
         let root = BitMapBackend::new(&path, (1000, 1040)).into_drawing_area();
         root.fill(&WHITE).map_err(plot::err)?;
         let root = root.titled("held-out windows: data (black) vs π_l with z = mean of q (red)", ("sans-serif", 20)).map_err(plot::err)?;
-        let mut env = Maze2d::new(world.clone());
+        let mut env = world.make_env();
         for (panel, &t) in root.split_evenly((4, 4)).iter().zip(&starts) {
             let (s, a) = windows.gather(&[t]);
             let od = ds.obs_dim;
@@ -118,14 +119,15 @@ pub fn run(args: SkillsPlotArgs) -> anyhow::Result<()> {
                     }
                 })
                 .collect();
-            env.set_state([s[0] as f64, s[1] as f64], [s[2] as f64, s[3] as f64]);
-            let rec = reconstruct_window(&run.model, &mut env, &s, &a, &run.device);
+            env.set_from_observation(&s[..od]).map_err(bad_input)?;
+            let rec = reconstruct_window(&run.model, env.as_mut(), &s, &a, &run.device);
             let all = data.iter().chain(&rec);
             let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
             for o in all {
-                for k in 0..2 {
-                    lo[k] = lo[k].min(o[k] as f64);
-                    hi[k] = hi[k].max(o[k] as f64);
+                let p = view.point(o);
+                for (k, v) in [p.0, p.1].into_iter().enumerate() {
+                    lo[k] = lo[k].min(v);
+                    hi[k] = hi[k].max(v);
                 }
             }
             let span = (hi[0] - lo[0]).max(hi[1] - lo[1]).max(0.05) * 0.6;
@@ -134,15 +136,13 @@ pub fn run(args: SkillsPlotArgs) -> anyhow::Result<()> {
                 .margin(6)
                 .x_label_area_size(20)
                 .y_label_area_size(36)
-                .build_cartesian_2d(c[1] - span..c[1] + span, c[0] + span..c[0] - span)
+                .build_cartesian_2d(c[0] - span..c[0] + span, c[1] + span..c[1] - span)
                 .map_err(plot::err)?;
             chart.configure_mesh().disable_mesh().label_style(("sans-serif", 10)).x_labels(3).y_labels(3).draw().map_err(plot::err)?;
-            let pts = |p: &[Vec<f32>]| p.iter().map(|o| (o[1] as f64, o[0] as f64)).collect::<Vec<_>>();
+            let pts = |p: &[Vec<f32>]| p.iter().map(|o| view.point(o)).collect::<Vec<_>>();
             chart.draw_series(LineSeries::new(pts(&data), BLACK.stroke_width(2))).map_err(plot::err)?;
             chart.draw_series(LineSeries::new(pts(&rec), RED.stroke_width(2))).map_err(plot::err)?;
-            chart
-                .draw_series(std::iter::once(Circle::new((data[0][1] as f64, data[0][0] as f64), 3, BLACK.filled())))
-                .map_err(plot::err)?;
+            chart.draw_series(std::iter::once(Circle::new(view.point(&data[0]), 3, BLACK.filled()))).map_err(plot::err)?;
         }
         root.present().map_err(plot::err)?;
     }

@@ -1,5 +1,6 @@
-//! Plotting with plotters into PNG files: the bundled font, the Maze2D map as a chart background, line charts of metrics, a run's learning curves.
+//! Plotting with plotters into PNG files: the bundled font, a maze world's map as a chart background, the ant's bodies, line charts of metrics, a run's learning curves.
 
+pub mod bodies;
 pub mod curves;
 pub mod maze;
 pub mod run_curves;

@@ -237,6 +237,23 @@ impl Env for AntMaze {
     fn elapsed_steps(&self) -> usize {
         self.steps
     }
+
+    fn set_from_observation(&mut self, obs: &[f32]) -> Result<(), EnvError> {
+        crate::error::check_observation(obs, OBS_DIM)?;
+        let (mut qpos, mut qvel) = ([0.0; NQ], [0.0; NV]);
+        for (q, o) in qpos.iter_mut().chain(qvel.iter_mut()).zip(obs) {
+            *q = *o as f64;
+        }
+        let norm = qpos[3..7].iter().map(|v| v * v).sum::<f64>().sqrt();
+        if norm < 1e-6 {
+            return Err(EnvError::BadObservation("the torso quaternion (entries 3..7) is zero".into()));
+        }
+        for q in &mut qpos[3..7] {
+            *q /= norm;
+        }
+        self.set_state(&qpos, &qvel);
+        Ok(())
+    }
 }
 
 /// The AntMaze expert: a [`GaitOracle`] toward the task's goal, re-planned at every episode start.

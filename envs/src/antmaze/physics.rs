@@ -336,8 +336,25 @@ impl AntSim {
         self.world.multibody_joints.get_multibody(link.multibody)
     }
 
-    /// World poses of the ant's rigid bodies (torso first, then the hinge links), for pictures.
-    pub fn body_poses(&self) -> Vec<Pose> {
-        std::iter::once(self.root).chain(self.hinges.iter().map(|h| h.link)).map(|b| *self.world.bodies[b].position()).collect()
+    /// The ant's collision shapes in world coordinates, for pictures: each as a segment (a, b)
+    /// and a radius (a sphere's segment is its centre twice).
+    pub fn shapes(&self) -> Vec<([f64; 3], [f64; 3], f64)> {
+        let mut out = Vec::new();
+        for b in std::iter::once(self.root).chain(self.hinges.iter().map(|h| h.link)) {
+            for c in self.world.bodies[b].colliders() {
+                let col = &self.world.colliders[*c];
+                let at = col.position();
+                let p = |v: Vector| {
+                    let w = at.transform_point(v);
+                    [w.x, w.y, w.z]
+                };
+                if let Some(cap) = col.shape().as_capsule() {
+                    out.push((p(cap.segment.a), p(cap.segment.b), cap.radius));
+                } else if let Some(ball) = col.shape().as_ball() {
+                    out.push((p(Vector::ZERO), p(Vector::ZERO), ball.radius));
+                }
+            }
+        }
+        out
     }
 }

@@ -153,6 +153,12 @@ impl Env for Maze2d {
     fn elapsed_steps(&self) -> usize {
         self.steps
     }
+
+    fn set_from_observation(&mut self, obs: &[f32]) -> Result<(), EnvError> {
+        crate::error::check_observation(obs, 4)?;
+        self.set_state([obs[0] as f64, obs[1] as f64], [obs[2] as f64, obs[3] as f64]);
+        Ok(())
+    }
 }
 
 /// The Maze2D expert: a [`WaypointOracle`] planned toward the task's goal at every episode start.

@@ -1,0 +1,101 @@
+//! AntMaze end to end with the real binaries: its dataset round trip, a smoke SiMPL and SISL run on the ant, an episode picture, and its bad input.
+
+use sisl_envs::dataset::OfflineDataset;
+
+use crate::support::{assert_final_eval, assert_nothing_left, config, entries, metrics_rows, run, stderr};
+
+#[test]
+fn an_antmaze_dataset_round_trips_with_the_oracles_statistics() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("ant.npz");
+    let cfg = config("antmaze.toml");
+    let o = run(&["dataset", cfg.to_str().unwrap(), "--preset", "expert", "--transitions", "3000", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let ds = OfflineDataset::read_npz(&out).unwrap();
+    assert_eq!((ds.len(), ds.obs_dim, ds.act_dim), (3000, 29, 8));
+    assert_eq!(ds.metadata["world"], "antmaze");
+    assert_eq!(ds.metadata["noise"]["sigma"], 0.1);
+    assert!(ds.metadata["oracle"]["mean_episode_length"].is_number());
+    // 50 pairs × 60 steps: every pair's budget ends before a 1000-step episode can.
+    assert_eq!(ds.episodes().len(), 50);
+    // The torso starts within the reset noise of its pair's start cell and stays on its feet.
+    let first = &ds.observations[..29];
+    assert!((0.65..=0.85).contains(&first[2]), "torso z {}", first[2]);
+    assert!(ds.actions.iter().all(|a| (-1.0..=1.0).contains(a)));
+    assert_eq!(entries(dir.path()), vec!["ant.npz"]);
+    // A Maze2D config refuses it.
+    let maze = config("maze2d-smoke.toml");
+    let o = run(&["skills", maze.to_str().unwrap(), "--dataset", out.to_str().unwrap(), "--out", dir.path().join("s").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("is of world 'antmaze', the config is for 'maze2d'"), "{}", stderr(&o));
+}
+
+#[test]
+fn simpl_and_sisl_run_end_to_end_on_the_ant() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cache = tmp.path().join("cache");
+    let cfg = config("antmaze-smoke.toml");
+    for algo in ["simpl", "sisl"] {
+        let run_dir = tmp.path().join(algo);
+        let args = ["run", cfg.to_str().unwrap(), "--algo", algo, "--out", run_dir.to_str().unwrap(), "--cache", cache.to_str().unwrap()];
+        let out = run(&args);
+        assert!(out.status.success(), "{algo}: {}", stderr(&out));
+        let train = metrics_rows(&run_dir, "metrics.csv", "train");
+        assert_eq!(train.len(), 4, "{algo}: 4 iterations");
+        for r in &train {
+            assert!((0.0..=1.0).contains(&r["return"]), "{algo}: an AntMaze return is a success in [0, 1]: {r:?}");
+            assert!(r["updates"] >= 1.0);
+        }
+        if algo == "sisl" {
+            assert!(train.iter().all(|r| r["imp_updates"] >= 1.0 && r["reward_mse"].is_finite()), "π_imp and R̂ trained: {train:?}");
+        }
+        assert_eq!(metrics_rows(&run_dir, "metrics.csv", "test").len(), 3);
+        assert_final_eval(&run_dir, "metrics.csv", "summary.json");
+        assert_nothing_left(&run_dir);
+    }
+}
+
+#[test]
+fn an_oracle_episode_is_drawn_with_the_ants_bodies() {
+    let dir = tempfile::tempdir().unwrap();
+    let png = dir.path().join("episode.png");
+    let cfg = config("antmaze.toml");
+    let o = run(&["episode", cfg.to_str().unwrap(), "--task", "3", "--noise", "0.1", "--out", png.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains("reached the goal") || out.contains("timed out"), "{out}");
+    let bytes = std::fs::read(&png).unwrap();
+    assert!(bytes.starts_with(b"\x89PNG") && bytes.len() > 20_000, "a PNG with pictures in it: {} bytes", bytes.len());
+    assert_eq!(entries(dir.path()), vec!["episode.png"], "no drawing left beside it");
+}
+
+#[test]
+fn bad_antmaze_input_gets_one_line_and_exit_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let write = |name: &str, text: &str| {
+        let p = dir.path().join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    };
+    let configs = config("antmaze.toml").parent().unwrap().to_path_buf();
+    let base = format!("world = \"antmaze\"\nbase_dir = \"{}\"\n[dataset]\ntransitions = 100\n", configs.display());
+    let cases = [
+        ("substeps.toml", format!("{base}[antmaze.physics]\nsubsteps = 0\n"), "antmaze.physics.substeps"),
+        ("start.toml", format!("{base}[antmaze]\nstart = [0, 0]\n"), "antmaze.start"),
+        ("goal.toml", format!("{base}[antmaze]\ntrain_goals = \"{}\"\n", write("wall.csv", "row,col\n2,3\n").display()), "not a free cell"),
+        (
+            "section.toml",
+            "world = \"maze2d\"\n[antmaze]\nmax_steps = 5\n[dataset]\ntransitions = 100\n".to_string(),
+            "section [antmaze] does not apply",
+        ),
+    ];
+    for (name, text, needle) in cases {
+        let cfg = write(name, &text);
+        let out = dir.path().join(format!("{name}.npz"));
+        let o = run(&["dataset", cfg.to_str().unwrap(), "--noise", "0.1", "--out", out.to_str().unwrap()]);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{name}: {err}");
+        assert!(err.contains(needle) && err.trim().lines().count() == 1, "{name}: {err}");
+        assert!(!out.exists(), "{name}: nothing written");
+    }
+}
