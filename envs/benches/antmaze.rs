@@ -39,7 +39,7 @@ fn env_step(c: &mut Criterion) {
         b.iter(|| {
             let s = env.step(black_box(&actions[i % actions.len()]));
             i += 1;
-            if s.done() || i % actions.len() == 0 {
+            if s.done() || i.is_multiple_of(actions.len()) {
                 episode += 1;
                 env.reset(TaskSet::Offline, 0, episode).unwrap();
             }

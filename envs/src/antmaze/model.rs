@@ -152,7 +152,7 @@ impl AntModel {
             return Err(format!("{} actuators, the ant has {NU}", self.actuators.len()));
         }
         for a in &self.actuators {
-            if a.joint == 0 || a.joint > NU || !(a.ctrlrange[0] < a.ctrlrange[1]) {
+            if a.joint == 0 || a.joint > NU || a.ctrlrange[0].partial_cmp(&a.ctrlrange[1]) != Some(std::cmp::Ordering::Less) {
                 return Err(format!("actuator '{}' must drive a hinge within a ctrlrange", a.name));
             }
         }
