@@ -56,6 +56,18 @@ impl Step {
     pub fn done(&self) -> bool {
         self.terminated || self.truncated
     }
+
+    /// A goal-reaching world's step (Maze2D, AntMaze): reward 1 and termination within `radius` of
+    /// the goal in (x, y), truncation once `steps` reaches `max_steps`.
+    pub fn reaching(pos: [f64; 2], goal: [f64; 2], radius: f64, steps: usize, max_steps: usize) -> Step {
+        let reached = ((pos[0] - goal[0]).powi(2) + (pos[1] - goal[1]).powi(2)).sqrt() <= radius;
+        Step { reward: if reached { 1.0 } else { 0.0 }, terminated: reached, truncated: !reached && steps >= max_steps }
+    }
+}
+
+/// An action entry as the worlds apply it: clipped to [−1, 1], a non-finite value as 0.
+pub fn clip_action(a: f32) -> f64 {
+    if a.is_finite() { a.clamp(-1.0, 1.0) as f64 } else { 0.0 }
 }
 
 /// A world with task sets, stepped one action at a time.

@@ -18,6 +18,7 @@ pub use maze::MazeFrame;
 pub use model::{AntModel, NQ, NU, NV};
 pub use physics::{AntSim, WallBox};
 
+use crate::env::clip_action;
 use crate::expert::Expert;
 use crate::grid::{MazeLayout, MazeTask, MazeTasks, TaskFiles};
 use crate::{Env, EnvError, EnvSpec, Step, TaskSet};
@@ -213,21 +214,15 @@ impl Env for AntMaze {
         let mut ctrl = [0.0; NU];
         for ((c, a), act) in ctrl.iter_mut().zip(action).zip(&self.world.model.actuators) {
             // NormalizedBoxEnv's affine map of [-1, 1] onto the control range.
-            let a = if a.is_finite() { a.clamp(-1.0, 1.0) as f64 } else { 0.0 };
             let [lo, hi] = act.ctrlrange;
-            *c = lo + (a + 1.0) * 0.5 * (hi - lo);
+            *c = lo + (clip_action(*a) + 1.0) * 0.5 * (hi - lo);
         }
         self.sim.set_controls(&ctrl);
         self.sim.step();
         self.steps += 1;
         self.observe();
-        let q = self.sim.qpos();
-        let reached = ((q[0] - self.goal[0]).powi(2) + (q[1] - self.goal[1]).powi(2)).sqrt() <= self.world.config.success_radius;
-        Step {
-            reward: if reached { 1.0 } else { 0.0 },
-            terminated: reached,
-            truncated: !reached && self.steps >= self.world.config.max_steps,
-        }
+        let (q, c) = (self.sim.qpos(), &self.world.config);
+        Step::reaching([q[0], q[1]], self.goal, c.success_radius, self.steps, c.max_steps)
     }
 
     fn observation(&self) -> &[f32] {

@@ -15,6 +15,7 @@ pub use config::{Maze2dConfig, OracleConfig};
 pub use oracle::WaypointOracle;
 pub use physics::PointMass;
 
+use crate::env::clip_action;
 use crate::expert::Expert;
 use crate::grid::TaskFiles;
 use crate::{Env, EnvError, EnvSpec, Step, TaskSet};
@@ -132,18 +133,12 @@ impl Env for Maze2d {
     }
 
     fn step(&mut self, action: &[f32]) -> Step {
-        let clip = |a: f32| if a.is_finite() { a.clamp(-1.0, 1.0) as f64 } else { 0.0 };
-        let a = [clip(action[0]), clip(action[1])];
+        let a = [clip_action(action[0]), clip_action(action[1])];
         self.sim.step(&self.world.config, a);
         self.steps += 1;
         self.observe();
-        let p = self.sim.position();
-        let reached = ((p[0] - self.goal[0]).powi(2) + (p[1] - self.goal[1]).powi(2)).sqrt() <= self.world.config.success_radius;
-        Step {
-            reward: if reached { 1.0 } else { 0.0 },
-            terminated: reached,
-            truncated: !reached && self.steps >= self.world.config.max_steps,
-        }
+        let c = &self.world.config;
+        Step::reaching(self.sim.position(), self.goal, c.success_radius, self.steps, c.max_steps)
     }
 
     fn observation(&self) -> &[f32] {
