@@ -145,14 +145,14 @@ impl Config {
         })?;
         let base_dir = file.base_dir.as_deref().unwrap_or(base_dir);
         let sections = [("maze2d", file.maze2d.is_some()), ("antmaze", file.antmaze.is_some())];
-        if let Some((name, _)) = sections.iter().find(|(name, given)| *given && *name != file.world) {
-            return Err(ConfigError(format!("config {shown}: section [{name}] does not apply to world '{}'", file.world)));
-        }
         let world = match file.world.as_str() {
             "maze2d" => WorldConfig::Maze2d(file.maze2d.unwrap_or_default()),
             "antmaze" => WorldConfig::AntMaze(file.antmaze.unwrap_or_default()),
             other => return Err(ConfigError(format!("config {shown}: unknown world '{other}' (known: {})", WORLDS.join(", ")))),
         };
+        if let Some((name, _)) = sections.iter().find(|(name, given)| *given && *name != file.world) {
+            return Err(ConfigError(format!("config {shown}: section [{name}] does not apply to world '{}'", file.world)));
+        }
         file.dataset.validate().map_err(|e| ConfigError(format!("config {shown}: {e}")))?;
         let checks =
             [file.skills.validate(), file.run.validate(), file.high_level.validate(), file.meta_test.validate(), file.sisl.validate()];
