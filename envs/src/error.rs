@@ -53,3 +53,13 @@ pub fn check_observation(obs: &[f32], dim: usize) -> Result<(), EnvError> {
         None => Ok(()),
     }
 }
+
+/// A world setting that must be a finite number > 0.
+pub fn positive(key: &str, v: f64) -> Result<(), EnvError> {
+    if v.is_finite() && v > 0.0 { Ok(()) } else { Err(EnvError::setting(key, format!("must be a finite number > 0, got {v}"))) }
+}
+
+/// A world setting that must be a finite number >= 0.
+pub fn non_negative(key: &str, v: f64) -> Result<(), EnvError> {
+    if v.is_finite() && v >= 0.0 { Ok(()) } else { Err(EnvError::setting(key, format!("must be a finite number >= 0, got {v}"))) }
+}

@@ -3,6 +3,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::EnvError;
+use crate::error::{non_negative, positive};
 
 /// AntMaze world settings. Defaults are the D4RL ant on the authors' 10×10 maze (SPEC §3, WORLDS.md §3).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -132,14 +133,6 @@ impl Default for GaitConfig {
             discount: 0.99,
         }
     }
-}
-
-fn positive(key: &str, v: f64) -> Result<(), EnvError> {
-    if v.is_finite() && v > 0.0 { Ok(()) } else { Err(EnvError::setting(key, format!("must be a finite number > 0, got {v}"))) }
-}
-
-fn non_negative(key: &str, v: f64) -> Result<(), EnvError> {
-    if v.is_finite() && v >= 0.0 { Ok(()) } else { Err(EnvError::setting(key, format!("must be a finite number >= 0, got {v}"))) }
 }
 
 impl AntMazeConfig {

@@ -90,8 +90,7 @@ impl AntMazeWorld {
 
     /// Task `index` of `set`.
     pub fn task(&self, set: TaskSet, index: usize) -> Result<MazeTask, EnvError> {
-        let list = self.tasks.get(set);
-        list.get(index).copied().ok_or(EnvError::TaskOutOfRange { set: set.name(), index, len: list.len() })
+        self.tasks.task(set, index)
     }
 
     /// The reset state of a task: qpos0 at the start cell's centre plus U(−n, n) on every qpos

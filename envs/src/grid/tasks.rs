@@ -31,6 +31,12 @@ impl MazeTasks {
         }
     }
 
+    /// Task `index` of `set`.
+    pub fn task(&self, set: TaskSet, index: usize) -> Result<MazeTask, EnvError> {
+        let list = self.get(set);
+        list.get(index).copied().ok_or(EnvError::TaskOutOfRange { set: set.name(), index, len: list.len() })
+    }
+
     /// Reads the three lists (paths relative to `base_dir`; train and test goals start at `start`)
     /// and checks that every goal can be reached from its start: an unreachable one is an error
     /// naming its file.

@@ -3,6 +3,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::EnvError;
+use crate::error::{non_negative, positive};
 
 /// Maze2D world settings. Defaults are D4RL's point mass with SiMPL's task rules (SPEC §3).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -90,14 +91,6 @@ impl Default for OracleConfig {
     fn default() -> Self {
         OracleConfig { discount: 0.99, p_gain: 10.0, d_gain: -1.0, solve_threshold: 0.1, velocity_threshold: 0.1, waypoint_jitter: 0.2 }
     }
-}
-
-fn positive(key: &str, v: f64) -> Result<(), EnvError> {
-    if v.is_finite() && v > 0.0 { Ok(()) } else { Err(EnvError::setting(key, format!("must be a finite number > 0, got {v}"))) }
-}
-
-fn non_negative(key: &str, v: f64) -> Result<(), EnvError> {
-    if v.is_finite() && v >= 0.0 { Ok(()) } else { Err(EnvError::setting(key, format!("must be a finite number >= 0, got {v}"))) }
 }
 
 impl Maze2dConfig {

@@ -57,8 +57,7 @@ impl Maze2dWorld {
 
     /// Task `index` of `set`.
     pub fn task(&self, set: TaskSet, index: usize) -> Result<MazeTask, EnvError> {
-        let list = self.tasks.get(set);
-        list.get(index).copied().ok_or(EnvError::TaskOutOfRange { set: set.name(), index, len: list.len() })
+        self.tasks.task(set, index)
     }
 }
 
