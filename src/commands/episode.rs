@@ -20,6 +20,15 @@ fn task_set(name: &str) -> anyhow::Result<TaskSet> {
     }
 }
 
+/// The env being stepped: the ant as its own type (so that its bodies can be drawn), any other world through the trait.
+fn active<'a>(ant: &'a mut Option<AntMaze>, other: &'a mut Option<Box<dyn Env + Send>>) -> &'a mut dyn Env {
+    match (ant, other) {
+        (Some(a), _) => a,
+        (None, Some(e)) => e.as_mut(),
+        (None, None) => unreachable!("run sets one of the two"),
+    }
+}
+
 pub fn run(args: EpisodeArgs) -> anyhow::Result<()> {
     let config = Config::load(&args.config).map_err(bad_input)?;
     let world = config.world.load(&config.base_dir).map_err(|e| bad_input(format!("config {}: {e}", config.path.display())))?;
@@ -36,17 +45,12 @@ pub fn run(args: EpisodeArgs) -> anyhow::Result<()> {
         return Err(bad_input(format!("--out {}: the picture is a .png file", args.out.display())));
     }
 
-    // The ant is stepped as its own type, so that its bodies can be drawn; other worlds through the trait.
     let mut ant = match &world {
         LoadedWorld::AntMaze(w) => Some(AntMaze::new(w.clone())),
         _ => None,
     };
     let mut other = if ant.is_none() { Some(world.make_env()) } else { None };
-    let env: &mut dyn Env = match (&mut ant, &mut other) {
-        (Some(a), _) => a,
-        (None, Some(e)) => e.as_mut(),
-        (None, None) => unreachable!("one of the two is set"),
-    };
+    let env = active(&mut ant, &mut other);
     let spec = world.spec().clone();
     let mut expert = world.make_expert();
     let mut rng = seeded(args.seed, 7);
@@ -59,11 +63,7 @@ pub fn run(args: EpisodeArgs) -> anyhow::Result<()> {
         if let Some(a) = ant.as_ref().filter(|a| a.elapsed_steps() % 25 == 0) {
             frames.push((a.elapsed_steps(), a.sim().shapes()));
         }
-        let env: &mut dyn Env = match (&mut ant, &mut other) {
-            (Some(a), _) => a,
-            (None, Some(e)) => e.as_mut(),
-            (None, None) => unreachable!("one of the two is set"),
-        };
+        let env = active(&mut ant, &mut other);
         expert.act(env.observation(), &mut action);
         noise.apply(&mut action, &spec.act_low, &spec.act_high, &mut rng);
         let step = env.step(&action);
