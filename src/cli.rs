@@ -32,7 +32,7 @@ pub enum Command {
     SkillsWatch(SkillsWatchArgs),
     /// Draw a skill run: prior rollouts on the maze, held-out reconstructions, learning curves (PNGs in RUN_DIR/plots).
     SkillsPlot(SkillsPlotArgs),
-    /// Run one episode of the world's oracle and draw it (the path on the maze; the ant's bodies from the side and above).
+    /// Draw one episode, of the world's oracle or recorded by a run's final evaluation (the path on the maze; the ant's bodies from the side and above).
     Episode(EpisodeArgs),
 }
 
@@ -149,20 +149,29 @@ pub struct MetaTestArgs {
 
 #[derive(Debug, Args)]
 pub struct EpisodeArgs {
-    /// World config, e.g. configs/antmaze.toml.
-    pub config: PathBuf,
+    /// World config, e.g. configs/antmaze.toml (an oracle episode; not with --run).
+    #[arg(required_unless_present = "run")]
+    pub config: Option<PathBuf>,
+    /// Draw a recorded episode of a finished run instead: its final policy on a test task, as its
+    /// final evaluation recorded it in RUN_DIR/episodes/.
+    #[arg(long, value_name = "RUN_DIR", conflicts_with_all = ["config", "tasks", "seed", "noise"])]
+    pub run: Option<PathBuf>,
+    /// With --run: the evaluation pass, eval_mean (at each skill's mean) or eval (sampled);
+    /// default eval_mean where the run has it.
+    #[arg(long, requires = "run")]
+    pub pass: Option<String>,
     /// Task set: train, test or offline.
-    #[arg(long, default_value = "offline")]
-    pub tasks: String,
+    #[arg(long)]
+    pub tasks: Option<String>,
     /// Task index in the set.
     #[arg(long, default_value_t = 0)]
     pub task: usize,
     /// Seed of the reset noise, the oracle's jitter and the action noise.
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
+    #[arg(long)]
+    pub seed: Option<u64>,
     /// Gaussian action noise σ on the oracle's actions.
-    #[arg(long, value_name = "SIGMA", default_value_t = 0.0, allow_negative_numbers = true)]
-    pub noise: f64,
+    #[arg(long, value_name = "SIGMA", allow_negative_numbers = true)]
+    pub noise: Option<f64>,
     /// Frames in the strip.
     #[arg(long, default_value_t = 8)]
     pub frames: usize,

@@ -8,7 +8,7 @@ use sisl_config::cli::Interrupted;
 use sisl_config::run_dir::{Pass, RunDir};
 use sisl_protocol::{RunId, ServiceNames, clean_dead_nodes, services_with_prefix};
 
-use crate::plot::run_curves;
+use crate::plot;
 use crate::supervise::{Outcome, Role, role_binary, supervise};
 
 /// What a run directory records about how it was launched (`sisl meta-test` reads it back).
@@ -123,7 +123,7 @@ pub fn with_resume_hint(e: anyhow::Error, run_dir: &Path) -> anyhow::Error {
 
 /// After the roles ended: the plots, and the summary line (or the interruption).
 pub fn finish(run_dir: &Path, outcome: Outcome) -> anyhow::Result<()> {
-    run_curves::learning_curves(run_dir).context("plotting the learning curves")?;
+    plot::run_plots(run_dir)?;
     if outcome == Outcome::Interrupted {
         return Err(Interrupted.into());
     }

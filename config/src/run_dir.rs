@@ -38,6 +38,11 @@ impl RunDir {
         self.0.join("config.toml")
     }
 
+    /// `episodes/{phase}.npz` (or `{phase}-meta-test.npz`): the episodes an evaluation pass recorded.
+    pub fn recorded_episodes(&self, pass: Pass, phase: &str) -> PathBuf {
+        self.0.join("episodes").join(pass.name(phase, "npz"))
+    }
+
     /// `run.json`: how the run was launched (`RunInfo`).
     pub fn info(&self) -> PathBuf {
         self.0.join("run.json")

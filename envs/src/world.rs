@@ -19,6 +19,14 @@ pub enum WorldConfig {
 }
 
 impl WorldConfig {
+    /// The world's name as a config names it.
+    pub fn name(&self) -> &'static str {
+        match self {
+            WorldConfig::Maze2d(_) => "maze2d",
+            WorldConfig::AntMaze(_) => "antmaze",
+        }
+    }
+
     /// Validates the settings and loads the world's data files, relative to `base_dir`.
     pub fn load(&self, base_dir: &Path) -> Result<LoadedWorld, EnvError> {
         match self {

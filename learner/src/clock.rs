@@ -8,6 +8,7 @@ use rand::RngExt;
 use rand_distr::StandardNormal;
 use sisl_config::Config;
 use sisl_config::metrics_csv::MetricsCsv;
+use sisl_config::run_dir::Pass;
 use sisl_core::replay::OnlineTrajectory;
 use sisl_core::rng::SislRng;
 use sisl_nets::SkillModel;
@@ -31,6 +32,9 @@ pub struct Arrived {
     /// (of either policy: SISL replays π_h's posterior episodes in `B_imp`) and the trajectory
     /// `B_on` is offered.
     pub low: Option<(Vec<f32>, OnlineTrajectory)>,
+    /// The observations `s_0 … s_T`, row-major, where the clock records them
+    /// ([`Clock::record_observations`]); empty otherwise.
+    pub observations: Vec<f32>,
 }
 
 impl Arrived {
@@ -84,11 +88,15 @@ pub struct Clock {
     /// Gradient updates of the meta-trained policy (and of the flat test agents).
     pub updates: u64,
     pub run_dir: PathBuf,
+    /// The run itself or a `sisl meta-test` rerun: which names its files get.
+    pub pass: Pass,
     pub metrics: MetricsCsv,
     pub returns: std::fs::File,
     pub started: Instant,
     /// Whether collection also cuts each episode into low-level rows and a `B_on` trajectory.
     pub low_level: bool,
+    /// Whether collection also keeps each episode's observations (the recorded evaluation passes).
+    pub record_observations: bool,
 }
 
 impl Clock {
@@ -141,6 +149,7 @@ impl Clock {
     /// not depend on how many actors there are or how fast each is.
     pub fn collect_in_order(&mut self, order: WorkOrder) -> anyhow::Result<(Collected, Vec<Arrived>)> {
         let (layout, horizon, action, low_level) = (self.layout, self.dims.horizon, self.dims.action, self.low_level);
+        let record = self.record_observations;
         let online_gamma = self.config.sisl.online_gamma;
         let mut arrived = std::collections::BTreeMap::new();
         let timeout = self.timeout();
@@ -156,8 +165,9 @@ impl Clock {
                 low_level_rows(t, layout.state, action, &mut low);
                 (low, online_trajectory(t, online_gamma))
             });
+            let observations = if record { (0..=t.len()).flat_map(|k| t.state(k).iter().copied()).collect() } else { Vec::new() };
             let result = EpisodeResult { task: h.task, ret: h.ret, success: h.terminated == 1, policy: h.policy };
-            arrived.insert(h.episode, Arrived { episode: h.episode, result, policy: h.policy, rows, low });
+            arrived.insert(h.episode, Arrived { episode: h.episode, result, policy: h.policy, rows, low, observations });
         })?;
         self.refresh_live_actors();
         Ok((collected, arrived.into_values().collect()))

@@ -4,6 +4,11 @@
 //! the last iteration's return moves in steps of 0.1; these episodes measure the same final
 //! policies (sampled as in fine-tuning) from `eval_episodes` times as many episodes.
 
+use anyhow::Context;
+use sisl_config::run_dir::RunDir;
+use sisl_core::atomic_file::write_atomic;
+use sisl_envs::dataset::{EpisodeInfo, RecordedEpisodes};
+
 use crate::clock::{Clock, IterationLog};
 use crate::report::UpdateMetrics;
 use crate::test_agents::{PolicyService, publish_task_policies, test_order, work_order};
@@ -38,6 +43,8 @@ pub struct EvalPass<'a> {
     /// Draw the episodes' seeds from this stream of the run's seed, not the clock's: a pass in the
     /// middle of meta-test then leaves every later draw as it would be without it.
     pub own_stream: Option<u64>,
+    /// Keep the first episode of each task in `RUN_DIR/episodes/{phase}.npz` (for `sisl episode --run`).
+    pub record: bool,
 }
 
 /// The random stream of the mean-skill pass after fine-tuning iteration i is this plus i.
@@ -66,12 +73,47 @@ pub fn evaluate(
     if let Some(rng) = clock_rng {
         l.rng = rng;
     }
-    let (collected, arrived) = l.collect_in_order(work_order(l, service, pass.order_iteration, version, episodes))?;
+    l.record_observations = pass.record;
+    let collected = l.collect_in_order(work_order(l, service, pass.order_iteration, version, episodes));
+    l.record_observations = false;
+    let (collected, arrived) = collected?;
+    if pass.record {
+        record(l, &pass, &arrived)?;
+    }
     let results: Vec<_> = arrived.into_iter().map(|a| a.result).collect();
     let log = IterationLog { updates: 0, collected, update_s: 0.0, beta };
     l.log(pass.phase, pass.iteration, &results, &UpdateMetrics::default(), log)?;
     let mean_return = results.iter().map(|r| r.ret as f64).sum::<f64>() / results.len().max(1) as f64;
     Ok(FinalEval { mean_return, episodes: results.len() })
+}
+
+/// Writes the first arrived episode of each task of `pass` to `RUN_DIR/episodes/{phase}.npz`.
+fn record(l: &Clock, pass: &EvalPass, arrived: &[crate::clock::Arrived]) -> anyhow::Result<()> {
+    let obs_dim = l.dims.state;
+    let mut episodes: Vec<(EpisodeInfo, Vec<f32>)> = Vec::new();
+    for a in arrived {
+        let task = a.result.task as usize;
+        if a.observations.is_empty() || episodes.iter().any(|(info, _)| info.task == task) {
+            continue;
+        }
+        let steps = a.observations.len() / obs_dim - 1;
+        episodes.push((EpisodeInfo { task, ret: a.result.ret, success: a.result.success, steps }, a.observations.clone()));
+    }
+    let pass = RecordedEpisodes {
+        world: l.config.world.name().into(),
+        pass: pass.phase.into(),
+        task_set: "test".into(),
+        algo: l.config.run.algo.name().into(),
+        iteration: pass.iteration,
+        obs_dim,
+        episodes,
+    };
+    let path = RunDir::new(&l.run_dir).recorded_episodes(l.pass, &pass.pass);
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    let bytes = pass.to_bytes(&path)?;
+    write_atomic(&path, &bytes).with_context(|| format!("writing {}", path.display()))
 }
 
 /// After the last of `iteration` fine-tuning iterations: `eval_episodes` episodes per task under
@@ -90,7 +132,7 @@ pub fn final_eval(
         return Ok((None, None));
     }
     let order_iteration = iteration as u32 + 1;
-    let pass = EvalPass { per_task, stochastic: true, phase: "eval", iteration, order_iteration, own_stream: None };
+    let pass = EvalPass { per_task, stochastic: true, phase: "eval", iteration, order_iteration, own_stream: None, record: true };
     let sampled = evaluate(l, service, policies, pass, beta)?;
     let mean = if deterministic {
         let pass = EvalPass { stochastic: false, phase: "eval_mean", order_iteration: order_iteration + 1, ..pass };

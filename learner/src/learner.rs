@@ -34,6 +34,8 @@ pub struct LearnerSetup {
     pub io: Box<dyn Transport>,
     pub actors: usize,
     pub run_dir: PathBuf,
+    /// The run itself or a `sisl meta-test` rerun: which names its files get.
+    pub pass: Pass,
     pub metrics: MetricsCsv,
     pub returns: std::fs::File,
 }
@@ -58,10 +60,12 @@ impl Learner {
             episodes: 0,
             updates: 0,
             run_dir: s.run_dir,
+            pass: s.pass,
             metrics: s.metrics,
             returns: s.returns,
             started: Instant::now(),
             low_level: false,
+            record_observations: false,
             train_tasks: s.train_tasks,
             dims: s.dims,
             device,

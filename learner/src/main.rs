@@ -88,6 +88,7 @@ fn run(args: &Args) -> anyhow::Result<()> {
         io: Box::new(io),
         actors: args.actors,
         run_dir: args.out.clone(),
+        pass,
         metrics,
         returns,
     };

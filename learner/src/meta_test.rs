@@ -43,7 +43,8 @@ impl Learner {
                 // their own (the fine-tuning episodes are those of a run without it).
                 let own_stream = Some(MEAN_SKILL_STREAM + it as u64);
                 let (iteration, order_iteration) = (it, it as u32);
-                let pass = EvalPass { per_task: 1, stochastic: false, phase: "test_mean", iteration, order_iteration, own_stream };
+                let pass =
+                    EvalPass { per_task: 1, stochastic: false, phase: "test_mean", iteration, order_iteration, own_stream, record: false };
                 evaluate(c, service, (&agents.weights(), &latents), pass, beta)?;
             }
         }

@@ -177,6 +177,7 @@ fn learner(overrides: &[&str], dir: &std::path::Path) -> (Learner, Orders, usize
         io: Box::new(io),
         actors: 1,
         run_dir: dir.to_path_buf(),
+        pass: sisl_config::run_dir::Pass::Run,
         metrics: MetricsCsv::create(&dir.join("metrics.csv"), &columns()).unwrap(),
         returns,
         config,
@@ -368,6 +369,22 @@ fn a_sisl_refresh_keeps_pi_h_buffers_unless_told_and_meta_test_scores_at_the_mea
     assert!(test_orders[1..].iter().all(|o| o.episodes.iter().all(|e| e.stochastic) || o.episodes.iter().all(|e| !e.stochastic)));
     let (eval, mean) = (outcome.eval.unwrap(), outcome.eval_mean.unwrap());
     assert_eq!((eval.episodes, mean.episodes), (6, 6), "eval_episodes = 2 per task");
+    // Each final pass recorded its first episode of every task, observations and outcome.
+    for pass in ["eval", "eval_mean"] {
+        let rec = sisl_envs::dataset::RecordedEpisodes::read(&dir.path().join(format!("episodes/{pass}.npz"))).unwrap();
+        assert_eq!((rec.world.as_str(), rec.pass.as_str(), rec.algo.as_str(), rec.iteration), ("maze2d", pass, "sisl", 3));
+        let tasks: Vec<usize> = rec.episodes.iter().map(|(info, _)| info.task).collect();
+        assert_eq!(tasks, [0, 1, 2]);
+        for (info, obs) in &rec.episodes {
+            assert_eq!(
+                (info.steps, info.success, info.ret),
+                (2 * l.clock.dims.horizon, info.task % 2 == 0, if info.task % 2 == 0 { 1.0 } else { 0.0 })
+            );
+            assert_eq!(obs.len(), (info.steps + 1) * rec.obs_dim);
+            assert!(obs.iter().all(|x| (-1.0..1.0).contains(x)) && obs.iter().any(|x| *x != 0.0), "the actors' states");
+        }
+    }
+    assert!(!dir.path().join("episodes/test_mean.npz").exists(), "fine-tuning passes are not recorded");
     // Without it, none; and the sampled episodes (context, fine-tuning, final) are the same ones:
     // the mean-skill episodes draw their seeds from a stream of their own.
     let (orders, _, mut l, _dir) = sisl_run(&["meta_test.deterministic_eval=false"]);

@@ -1,11 +1,15 @@
-//! `sisl episode`: one episode of a world's oracle (with optional action noise), drawn as its path on the maze and, for the ant, a strip of frames of its bodies from the side and from above.
+//! `sisl episode`: one episode — of a world's oracle (with optional action noise) or recorded by a run's final evaluation — drawn as its path on the maze and, for the ant, a strip of frames of its bodies from the side and from above.
 
 use plotters::prelude::*;
+use std::path::Path;
+
 use sisl_config::Config;
 use sisl_config::cli::bad_input;
+use sisl_config::run_dir::{Pass, RunDir};
 use sisl_core::atomic_file::write_atomic;
 use sisl_core::rng::seeded;
 use sisl_envs::antmaze::AntMaze;
+use sisl_envs::dataset::RecordedEpisodes;
 use sisl_envs::{Env, LoadedWorld, NoiseModel, TaskSet};
 
 use crate::cli::EpisodeArgs;
@@ -29,22 +33,64 @@ fn active<'a>(ant: &'a mut Option<AntMaze>, other: &'a mut Option<Box<dyn Env + 
     }
 }
 
+/// What is drawn: the path of observations, the ant's bodies every few steps, and the words.
+struct Episode {
+    title: String,
+    path: Vec<Vec<f32>>,
+    frames: Vec<Frame>,
+    goal: Option<(f64, f64)>,
+}
+
+/// Every this many steps the ant's bodies are kept for the strip (and at the last step).
+const FRAME_EVERY: usize = 25;
+
 pub fn run(args: EpisodeArgs) -> anyhow::Result<()> {
-    let config = Config::load(&args.config).map_err(bad_input)?;
-    let world = config.world.load(&config.base_dir).map_err(|e| bad_input(format!("config {}: {e}", config.path.display())))?;
-    let set = task_set(&args.tasks)?;
-    if args.task >= world.num_tasks(set) {
-        return Err(bad_input(format!("--task {} is out of range: the {} set has {} tasks", args.task, set.name(), world.num_tasks(set))));
-    }
     if args.frames == 0 {
         return Err(bad_input("--frames must be at least 1"));
     }
-    let noise = NoiseModel::gaussian(args.noise).map_err(|_| bad_input(format!("--noise must be a number >= 0, got {}", args.noise)))?;
-    let view = maze::MazeView::of(&world).ok_or_else(|| bad_input(format!("episode draws maze worlds only, not {}", world.name())))?;
     if args.out.extension().is_none_or(|e| e != "png") {
         return Err(bad_input(format!("--out {}: the picture is a .png file", args.out.display())));
     }
+    let (world, episode) = match (&args.run, &args.config) {
+        (Some(run_dir), _) => recorded(&args, run_dir)?,
+        (None, Some(config)) => oracle(&args, config)?,
+        (None, None) => return Err(bad_input("give a world config or --run RUN_DIR")),
+    };
+    let view = maze::MazeView::of(&world).ok_or_else(|| bad_input(format!("episode draws maze worlds only, not {}", world.name())))?;
 
+    plot::init_fonts();
+    // Drawn beside the destination, then moved there whole.
+    let file = args.out.with_extension("drawing.png");
+    let drawn = draw(&args, &view, &episode, &file);
+    let moved = drawn.and_then(|()| {
+        let bytes = std::fs::read(&file)?;
+        write_atomic(&args.out, &bytes).map_err(|e| bad_input(format!("{}: {e}", args.out.display())))
+    });
+    let _ = std::fs::remove_file(&file);
+    moved?;
+    println!("wrote {}: {}", args.out.display(), episode.title);
+    Ok(())
+}
+
+fn load_world(config: &Config) -> anyhow::Result<LoadedWorld> {
+    config.world.load(&config.base_dir).map_err(|e| bad_input(format!("config {}: {e}", config.path.display())))
+}
+
+fn check_task(world: &LoadedWorld, set: TaskSet, task: usize) -> anyhow::Result<()> {
+    if task >= world.num_tasks(set) {
+        return Err(bad_input(format!("--task {task} is out of range: the {} set has {} tasks", set.name(), world.num_tasks(set))));
+    }
+    Ok(())
+}
+
+/// One episode of the world's oracle under the requested noise.
+fn oracle(args: &EpisodeArgs, config_path: &Path) -> anyhow::Result<(LoadedWorld, Episode)> {
+    let config = Config::load(config_path).map_err(bad_input)?;
+    let world = load_world(&config)?;
+    let set = task_set(args.tasks.as_deref().unwrap_or("offline"))?;
+    check_task(&world, set, args.task)?;
+    let (seed, sigma) = (args.seed.unwrap_or(0), args.noise.unwrap_or(0.0));
+    let noise = NoiseModel::gaussian(sigma).map_err(|_| bad_input(format!("--noise must be a number >= 0, got {sigma}")))?;
     let mut ant = match &world {
         LoadedWorld::AntMaze(w) => Some(AntMaze::new(w.clone())),
         _ => None,
@@ -53,14 +99,14 @@ pub fn run(args: EpisodeArgs) -> anyhow::Result<()> {
     let env = active(&mut ant, &mut other);
     let spec = world.spec().clone();
     let mut expert = world.make_expert();
-    let mut rng = seeded(args.seed, 7);
-    env.reset(set, args.task, args.seed).map_err(bad_input)?;
+    let mut rng = seeded(seed, 7);
+    env.reset(set, args.task, seed).map_err(bad_input)?;
     expert.begin(set, args.task, env.observation(), &mut rng).map_err(bad_input)?;
     let mut path = vec![env.observation().to_vec()];
     let mut frames: Vec<Frame> = vec![];
     let mut action = vec![0f32; spec.act_dim];
     let outcome = loop {
-        if let Some(a) = ant.as_ref().filter(|a| a.elapsed_steps() % 25 == 0) {
+        if let Some(a) = ant.as_ref().filter(|a| a.elapsed_steps() % FRAME_EVERY == 0) {
             frames.push((a.elapsed_steps(), a.sim().shapes()));
         }
         let env = active(&mut ant, &mut other);
@@ -76,46 +122,92 @@ pub fn run(args: EpisodeArgs) -> anyhow::Result<()> {
     if let Some(a) = &ant {
         frames.push((a.elapsed_steps(), a.sim().shapes()));
     }
+    let title =
+        format!("{} oracle, {} task {}, seed {seed}, σ = {sigma}: {outcome} after {steps} steps", world.name(), set.name(), args.task);
+    let goal = maze::MazeView::goal(&world, set, args.task);
+    Ok((world, Episode { title, path, frames, goal }))
+}
 
-    plot::init_fonts();
-    // Drawn beside the destination, then moved there whole.
-    let file = args.out.with_extension("drawing.png");
-    let drawn = draw(&args, &world, &view, &path, &frames, outcome, steps, &file);
-    let moved = drawn.and_then(|()| {
-        let bytes = std::fs::read(&file)?;
-        write_atomic(&args.out, &bytes).map_err(|e| bad_input(format!("{}: {e}", args.out.display())))
-    });
-    let _ = std::fs::remove_file(&file);
-    moved?;
-    println!("wrote {}: {outcome} after {steps} steps", args.out.display());
-    Ok(())
+/// An episode a run's final evaluation recorded: its observations replayed into the world for the
+/// ant's bodies (an observation is the whole simulator state in the maze worlds).
+fn recorded(args: &EpisodeArgs, run_dir: &Path) -> anyhow::Result<(LoadedWorld, Episode)> {
+    let dir = RunDir::new(run_dir);
+    let config = Config::load(&dir.config()).map_err(|e| bad_input(format!("--run {}: not a run directory ({e})", run_dir.display())))?;
+    let world = load_world(&config)?;
+    let pass = match &args.pass {
+        Some(p) if p == "eval" || p == "eval_mean" => p.clone(),
+        Some(p) => return Err(bad_input(format!("--pass must be eval or eval_mean, got '{p}'"))),
+        None if dir.recorded_episodes(Pass::Run, "eval_mean").exists() => "eval_mean".into(),
+        None => "eval".into(),
+    };
+    let file = dir.recorded_episodes(Pass::Run, &pass);
+    if !file.exists() {
+        return Err(bad_input(format!(
+            "{}: no recorded episodes (the run has not finished its final evaluation, or ran with meta_test.eval_episodes = 0)",
+            file.display()
+        )));
+    }
+    let rec = RecordedEpisodes::read(&file).map_err(bad_input)?;
+    if rec.world != world.name() || rec.obs_dim != world.spec().obs_dim {
+        return Err(bad_input(format!(
+            "{}: episodes of {} ({}-D), the run's config is {}",
+            file.display(),
+            rec.world,
+            rec.obs_dim,
+            world.name()
+        )));
+    }
+    let set = task_set(&rec.task_set)?;
+    check_task(&world, set, args.task)?;
+    let (info, obs) = rec.of_task(args.task).ok_or_else(|| {
+        let held: Vec<String> = rec.episodes.iter().map(|(i, _)| i.task.to_string()).collect();
+        bad_input(format!("{}: no episode of task {} (it holds tasks {})", file.display(), args.task, held.join(", ")))
+    })?;
+    let path: Vec<Vec<f32>> = obs.chunks_exact(rec.obs_dim).map(<[f32]>::to_vec).collect();
+    let mut frames = vec![];
+    if let LoadedWorld::AntMaze(w) = &world {
+        let mut ant = AntMaze::new(w.clone());
+        for (t, o) in path.iter().enumerate().filter(|(t, _)| t % FRAME_EVERY == 0 || *t == info.steps) {
+            ant.set_from_observation(o).map_err(|e| bad_input(format!("{}: step {t}: {e}", file.display())))?;
+            frames.push((t, ant.sim().shapes()));
+        }
+    }
+    let how = if pass == "eval_mean" { "at each skill's mean" } else { "sampled" };
+    let outcome = if info.success { "reached the goal" } else { "timed out" };
+    let title = format!(
+        "{} {}, final policy {how}, {} task {}: {outcome} after {} steps, return {}",
+        world.name(),
+        rec.algo,
+        set.name(),
+        args.task,
+        info.steps,
+        info.ret
+    );
+    let goal = maze::MazeView::goal(&world, set, args.task);
+    Ok((world, Episode { title, path, frames, goal }))
 }
 
 type Frame = (usize, Vec<bodies::Shape>);
 
-#[allow(clippy::too_many_arguments)]
-fn draw(
-    args: &EpisodeArgs,
-    world: &LoadedWorld,
-    view: &maze::MazeView,
-    path: &[Vec<f32>],
-    frames: &[Frame],
-    outcome: &str,
-    steps: usize,
-    file: &std::path::Path,
-) -> anyhow::Result<()> {
-    let set = &args.tasks;
+fn draw(args: &EpisodeArgs, view: &maze::MazeView, episode: &Episode, file: &Path) -> anyhow::Result<()> {
+    let Episode { title, path, frames, goal } = episode;
     let strip = !frames.is_empty();
-    let (width, height) = if strip { (1600, 1160) } else { (800, 800) };
+    // The map with the title's first part as its caption, a line below it with the outcome, then the strip.
+    let (width, height) = if strip { (1600, 1190) } else { (800, 830) };
     {
         let root = BitMapBackend::new(file, (width, height)).into_drawing_area();
         root.fill(&WHITE).map_err(plot::err)?;
-        let title =
-            format!("{} {set} task {}, seed {}, σ = {}: {outcome} after {steps} steps", world.name(), args.task, args.seed, args.noise);
-        let (top, bottom) = if strip { root.split_vertically(800) } else { (root.clone(), root.clone()) };
-        let (map_area, _) = top.split_horizontally(800);
-        let mut chart = maze::maze_chart(&map_area, view, &title)?;
+        let (top, bottom) = root.split_vertically(830);
+        let (map_area, band) = top.split_vertically(800);
+        let (map_area, _) = map_area.split_horizontally(800);
+        let (head, outcome) = title.split_once(": ").unwrap_or((title.as_str(), ""));
+        let mut chart = maze::maze_chart(&map_area, view, head)?;
         maze::draw_path(&mut chart, view, path, RGBColor(200, 40, 40), 2)?;
+        if let Some(g) = goal {
+            maze::draw_goal(&mut chart, *g, RGBColor(30, 120, 40))?;
+        }
+        let line = format!("{outcome}   (red: the path, from its dot; green: the goal)");
+        band.draw(&Text::new(line, (40, 6), ("sans-serif", 16))).map_err(plot::err)?;
         if strip {
             // Evenly spaced frames: side view (x, z) above, top view (x, y) below.
             let picks: Vec<usize> = (0..args.frames).map(|k| k * (frames.len() - 1) / args.frames.saturating_sub(1).max(1)).collect();

@@ -12,7 +12,7 @@ use sisl_protocol::{clean_dead_nodes, shutdown};
 
 use crate::cli::{RoleArgs, RoleName};
 use crate::launch::{RunInfo, actor_role, roles};
-use crate::plot::run_curves;
+use crate::plot;
 use crate::supervise::{Role, progress_message, role_binary};
 
 /// Actor ids a run hands out (the learner addresses episodes to ids 0..N).
@@ -97,7 +97,7 @@ pub fn run(args: RoleArgs) -> anyhow::Result<()> {
     eprintln!("sisl: {} of run {} in {}", role.name, info.run_id, run_dir.display());
     let code = run_child(&role)?;
     if args.role == RoleName::Learner && code == 0 {
-        run_curves::learning_curves(&run_dir).context("plotting the learning curves")?;
+        plot::run_plots(&run_dir)?;
     }
     if code != 0 {
         std::process::exit(code);

@@ -3,7 +3,7 @@
 use plotters::coord::Shift;
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
-use sisl_envs::LoadedWorld;
+use sisl_envs::{LoadedWorld, TaskSet};
 
 /// A chart over the maze in the view's plot coordinates.
 pub type MazeChart<'a> = ChartContext<'a, BitMapBackend<'a>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
@@ -69,6 +69,21 @@ impl MazeView {
         }
     }
 
+    /// The centre of task `index`'s goal cell on the chart, if the world has that task.
+    pub fn goal(world: &LoadedWorld, set: TaskSet, index: usize) -> Option<(f64, f64)> {
+        match world {
+            LoadedWorld::Maze2d(w) => {
+                let g = w.task(set, index).ok()?.goal;
+                let off = w.config.coordinate_offset;
+                Some((g[1] as f64 - off, g[0] as f64 - off))
+            }
+            LoadedWorld::AntMaze(w) => {
+                let c = w.frame.centre(w.task(set, index).ok()?.goal);
+                Some((c[0], c[1]))
+            }
+        }
+    }
+
     /// An observation's point on the chart.
     pub fn point(&self, obs: &[f32]) -> (f64, f64) {
         (obs[self.across] as f64, obs[self.down] as f64)
@@ -95,6 +110,13 @@ pub fn maze_chart<'a>(area: &DrawingArea<BitMapBackend<'a>, Shift>, view: &MazeV
     let grey = RGBColor(150, 150, 150).filled();
     chart.draw_series(view.walls.iter().map(|w| Rectangle::new([(w[0], w[1]), (w[2], w[3])], grey))).map_err(super::err)?;
     Ok(chart)
+}
+
+/// Marks a goal: a ring of the success radius' order and a cross.
+pub fn draw_goal(chart: &mut MazeChart<'_>, at: (f64, f64), color: RGBColor) -> anyhow::Result<()> {
+    chart.draw_series(std::iter::once(Circle::new(at, 9, color.stroke_width(3)))).map_err(super::err)?;
+    chart.draw_series(std::iter::once(Cross::new(at, 5, color.stroke_width(2)))).map_err(super::err)?;
+    Ok(())
 }
 
 /// Draws a path of observations as a line, with a dot at its start.

@@ -1,9 +1,10 @@
-//! Plotting with plotters into PNG files: the bundled font, a maze world's map as a chart background, the ant's bodies, line charts of metrics, a run's learning curves.
+//! Plotting with plotters into PNG files: the bundled font, a maze world's map as a chart background, the ant's bodies, line charts of metrics, a run's learning curves and its test episodes on the maze.
 
 pub mod bodies;
 pub mod curves;
 pub mod maze;
 pub mod run_curves;
+pub mod test_paths;
 
 use std::sync::Once;
 
@@ -14,6 +15,13 @@ pub fn init_fonts() {
         let bytes: &'static [u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
         let _ = plotters::style::register_font("sans-serif", plotters::style::FontStyle::Normal, bytes);
     });
+}
+
+/// Every picture of a finished run: the learning curves and the test tasks' paths.
+pub fn run_plots(run_dir: &std::path::Path) -> anyhow::Result<()> {
+    use anyhow::Context;
+    run_curves::learning_curves(run_dir).context("plotting the learning curves")?;
+    test_paths::test_paths(run_dir).context("drawing the test episodes")
 }
 
 /// A plotting failure as one line.

@@ -1,4 +1,4 @@
-//! AntMaze end to end with the real binaries: its dataset round trip, a smoke SiMPL and SISL run on the ant, an episode picture, and its bad input.
+//! AntMaze end to end with the real binaries: its dataset round trip, a smoke SiMPL and SISL run on the ant with their recorded test episodes drawn, an oracle episode picture, and its bad input.
 
 use sisl_envs::dataset::OfflineDataset;
 
@@ -52,6 +52,35 @@ fn simpl_and_sisl_run_end_to_end_on_the_ant() {
         assert_eq!(metrics_rows(&run_dir, "metrics.csv", "test").len(), 3);
         assert_final_eval(&run_dir, "metrics.csv", "summary.json");
         assert_nothing_left(&run_dir);
+        // The final policy's test episodes were recorded, drawn on the maze, and one can be drawn alone.
+        let rec = sisl_envs::dataset::RecordedEpisodes::read(&run_dir.join("episodes/eval_mean.npz")).unwrap();
+        assert_eq!((rec.world.as_str(), rec.algo.as_str(), rec.obs_dim), ("antmaze", algo, 29));
+        assert!(!rec.episodes.is_empty() && rec.episodes.iter().all(|(i, obs)| obs.len() == (i.steps + 1) * 29));
+        assert!(run_dir.join("plots/test-paths.png").exists(), "{algo}: the test paths drawn");
+        let task = rec.episodes[0].0.task.to_string();
+        let png = tmp.path().join(format!("{algo}.png"));
+        let o = run(&["episode", "--run", run_dir.to_str().unwrap(), "--task", &task, "--out", png.to_str().unwrap()]);
+        assert!(o.status.success(), "{algo}: {}", stderr(&o));
+        assert!(
+            String::from_utf8_lossy(&o.stdout).contains(&format!("antmaze {algo}, final policy at each skill's mean, test task {task}"))
+        );
+        let bytes = std::fs::read(&png).unwrap();
+        assert!(bytes.starts_with(b"\x89PNG") && bytes.len() > 20_000, "{algo}: the ant drawn, {} bytes", bytes.len());
+        if algo == "simpl" {
+            let bad = [(vec!["--pass", "later"], "--pass must be eval or eval_mean"), (vec!["--task", "99"], "--task 99 is out of range")];
+            for (extra, needle) in bad {
+                let out = tmp.path().join("bad.png");
+                let mut args = vec!["episode", "--run", run_dir.to_str().unwrap(), "--out", out.to_str().unwrap()];
+                args.extend(extra);
+                let o = run(&args);
+                assert_eq!(o.status.code(), Some(2), "{needle}: {}", stderr(&o));
+                assert!(stderr(&o).contains(needle) && stderr(&o).trim().lines().count() == 1, "{}", stderr(&o));
+                assert!(!out.exists());
+            }
+            let o = run(&["episode", "--run", tmp.path().to_str().unwrap(), "--out", png.to_str().unwrap()]);
+            assert_eq!(o.status.code(), Some(2));
+            assert!(stderr(&o).contains("not a run directory"), "{}", stderr(&o));
+        }
     }
 }
 

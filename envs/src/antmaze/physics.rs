@@ -341,9 +341,12 @@ impl AntSim {
     pub fn shapes(&self) -> Vec<([f64; 3], [f64; 3], f64)> {
         let mut out = Vec::new();
         for b in std::iter::once(self.root).chain(self.hinges.iter().map(|h| h.link)) {
+            let body = self.world.bodies[b].position();
             for c in self.world.bodies[b].colliders() {
                 let col = &self.world.colliders[*c];
-                let at = col.position();
+                // From the body's pose, not the collider's: that one is synced only inside a step,
+                // so a state just set (`set_state`, a replayed observation) would draw stale.
+                let at = col.position_wrt_parent().map_or(*col.position(), |local| *body * *local);
                 let p = |v: Vector| {
                     let w = at.transform_point(v);
                     [w.x, w.y, w.z]

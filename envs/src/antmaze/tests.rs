@@ -98,6 +98,30 @@ fn the_world_is_deterministic_per_task_and_seed() {
 }
 
 #[test]
+fn the_bodies_drawn_follow_a_state_just_set_as_they_do_a_stepped_one() {
+    let w = world();
+    let mut env = AntMaze::new(w.clone());
+    env.reset(TaskSet::Offline, 3, 1).unwrap();
+    for k in 0..20 {
+        let a: Vec<f32> = (0..8).map(|i| ((k * 8 + i) as f32 * 0.37).sin()).collect();
+        env.step(&a);
+    }
+    let (obs, stepped) = (env.observation().to_vec(), env.sim().shapes());
+    // Another env, never stepped, put into that state from the observation alone.
+    let mut replay = AntMaze::new(w);
+    replay.reset(TaskSet::Offline, 0, 0).unwrap();
+    replay.set_from_observation(&obs).unwrap();
+    let set = replay.sim().shapes();
+    assert_eq!(set.len(), stepped.len());
+    let torso = set[0].0;
+    assert!((0..3).all(|i| (torso[i] - obs[i] as f64).abs() < 1e-6), "the torso sphere at the torso: {torso:?} vs {:?}", &obs[..3]);
+    for (a, b) in set.iter().zip(&stepped) {
+        let d = (0..3).map(|i| (a.0[i] - b.0[i]).abs().max((a.1[i] - b.1[i]).abs())).fold(0.0, f64::max);
+        assert!(d < 1e-5, "a shape {d} m from where the stepped world has it (f32 observation)");
+    }
+}
+
+#[test]
 fn a_positive_action_turns_its_hinge_positively() {
     let w = world();
     let mut env = AntMaze::new(w.clone());
@@ -211,7 +235,10 @@ fn one_step_error_against_mujoco_transitions() {
         );
         medians.push((pm, jm));
     }
-    assert!(medians.iter().all(|(p, j)| *p < 0.01 && *j < 0.05), "one-step error grew past what the defaults were chosen for");
+    assert!(
+        medians.iter().all(|(p, j)| *p < 0.0125 && *j < 0.016),
+        "one-step error grew past what the defaults give (10.9 mm, 0.014 rad touching)"
+    );
 }
 
 /// On demand: prints one step from a state and action given as 29 + 8 numbers in SISL_ANT_PROBE.
