@@ -10,32 +10,24 @@ gears, contact margin, friction and solver settings, the option block and qpos0.
 
 `--check` compares the committed JSON with a fresh export and exits 1 on any difference.
 """
-import argparse
-import json
-import re
-import subprocess
 import sys
 import tempfile
 import zipfile
 from pathlib import Path
 
 import mujoco
-import numpy as np
 
-ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import mujoco_export  # noqa: E402
+from mujoco_export import ROOT, WHEEL, compact_json, d4rl_wheel, floats  # noqa: E402
+
 OUT = ROOT / "configs" / "antmaze" / "ant-model.json"
-WHEEL = "d4rl==1.1"
 MEMBER = "d4rl/locomotion/assets/ant.xml"
 
 
 def ant_xml():
-    """The ant's MJCF text out of the d4rl wheel (downloaded once into .venv/wheels)."""
-    cache = ROOT / ".venv" / "wheels"
-    wheels = sorted(cache.glob("d4rl-1.1-*.whl"))
-    if not wheels:
-        subprocess.run([sys.executable, "-m", "pip", "download", "-q", "--no-deps", "-d", str(cache), WHEEL], check=True)
-        wheels = sorted(cache.glob("d4rl-1.1-*.whl"))
-    with zipfile.ZipFile(wheels[0]) as z:
+    """The ant's MJCF text out of the d4rl wheel."""
+    with zipfile.ZipFile(d4rl_wheel()) as z:
         return z.read(MEMBER).decode()
 
 
@@ -44,10 +36,6 @@ def load_model():
         path = Path(d) / "ant.xml"
         path.write_text(ant_xml())
         return mujoco.MjModel.from_xml_path(str(path))
-
-
-def floats(a):
-    return [float(x) for x in np.asarray(a).ravel()]
 
 
 GEOM_TYPES = {int(mujoco.mjtGeom.mjGEOM_PLANE): "plane", int(mujoco.mjtGeom.mjGEOM_SPHERE): "sphere",
@@ -103,28 +91,5 @@ def export(m):
     }
 
 
-def compact_json(value):
-    """JSON with one entry per line and each number list on one line (diffs stay readable)."""
-    text = json.dumps(value, indent=1)
-    text = re.sub(r"\[\s+([^\[\]{}]*?)\s+\]", lambda m: "[" + re.sub(r"\s*\n\s*", " ", m.group(1)) + "]", text)
-    return text + "\n"
-
-
-def main():
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--check", action="store_true", help="compare with the committed file instead of writing it")
-    args = p.parse_args()
-    if mujoco.__version__ != "3.1.4":
-        sys.exit(f"export_ant_model.py: needs mujoco==3.1.4, found {mujoco.__version__}")
-    text = compact_json(export(load_model()))
-    if args.check:
-        same = OUT.exists() and OUT.read_text() == text
-        print(f"{OUT.relative_to(ROOT)}: {'matches' if same else 'DIFFERS from'} the compiled model")
-        sys.exit(0 if same else 1)
-    OUT.parent.mkdir(parents=True, exist_ok=True)
-    OUT.write_text(text)
-    print(f"wrote {OUT.relative_to(ROOT)}")
-
-
 if __name__ == "__main__":
-    main()
+    mujoco_export.main(__doc__, "export_ant_model.py", OUT, lambda: compact_json(export(load_model())))

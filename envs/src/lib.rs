@@ -6,7 +6,9 @@ pub mod env;
 pub mod error;
 pub mod expert;
 pub mod grid;
+pub mod kitchen;
 pub mod maze2d;
+pub mod mujoco_model;
 pub mod noise;
 pub mod world;
 

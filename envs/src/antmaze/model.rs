@@ -5,66 +5,7 @@ use std::path::Path;
 use serde::Deserialize;
 
 use crate::EnvError;
-
-/// One body in its parent's frame (MuJoCo's `body_*` arrays); `parent` −1 is the world.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ModelBody {
-    pub name: String,
-    pub parent: i64,
-    pub pos: [f64; 3],
-    /// (w, x, y, z), as MuJoCo writes quaternions.
-    pub quat: [f64; 4],
-    pub mass: f64,
-    /// Centre of mass and principal inertia frame in the body frame.
-    pub ipos: [f64; 3],
-    pub iquat: [f64; 4],
-    /// Principal moments of inertia.
-    pub inertia: [f64; 3],
-}
-
-/// A collision shape in its body's frame.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ModelGeom {
-    pub name: String,
-    pub body: i64,
-    /// `plane`, `sphere` (size[0] = radius) or `capsule` (radius, half-length along the local z).
-    #[serde(rename = "type")]
-    pub kind: String,
-    pub size: [f64; 3],
-    pub pos: [f64; 3],
-    pub quat: [f64; 4],
-    pub contype: u32,
-    pub conaffinity: u32,
-    pub friction: [f64; 3],
-    pub margin: f64,
-    pub solref: [f64; 2],
-    pub solimp: [f64; 5],
-}
-
-/// A joint of a body: the torso's `free` root or a `hinge`.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ModelJoint {
-    pub name: String,
-    pub body: i64,
-    #[serde(rename = "type")]
-    pub kind: String,
-    pub qpos_adr: usize,
-    pub dof_adr: usize,
-    /// Anchor and axis in the body frame.
-    pub pos: [f64; 3],
-    pub axis: [f64; 3],
-    pub limited: bool,
-    /// Radians.
-    pub range: [f64; 2],
-    pub armature: f64,
-    pub damping: f64,
-    pub solref: [f64; 2],
-    pub solimp: [f64; 5],
-    pub margin: f64,
-}
+pub use crate::mujoco_model::{ModelBody, ModelGeom, ModelJoint};
 
 /// A torque motor on one joint.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -104,10 +45,7 @@ impl AntModel {
     /// Reads and checks a model file: one free root on body 0, eight limited hinges after it in
     /// qpos order, one motor per hinge, every body reachable from the torso.
     pub fn load(path: &Path) -> Result<Self, EnvError> {
-        let text = std::fs::read_to_string(path).map_err(|source| EnvError::Read { path: path.into(), source })?;
-        let model: AntModel = serde_json::from_str(&text).map_err(|e| EnvError::malformed(path, e.to_string()))?;
-        model.check().map_err(|why| EnvError::malformed(path, why))?;
-        Ok(model)
+        crate::mujoco_model::load_checked(path, Self::check)
     }
 
     fn check(&self) -> Result<(), String> {
