@@ -8,8 +8,10 @@ pub mod expert;
 pub mod grid;
 pub mod kitchen;
 pub mod maze2d;
+pub mod mujoco_bodies;
 pub mod mujoco_model;
 pub mod noise;
+pub mod soft_limit;
 pub mod world;
 
 pub use env::{Env, EnvSpec, Step, TaskSet};

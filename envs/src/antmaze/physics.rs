@@ -4,6 +4,8 @@ use rapier3d_f64::prelude::*;
 
 use super::config::PhysicsConfig;
 use super::model::{AntModel, NQ, NU, NV};
+use crate::mujoco_bodies::{Welded, pose, quat, vec3};
+use crate::soft_limit::SoftLimit;
 
 /// Collision group of the floor and walls (MuJoCo `conaffinity 1`): the ant's geoms touch only these.
 const SCENE: Group = Group::GROUP_1;
@@ -17,19 +19,6 @@ pub struct WallBox {
     pub half: [f64; 3],
 }
 
-/// MuJoCo (w, x, y, z) to a rotation.
-pub fn quat(q: [f64; 4]) -> Rotation {
-    Rotation::from_xyzw(q[1], q[2], q[3], q[0]).normalize()
-}
-
-fn vec3(v: [f64; 3]) -> Vector {
-    Vector::new(v[0], v[1], v[2])
-}
-
-fn pose(pos: [f64; 3], q: [f64; 4]) -> Pose {
-    Pose::from_parts(vec3(pos), quat(q))
-}
-
 /// One hinge of the multibody: its link's body, its parent's body, its axis in the link frame,
 /// and its limit.
 #[derive(Debug, Clone, Copy)]
@@ -40,59 +29,6 @@ struct Hinge {
     link_id: usize,
     limit: SoftLimit,
     damping: f64,
-}
-
-/// MuJoCo's soft joint limit (`solref`, `solimp`), as its constraint solver treats one limit alone:
-/// with violation r ≥ 0 and rate v into the limit, the reference acceleration is
-/// `a_ref = b·(−v) + k·d·r` (k = 1/(d_max²·τ²·ζ²), b = 2/(d_max·τ), τ clamped to ≥ 2 timesteps),
-/// and the limit adds the force that moves the joint's acceleration a fraction `d` of the way from
-/// its unconstrained value to `a_ref`, never pulling.
-#[derive(Debug, Clone, Copy)]
-pub struct SoftLimit {
-    pub range: [f64; 2],
-    pub k: f64,
-    pub b: f64,
-    pub d: f64,
-}
-
-impl SoftLimit {
-    /// From a joint's compiled range, `solref` and `solimp` and the model's timestep.
-    pub fn mujoco(range: [f64; 2], solref: [f64; 2], solimp: [f64; 5], timestep: f64) -> Self {
-        let tau = solref[0].max(2.0 * timestep);
-        let (dmax, zeta) = (solimp[1], solref[1]);
-        // solimp's width (1e-3 rad on the ant) is reached within a hair of the limit: d = d_max beyond it.
-        SoftLimit { range, k: 1.0 / (dmax * dmax * tau * tau * zeta * zeta), b: 2.0 / (dmax * tau), d: dmax }
-    }
-
-    /// The limit's response at angle `q`, rate `qd`, for a joint of effective inertia `m` whose
-    /// other generalised forces sum to `tau`: `None` inside the range or where the limit would
-    /// pull; else the force split so that rapier can integrate its stiff part implicitly,
-    /// `−K·(q − rest) − C·q̇ + f`, with `K = d²·m·k`, `C = d·m·b` and the explicit `f = −d·tau`.
-    pub fn response(&self, q: f64, qd: f64, m: f64, tau: f64) -> Option<LimitResponse> {
-        // Lower limit: distance q − lo, Jacobian +1; upper: hi − q, Jacobian −1.
-        for (pos, j, rest) in [(q - self.range[0], 1.0, self.range[0]), (self.range[1] - q, -1.0, self.range[1])] {
-            if pos < 0.0 {
-                let a_ref = -self.b * j * qd - self.k * self.d * pos;
-                let pushes = self.d * m * (a_ref - j * tau / m) > 0.0;
-                return pushes.then_some(LimitResponse {
-                    stiffness: self.d * self.d * m * self.k,
-                    rest,
-                    damping: self.d * m * self.b,
-                    force: -self.d * tau,
-                });
-            }
-        }
-        None
-    }
-}
-
-/// A limit's force on its joint: implicit spring and damper plus an explicit part.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct LimitResponse {
-    pub stiffness: f64,
-    pub rest: f64,
-    pub damping: f64,
-    pub force: f64,
 }
 
 /// One rapier world holding the floor, the walls and the ant.
@@ -143,35 +79,16 @@ impl AntSim {
             world.insert_collider(c, None);
         }
 
-        // Bodies without a joint are welded into their parent: one rapier body per group.
         let nb = model.bodies.len();
-        let mut group = vec![0usize; nb];
-        let mut offset = vec![Pose::IDENTITY; nb]; // body frame in its group's frame
-        let mut group_world = vec![Pose::IDENTITY; nb]; // a group's pose at qpos0
-        for (i, b) in model.bodies.iter().enumerate() {
-            if i == 0 {
-                continue;
-            }
-            let p = b.parent as usize;
-            let local = pose(b.pos, b.quat);
-            if model.hinge_of(i).is_some() {
-                group[i] = i;
-                group_world[i] = group_world[group[p]] * offset[p] * local;
-            } else {
-                group[i] = group[p];
-                offset[i] = offset[p] * local;
-            }
-        }
-        let root_pose = Pose::from_parts(Vector::new(qpos[0], qpos[1], qpos[2]), quat([qpos[3], qpos[4], qpos[5], qpos[6]]));
-        group_world[0] = root_pose;
+        // Bodies without a joint are welded into their parent: one rapier body per group.
+        let welded = Welded::new(&model.bodies, |i| i == 0 || model.hinge_of(i).is_some());
+        let (group, offset) = (&welded.group, &welded.offset);
+        let mut group_world = welded.head_pose.clone();
+        group_world[0] = Pose::from_parts(Vector::new(qpos[0], qpos[1], qpos[2]), quat([qpos[3], qpos[4], qpos[5], qpos[6]]));
         let mut handles = vec![None::<RigidBodyHandle>; nb];
         let body_groups = InteractionGroups::new(BODY, SCENE, InteractionTestMode::And);
-        for g in (0..nb).filter(|&i| group[i] == i) {
-            let mut mprops = MassProperties::default();
-            for (i, b) in model.bodies.iter().enumerate().filter(|(i, _)| group[*i] == g) {
-                let own = MassProperties::with_principal_inertia_frame(vec3(b.ipos), b.mass, vec3(b.inertia), quat(b.iquat));
-                mprops += own.transform_by(&offset[i]);
-            }
+        for g in welded.heads() {
+            let mprops = welded.mass(&model.bodies, g);
             let rb = RigidBodyBuilder::dynamic().pose(group_world[g]).additional_mass_properties(mprops).can_sleep(false);
             let handle = world.insert_body(rb);
             for geom in model.geoms.iter().filter(|geom| geom.body >= 0 && group[geom.body as usize] == g) {

@@ -58,3 +58,81 @@ fn a_malformed_model_is_one_line_naming_the_file_and_the_fault() {
     std::fs::write(&path, value.to_string()).unwrap();
     assert!(KitchenModel::load(&path).is_err());
 }
+
+fn model() -> KitchenModel {
+    KitchenModel::load(&model_path()).unwrap()
+}
+
+#[test]
+fn the_arm_starts_at_the_reset_pose_and_its_servos_pull_toward_their_targets() {
+    let m = model();
+    let mut sim = KitchenSim::new(&m, 40);
+    let q0 = sim.robot_qpos();
+    for (q, want) in q0.iter().zip(&m.init_qpos) {
+        assert!((q - want).abs() < 1e-9, "{q0:?}");
+    }
+    assert_eq!(sim.robot_qvel(), [0.0; 9]);
+    // A target 0.1 rad above joint 1 and a closing finger (the reset pose opens it to 0.048, past its
+    // 0.04 range): both move that way, the rest stay near.
+    let mut target = q0;
+    target[0] += 0.1;
+    target[7] = 0.02;
+    sim.set_servo_targets(&target);
+    sim.step();
+    let q = sim.robot_qpos();
+    // Damping 100 against kp 870: a time constant of 0.115 s, so about half the way in 0.08 s.
+    assert!(q[0] - q0[0] > 0.03 && q[0] - q0[0] < 0.07, "joint 1 moved {}", q[0] - q0[0]);
+    assert!(q[7] < 0.04, "the finger closed: {} → {}", q0[7], q[7]);
+    assert!((q[3] - q0[3]).abs() < 0.05, "joint 4 held near its target: {}", q[3] - q0[3]);
+}
+
+/// sisl's arm stepped from each state of `SISL_KITCHEN_REFERENCE` (written by
+/// `bench/kitchen_vs_mujoco.py --reference`) with the recorded servo targets, against MuJoCo's next state.
+#[test]
+#[ignore = "needs SISL_KITCHEN_REFERENCE=F.npz written by bench/kitchen_vs_mujoco.py --reference F.npz"]
+fn arm_one_step_error_against_mujoco_transitions() {
+    use crate::dataset::npz::NpzReader;
+    let path = std::env::var("SISL_KITCHEN_REFERENCE").expect("SISL_KITCHEN_REFERENCE");
+    let substeps: usize = std::env::var("SISL_KITCHEN_SUBSTEPS").map_or(40, |s| s.parse().unwrap());
+    let mut npz = NpzReader::open(Path::new(&path)).unwrap();
+    let arr = |npz: &mut NpzReader<std::fs::File>, name: &str| npz.f32(name).unwrap().1;
+    let (q, v, ctrl, nq, nv) =
+        (arr(&mut npz, "qpos"), arr(&mut npz, "qvel"), arr(&mut npz, "ctrl"), arr(&mut npz, "next_qpos"), arr(&mut npz, "next_qvel"));
+    let m = model();
+    let mut sim = KitchenSim::new(&m, substeps);
+    let row = |x: &[f32], k: usize| -> [f64; 9] { std::array::from_fn(|i| x[k * 9 + i] as f64) };
+    let (mut joint, mut finger, mut vel) = (vec![], vec![], vec![]);
+    let mut per_joint = [0.0f64; 9];
+    for k in 0..q.len() / 9 {
+        sim.set_robot_state(&row(&q, k), &row(&v, k));
+        sim.set_servo_targets(&row(&ctrl, k));
+        sim.step();
+        let (got, want) = (sim.robot_qpos(), row(&nq, k));
+        let err: Vec<f64> = got.iter().zip(&want).map(|(a, b)| (a - b).abs()).collect();
+        if std::env::var("SISL_KITCHEN_TRACE").is_ok() && k < 40 {
+            println!(
+                "step {k:>3}: joint 2 from {:.4} to {:.4}, MuJoCo {:.4}; target {:.4}",
+                q[k * 9 + 1],
+                got[1],
+                want[1],
+                ctrl[k * 9 + 1]
+            );
+        }
+        for (p, e) in per_joint.iter_mut().zip(&err) {
+            *p += e / (q.len() / 9) as f64;
+        }
+        joint.push(err[..7].iter().copied().fold(0.0, f64::max));
+        finger.push(err[7..].iter().copied().fold(0.0, f64::max));
+        let gv = sim.robot_qvel();
+        vel.push(gv.iter().zip(&row(&nv, k)).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max));
+    }
+    let pct = |v: &mut Vec<f64>, p: f64| {
+        v.sort_by(f64::total_cmp);
+        v[((v.len() - 1) as f64 * p).round() as usize]
+    };
+    println!("{} MuJoCo arm transitions, {substeps} substeps", joint.len());
+    println!("  arm joints max |Δ|: median {:.2e} p95 {:.2e} rad", pct(&mut joint, 0.5), pct(&mut joint, 0.95));
+    println!("  fingers max |Δ|:    median {:.2e} p95 {:.2e} m", pct(&mut finger, 0.5), pct(&mut finger, 0.95));
+    println!("  qvel max |Δ|:       median {:.2e} p95 {:.2e}", pct(&mut vel, 0.5), pct(&mut vel, 0.95));
+    println!("  mean |Δ| per DoF:   {:?}", per_joint.map(|e| (e * 1e5).round() / 1e5));
+}
