@@ -1,4 +1,4 @@
-//! The Franka Kitchen (issue #26, under construction): MuJoCo's compiled model, read and checked, and the arm on its servos; the objects and the world follow.
+//! The Franka Kitchen (issue #26, under construction): MuJoCo's compiled model, read and checked, and its physics on rapier; the env follows.
 
 pub mod model;
 pub mod physics;

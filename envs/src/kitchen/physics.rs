@@ -1,93 +1,204 @@
-//! The Franka arm on rapier3d: one multibody on its fixed base in MuJoCo's joint coordinates (7 hinges, 2 finger slides, limits, damping, armature), MuJoCo's position servos as explicit forces each substep.
+//! The Franka Kitchen on rapier3d in MuJoCo's coordinates: the arm and each articulated object as multibodies on fixed bases (hinges, slides, limits, damping, armature, friction loss, springs, the knob→burner and switch→light couplings), the kettle as a free body, every collidable geom, and MuJoCo's position servos as explicit forces each substep.
+
+use std::collections::BTreeMap;
 
 use rapier3d_f64::prelude::*;
 
-use super::model::{KitchenModel, ROBOT_DOFS};
-use crate::mujoco_bodies::{STATIC, Welded, pose, vec3};
+use super::model::{KitchenModel, ModelGeom, ROBOT_DOFS};
+use crate::mujoco_bodies::{STATIC, Welded, pose, quat, vec3};
 use crate::soft_limit::{LimitResponse, SoftLimit};
 
-/// One robot DoF: its link and parent bodies, its axis in the link frame, and its servo.
+/// Hinge and slide DoFs: the robot's 9, then the objects' 14, in qpos order.
+pub const DOFS: usize = 23;
+/// MuJoCo's qpos and qvel: the DoFs, then the kettle's free joint.
+pub const NQ: usize = DOFS + 7;
+pub const NV: usize = DOFS + 6;
+
+/// MuJoCo's position servo on a robot DoF.
 #[derive(Debug, Clone, Copy)]
-struct RobotDof {
-    link: RigidBodyHandle,
-    parent: RigidBodyHandle,
-    axis: Vector,
-    /// The joint's anchor in the link frame.
-    anchor: Vector,
-    slide: bool,
-    link_id: usize,
-    limit: SoftLimit,
-    damping: f64,
+struct Servo {
     kp: f64,
     force_range: [f64; 2],
     ctrl_range: [f64; 2],
 }
 
-/// The arm in one rapier world (the scene and the objects join it as the world is built).
+/// One hinge or slide: its link and parent bodies, axis and anchor in the link frame, limit, passive
+/// damping and spring, and its servo if it is the robot's.
+#[derive(Debug, Clone, Copy)]
+struct Dof {
+    link: RigidBodyHandle,
+    parent: RigidBodyHandle,
+    axis: Vector,
+    anchor: Vector,
+    slide: bool,
+    limit: SoftLimit,
+    damping: f64,
+    stiffness: f64,
+    springref: f64,
+    servo: Option<Servo>,
+}
+
+impl Dof {
+    /// The joint coordinate's index among rapier's six (LinX for a slide, AngX for a hinge).
+    fn axis_index(&self) -> usize {
+        if self.slide { 0 } else { 3 }
+    }
+}
+
+/// The kitchen in one rapier world.
 pub struct KitchenSim {
     world: PhysicsWorld,
-    dofs: Vec<RobotDof>,
-    /// For each DoF, the bodies it carries (its link and every link below it).
+    dofs: Vec<Dof>,
+    /// For each DoF, the bodies it carries (its link and every link below it), for gravity's share.
     carried: Vec<Vec<RigidBodyHandle>>,
+    kettle: RigidBodyHandle,
     /// Servo targets of the current step, clipped to each servo's control range.
     ctrl: [f64; ROBOT_DOFS],
     /// Effective inertia of each DoF (armature included) at the state last set.
-    inertia: [f64; ROBOT_DOFS],
+    inertia: [f64; DOFS],
     substeps: usize,
 }
 
+/// MuJoCo's `contype`/`conaffinity` rule (a pair collides where either's type meets the other's
+/// affinity) is rapier's `Or` test of memberships against filters.
+fn collision_groups(g: &ModelGeom) -> InteractionGroups {
+    InteractionGroups::new(Group::from_bits_truncate(g.contype), Group::from_bits_truncate(g.conaffinity), InteractionTestMode::Or)
+}
+
+/// A geom's collider in its body's frame, or `None` for a plane (the floor is built apart).
+fn collider(model: &KitchenModel, g: &ModelGeom, at: Pose) -> Option<ColliderBuilder> {
+    let s = g.size;
+    let shape = match g.kind.as_str() {
+        "sphere" => ColliderBuilder::ball(s[0]),
+        "capsule" => ColliderBuilder::capsule_z(s[1], s[0]),
+        // Cylinders along the local z, as MuJoCo's (rapier's along y).
+        "cylinder" => ColliderBuilder::cylinder(s[1], s[0]).rotation(Vector::new(std::f64::consts::FRAC_PI_2, 0.0, 0.0)),
+        "box" => ColliderBuilder::cuboid(s[0], s[1], s[2]),
+        "ellipsoid" => ColliderBuilder::ball(s[0].max(s[1]).max(s[2])),
+        "mesh" => {
+            let hull = g.mesh.as_ref().and_then(|m| model.meshes.get(m))?;
+            let points: Vec<Vector> = hull.iter().map(|p| vec3(*p)).collect();
+            ColliderBuilder::convex_hull(&points)?
+        }
+        _ => return None,
+    };
+    // A shape's own rotation (the cylinder's) comes after the geom's frame.
+    let own = shape.position;
+    Some(
+        shape
+            .position(at * own)
+            .density(0.0)
+            .friction(g.friction[0])
+            .friction_combine_rule(CoefficientCombineRule::Max)
+            .collision_groups(collision_groups(g)),
+    )
+}
+
 impl KitchenSim {
-    /// The arm at the model's reset pose (`init_qpos`, at rest), stepped `substeps` times per env step
-    /// over the model's `frame_skip · timestep` (40 × 2 ms is MuJoCo's own).
+    /// The kitchen at the model's reset state (`init_qpos`, at rest), stepped `substeps` times per
+    /// env step over the model's `frame_skip · timestep` (40 × 2 ms is MuJoCo's own).
     pub fn new(model: &KitchenModel, substeps: usize) -> Self {
         let mut world = PhysicsWorld::new();
         world.gravity = vec3(model.gravity);
         world.integration_parameters.dt = model.timestep * model.frame_skip as f64 / substeps.max(1) as f64;
-        let robot = &model.joints[..ROBOT_DOFS];
-        let welded = Welded::new(&model.bodies, |i| robot.iter().any(|j| j.body == i as i64));
-        // The arm's base is the static group the first link hangs from: one fixed body at the origin.
-        let base = world.insert_body(RigidBodyBuilder::fixed());
-        let mut handles = std::collections::BTreeMap::new();
+        let hinge_slides = &model.joints[..DOFS];
+        let kettle_joint = &model.joints[DOFS];
+        let welded = Welded::new(&model.bodies, |i| model.joints.iter().any(|j| j.body == i as i64));
+
+        // Each DoF's multibody hangs from a fixed body at its static parent's pose; coupled DoFs
+        // (burner_i to knob_i, the light to its switch) must share one, so the follower takes the
+        // root of the joint it follows.
+        let mut root_of: Vec<usize> = hinge_slides
+            .iter()
+            .map(|j| {
+                // The nearest static body above the joint's (a link's own parent for the arm's first joint).
+                let mut b = model.bodies[j.body as usize].parent as usize;
+                while welded.group[b] != STATIC {
+                    b = model.bodies[b].parent as usize;
+                }
+                b
+            })
+            .collect();
+        for c in &model.couplings {
+            root_of[c.follows] = root_of[c.joint];
+        }
+        let mut fixed: BTreeMap<usize, RigidBodyHandle> = BTreeMap::new();
+        for &r in &root_of {
+            fixed.entry(r).or_insert_with(|| world.insert_body(RigidBodyBuilder::fixed().pose(welded.offset[r])));
+        }
+        // Everything else static (counters, walls, carcasses, the floor) on one fixed body at the origin.
+        let scene = world.insert_body(RigidBodyBuilder::fixed());
+        let mut heads = BTreeMap::new();
+        let robot_bodies: Vec<i64> = hinge_slides[..ROBOT_DOFS].iter().map(|j| j.body).collect();
         for g in welded.heads() {
+            // The objects and the kettle may sleep while nothing touches them (rapier then skips
+            // their multibodies' dynamics); the arm never does.
             let rb = RigidBodyBuilder::dynamic()
                 .pose(welded.head_pose[g])
                 .additional_mass_properties(welded.mass(&model.bodies, g))
-                .can_sleep(false);
-            handles.insert(g, world.insert_body(rb));
+                .can_sleep(!robot_bodies.contains(&(g as i64)));
+            heads.insert(g, world.insert_body(rb));
         }
-        let handle = |body: usize| match welded.group[body] {
-            STATIC => base,
-            g => handles[&g],
-        };
-        let mut dofs = Vec::with_capacity(ROBOT_DOFS);
-        for (j, servo) in robot.iter().zip(&model.actuators) {
+        let head = |body: usize| heads[&welded.group[body]];
+
+        // Colliders: each geom on its group's body, in the group head's frame (the world's for the static ones).
+        for g in &model.geoms {
+            if g.kind == "plane" {
+                // MuJoCo's plane collides as a half-space: a thick slab whose top is the plane.
+                let top = pose(g.pos, g.quat);
+                let slab = ColliderBuilder::cuboid(100.0, 100.0, 1.0)
+                    .position(top * Pose::from_translation(Vector::new(0.0, 0.0, -1.0)))
+                    .friction(g.friction[0])
+                    .collision_groups(collision_groups(g));
+                world.insert_collider(slab, Some(scene));
+                continue;
+            }
+            let body = usize::try_from(g.body).ok();
+            let (parent, frame) = match body.map(|b| (b, welded.group[b])) {
+                Some((b, STATIC)) => (scene, welded.offset[b]),
+                Some((b, grp)) => (heads[&grp], welded.offset[b]),
+                None => (scene, Pose::IDENTITY),
+            };
+            if let Some(c) = collider(model, g, frame * pose(g.pos, g.quat)) {
+                world.insert_collider(c, Some(parent));
+            }
+        }
+
+        let mut dofs = Vec::with_capacity(DOFS);
+        for (k, j) in hinge_slides.iter().enumerate() {
             let b = j.body as usize;
             let p = model.bodies[b].parent as usize;
             let axis = vec3(j.axis).normalize();
             let slide = j.kind == "slide";
             let frame = Pose::from_parts(vec3(j.pos), GenericJoint::complete_ang_frame(axis));
             let mask = if slide { JointAxesMask::LOCKED_PRISMATIC_AXES } else { JointAxesMask::LOCKED_REVOLUTE_AXES };
-            // The parent's frame in its group head's (the world's for the base).
-            let parent_frame = welded.offset[p];
+            // The parent's frame in the body the joint hangs from: its group head, or the fixed root.
+            let (parent_body, parent_frame) = match welded.group[p] {
+                STATIC => (fixed[&root_of[k]], welded.offset[root_of[k]].inverse() * welded.offset[p]),
+                grp => (heads[&grp], welded.offset[p]),
+            };
             let joint = GenericJointBuilder::new(mask)
                 .local_frame1(parent_frame * pose(model.bodies[b].pos, model.bodies[b].quat) * frame)
                 .local_frame2(frame)
                 .contacts_enabled(false)
                 .build();
-            let mj = world.insert_multibody_joint(handle(p), handle(b), joint).expect("the arm is a tree");
-            let link_id = world.multibody_joints.get(mj).map_or(0, |(_, id)| id);
-            dofs.push(RobotDof {
-                link: handle(b),
-                parent: handle(p),
+            world.insert_multibody_joint(parent_body, head(b), joint).expect("the kitchen's joints form trees");
+            let servo = model.actuators.get(k).filter(|_| k < ROBOT_DOFS).map(|a| Servo {
+                kp: a.kp,
+                force_range: a.forcerange,
+                ctrl_range: a.ctrlrange,
+            });
+            dofs.push(Dof {
+                link: head(b),
+                parent: parent_body,
                 axis,
                 anchor: vec3(j.pos),
                 slide,
-                link_id,
                 limit: SoftLimit::mujoco(j.range, j.solref, j.solimp, model.timestep),
                 damping: j.damping,
-                kp: servo.kp,
-                force_range: servo.forcerange,
-                ctrl_range: servo.ctrlrange,
+                stiffness: j.stiffness,
+                springref: j.springref,
+                servo,
             });
         }
         // Robot DoF k carries DoF i's link when k's body is an ancestor of (or is) i's body.
@@ -97,109 +208,164 @@ impl KitchenSim {
             }
             b == a
         };
-        let carried = robot
+        let carried = hinge_slides
             .iter()
-            .map(|k| robot.iter().zip(&dofs).filter(|(i, _)| ancestor(k.body, i.body)).map(|(_, d)| d.link).collect())
+            .map(|k| hinge_slides.iter().zip(&dofs).filter(|(i, _)| ancestor(k.body, i.body)).map(|(_, d)| d.link).collect())
             .collect();
-        let mut sim = KitchenSim { world, dofs, carried, ctrl: [0.0; ROBOT_DOFS], inertia: [1.0; ROBOT_DOFS], substeps: substeps.max(1) };
-        let mut q = [0.0; ROBOT_DOFS];
-        q.copy_from_slice(&model.init_qpos[..ROBOT_DOFS]);
-        for (d, j) in robot.iter().enumerate() {
-            sim.with_dof(d, |mb, id| {
+        let kettle = head(kettle_joint.body as usize);
+        let mut sim = KitchenSim { world, dofs, carried, kettle, ctrl: [0.0; ROBOT_DOFS], inertia: [1.0; DOFS], substeps: substeps.max(1) };
+        for (k, j) in hinge_slides.iter().enumerate() {
+            sim.with_dof(k, |mb, id| {
                 mb.armature_mut()[id] = j.armature;
                 mb.damping_mut()[id] = j.damping;
+                mb.frictions_mut()[id] = j.frictionloss;
             });
         }
-        sim.set_robot_state(&q, &[0.0; ROBOT_DOFS]);
-        sim.ctrl = q;
+        for c in &model.couplings {
+            sim.couple(c.follows, c.joint, c.polycoef[1]);
+        }
+        let q: [f64; NQ] = std::array::from_fn(|i| model.init_qpos[i]);
+        sim.set_state(&q, &[0.0; NV]);
+        sim.ctrl = std::array::from_fn(|i| q[i]);
         sim
     }
 
-    fn multibody_mut(&mut self) -> Option<&mut Multibody> {
-        let link = *self.world.multibody_joints.rigid_body_link(self.dofs[0].link)?;
-        self.world.multibody_joints.get_multibody_mut(link.multibody)
+    /// `q[joint] = coeff · q[follows]` (MuJoCo's joint equality) as rapier's DoF coupling.
+    fn couple(&mut self, follows: usize, joint: usize, coeff: f64) {
+        let (a, b) = (self.dofs[follows], self.dofs[joint]);
+        let ids = |h: RigidBodyHandle, w: &PhysicsWorld| w.multibody_joints.rigid_body_link(h).copied();
+        let (Some(la), Some(lb)) = (ids(a.link, &self.world), ids(b.link, &self.world)) else { return };
+        if let Some(mb) = self.world.multibody_joints.get_multibody_mut(la.multibody) {
+            mb.add_dof_coupling(MultibodyDofCoupling {
+                link1: la.id,
+                dof1: 0,
+                axis1: a.axis_index(),
+                link2: lb.id,
+                dof2: 0,
+                axis2: b.axis_index(),
+                coeff,
+                offset: 0.0,
+            });
+        }
     }
 
-    fn multibody(&self) -> Option<&Multibody> {
-        let link = self.world.multibody_joints.rigid_body_link(self.dofs[0].link)?;
-        self.world.multibody_joints.get_multibody(link.multibody)
-    }
-
-    /// Runs `f` on the multibody and the assembly index of robot DoF `d`.
-    fn with_dof(&mut self, d: usize, f: impl FnOnce(&mut Multibody, usize)) {
-        let link_id = self.dofs[d].link_id;
-        if let Some(mb) = self.multibody_mut()
-            && let Some(id) = mb.link(link_id).map(|l| l.assembly_id())
+    /// Runs `f` on DoF `k`'s multibody and its assembly index there.
+    fn with_dof(&mut self, k: usize, f: impl FnOnce(&mut Multibody, usize)) {
+        let Some(link) = self.world.multibody_joints.rigid_body_link(self.dofs[k].link).copied() else { return };
+        if let Some(mb) = self.world.multibody_joints.get_multibody_mut(link.multibody)
+            && let Some(id) = mb.link(link.id).map(|l| l.assembly_id())
         {
             f(mb, id);
         }
     }
 
-    fn coordinate(dof: &RobotDof, link: &MultibodyLink) -> f64 {
-        link.joint().coords()[if dof.slide { 0 } else { 3 }]
+    /// DoF `k`'s coordinate and rate.
+    fn dof_state(&self, k: usize) -> (f64, f64) {
+        let d = &self.dofs[k];
+        let Some(link) = self.world.multibody_joints.rigid_body_link(d.link) else { return (0.0, 0.0) };
+        let Some(mb) = self.world.multibody_joints.get_multibody(link.multibody) else { return (0.0, 0.0) };
+        mb.link(link.id).map_or((0.0, 0.0), |l| (l.joint().coords()[d.axis_index()], mb.generalized_velocity()[l.assembly_id()]))
     }
 
-    /// Places the arm at joint positions `q` and velocities `v` (MuJoCo's `qpos[..9]`, `qvel[..9]`).
-    pub fn set_robot_state(&mut self, q: &[f64; ROBOT_DOFS], v: &[f64; ROBOT_DOFS]) {
-        let dofs = self.dofs.clone();
+    /// Places the kitchen at MuJoCo's state (`qpos`, `qvel`): the DoFs, and the kettle's position,
+    /// quaternion (normalised), world linear velocity of its frame and body-frame angular velocity.
+    pub fn set_state(&mut self, qpos: &[f64; NQ], qvel: &[f64; NV]) {
+        let mut roots: Vec<MultibodyIndex> = vec![];
+        for k in 0..DOFS {
+            let Some(link) = self.world.multibody_joints.rigid_body_link(self.dofs[k].link).copied() else { continue };
+            if !roots.contains(&link.multibody) {
+                roots.push(link.multibody);
+            }
+        }
         let w = &mut self.world;
-        let link = *w.multibody_joints.rigid_body_link(dofs[0].link).expect("the arm is a multibody");
-        let mb = w.multibody_joints.get_multibody_mut(link.multibody).expect("the arm's multibody");
-        mb.forward_kinematics(&w.bodies, true);
-        let mut disp = vec![0.0; mb.ndofs()];
-        let mut assembly = [0usize; ROBOT_DOFS];
-        for (k, d) in dofs.iter().enumerate() {
-            let l = mb.link(d.link_id).expect("a robot link");
-            assembly[k] = l.assembly_id();
-            disp[assembly[k]] = q[k] - Self::coordinate(d, l);
+        for &r in &roots {
+            if let Some(mb) = w.multibody_joints.get_multibody_mut(r) {
+                mb.forward_kinematics(&w.bodies, true);
+            }
         }
-        mb.apply_displacements(&disp);
-        mb.forward_kinematics(&w.bodies, false);
-        mb.update_rigid_bodies(&mut w.bodies, true);
-        let mut gv = mb.generalized_velocity_mut();
-        for (k, id) in assembly.iter().enumerate() {
-            gv[*id] = v[k];
+        for (k, d) in self.dofs.iter().enumerate() {
+            let Some(link) = w.multibody_joints.rigid_body_link(d.link).copied() else { continue };
+            let Some(mb) = w.multibody_joints.get_multibody_mut(link.multibody) else { continue };
+            let Some((id, now)) = mb.link(link.id).map(|l| (l.assembly_id(), l.joint().coords()[d.axis_index()])) else { continue };
+            let mut disp = vec![0.0; mb.ndofs()];
+            disp[id] = qpos[k] - now;
+            mb.apply_displacements(&disp);
+            mb.generalized_velocity_mut()[id] = qvel[k];
         }
-        let inv = mb.dof_inverse_inertia(&w.bodies);
-        for (m, id) in self.inertia.iter_mut().zip(&assembly) {
-            *m = 1.0 / inv[*id];
+        for &r in &roots {
+            if let Some(mb) = w.multibody_joints.get_multibody_mut(r) {
+                mb.forward_kinematics(&w.bodies, false);
+                mb.update_rigid_bodies(&mut w.bodies, true);
+            }
+        }
+        // A state set from outside moves bodies that may be asleep: wake them all.
+        for d in &self.dofs {
+            self.world.bodies[d.link].wake_up(true);
+        }
+        for k in 0..DOFS {
+            let mut m = 1.0;
+            self.with_dof_bodies(k, |mb, id, bodies| m = 1.0 / mb.dof_inverse_inertia(bodies)[id]);
+            self.inertia[k] = m;
+        }
+        let rot = quat([qpos[DOFS + 3], qpos[DOFS + 4], qpos[DOFS + 5], qpos[DOFS + 6]]);
+        let origin = Vector::new(qpos[DOFS], qpos[DOFS + 1], qpos[DOFS + 2]);
+        let kettle = &mut self.world.bodies[self.kettle];
+        kettle.set_position(Pose::from_parts(origin, rot), true);
+        let omega = rot * Vector::new(qvel[DOFS + 3], qvel[DOFS + 4], qvel[DOFS + 5]);
+        // rapier's linear velocity is the centre of mass's.
+        let v_com = Vector::new(qvel[DOFS], qvel[DOFS + 1], qvel[DOFS + 2]) + omega.cross(kettle.center_of_mass() - origin);
+        kettle.set_linvel(v_com, true);
+        kettle.set_angvel(omega, true);
+    }
+
+    fn with_dof_bodies(&mut self, k: usize, f: impl FnOnce(&mut Multibody, usize, &RigidBodySet)) {
+        let Some(link) = self.world.multibody_joints.rigid_body_link(self.dofs[k].link).copied() else { return };
+        let w = &mut self.world;
+        if let Some(mb) = w.multibody_joints.get_multibody_mut(link.multibody)
+            && let Some(id) = mb.link(link.id).map(|l| l.assembly_id())
+        {
+            f(mb, id, &w.bodies);
         }
     }
 
     /// The servo targets for the next step, each clipped to its actuator's control range.
     pub fn set_servo_targets(&mut self, ctrl: &[f64; ROBOT_DOFS]) {
         for ((c, target), d) in self.ctrl.iter_mut().zip(ctrl).zip(&self.dofs) {
-            *c = target.clamp(d.ctrl_range[0], d.ctrl_range[1]);
+            let range = d.servo.map_or([f64::NEG_INFINITY, f64::INFINITY], |s| s.ctrl_range);
+            *c = target.clamp(range[0], range[1]);
         }
     }
 
-    /// Joint positions `qpos[..9]`.
-    pub fn robot_qpos(&self) -> [f64; ROBOT_DOFS] {
-        let mut q = [0.0; ROBOT_DOFS];
-        if let Some(mb) = self.multibody() {
-            for (x, d) in q.iter_mut().zip(&self.dofs) {
-                *x = mb.link(d.link_id).map_or(0.0, |l| Self::coordinate(d, l));
-            }
+    /// MuJoCo's `qpos`: the 23 DoFs, then the kettle's position and quaternion (w, x, y, z).
+    pub fn qpos(&self) -> [f64; NQ] {
+        let mut q = [0.0; NQ];
+        for (k, x) in q.iter_mut().take(DOFS).enumerate() {
+            *x = self.dof_state(k).0;
         }
+        let kettle = &self.world.bodies[self.kettle];
+        let (t, r) = (kettle.translation(), *kettle.rotation());
+        q[DOFS..].copy_from_slice(&[t.x, t.y, t.z, r.w, r.x, r.y, r.z]);
         q
     }
 
-    /// Joint velocities `qvel[..9]`.
-    pub fn robot_qvel(&self) -> [f64; ROBOT_DOFS] {
-        let mut v = [0.0; ROBOT_DOFS];
-        if let Some(mb) = self.multibody() {
-            let gv = mb.generalized_velocity();
-            for (x, d) in v.iter_mut().zip(&self.dofs) {
-                *x = mb.link(d.link_id).map_or(0.0, |l| gv[l.assembly_id()]);
-            }
+    /// MuJoCo's `qvel`: the DoFs' rates, then the kettle's frame velocity (world) and angular velocity (body frame).
+    pub fn qvel(&self) -> [f64; NV] {
+        let mut v = [0.0; NV];
+        for (k, x) in v.iter_mut().take(DOFS).enumerate() {
+            *x = self.dof_state(k).1;
         }
+        let kettle = &self.world.bodies[self.kettle];
+        let omega = kettle.angvel();
+        let lin = kettle.linvel() + omega.cross(kettle.translation() - kettle.center_of_mass());
+        let ang = kettle.rotation().inverse() * omega;
+        v[DOFS..].copy_from_slice(&[lin.x, lin.y, lin.z, ang.x, ang.y, ang.z]);
         v
     }
 
     /// Gravity's generalised force on each DoF: the torque about its axis (the force along it, for a
-    /// slide) of the weight of everything it carries. A limit cancels its share of it as MuJoCo's
+    /// slide) of the weight of everything it carries. A limit cancels its share of it, as MuJoCo's
     /// constraint does of every force in the unconstrained acceleration.
-    fn gravity_forces(&self) -> [f64; ROBOT_DOFS] {
+    fn gravity_forces(&self) -> [f64; DOFS] {
         let g = self.world.gravity;
         std::array::from_fn(|k| {
             let d = &self.dofs[k];
@@ -219,22 +385,28 @@ impl KitchenSim {
 
     /// One env step: `substeps` rapier steps; before each, every servo's force
     /// `clip(kp·(ctrl − q), forcerange)` acts on its DoF (a torque pair about a hinge, a force pair
-    /// at the finger's centre of mass along a slide) and every violated limit gets its spring,
-    /// damper and force.
+    /// at the link's centre of mass along a slide: a pure generalised force), every violated limit
+    /// gets its spring, damper and force, and every passive spring its stiffness.
     pub fn step(&mut self) {
         for _ in 0..self.substeps {
-            let (q, v, weight) = (self.robot_qpos(), self.robot_qvel(), self.gravity_forces());
+            let weight = self.gravity_forces();
+            let state: [(f64, f64); DOFS] = std::array::from_fn(|k| self.dof_state(k));
             for d in &self.dofs {
                 for b in [d.link, d.parent] {
                     self.world.bodies[b].reset_torques(false);
                     self.world.bodies[b].reset_forces(false);
                 }
             }
-            let mut responses: [Option<LimitResponse>; ROBOT_DOFS] = [None; ROBOT_DOFS];
+            let mut responses: [Option<LimitResponse>; DOFS] = [None; DOFS];
             for (k, d) in self.dofs.iter().enumerate() {
-                let servo = (d.kp * (self.ctrl[k] - q[k])).clamp(d.force_range[0], d.force_range[1]);
-                responses[k] = d.limit.response(q[k], v[k], self.inertia[k], servo - d.damping * v[k] + weight[k]);
+                let (q, v) = state[k];
+                let servo = d.servo.map_or(0.0, |s| (s.kp * (self.ctrl[k] - q)).clamp(s.force_range[0], s.force_range[1]));
+                let passive = -d.damping * v - d.stiffness * (q - d.springref);
+                responses[k] = d.limit.response(q, v, self.inertia[k], servo + passive + weight[k]);
                 let f = servo + responses[k].map_or(0.0, |r| r.force);
+                if f == 0.0 {
+                    continue;
+                }
                 let axis = *self.world.bodies[d.link].rotation() * d.axis;
                 if d.slide {
                     let at = self.world.bodies[d.link].center_of_mass();
@@ -245,17 +417,38 @@ impl KitchenSim {
                     self.world.bodies[d.parent].add_torque(-axis * f, false);
                 }
             }
-            let dofs = self.dofs.clone();
-            if let Some(mb) = self.multibody_mut() {
-                for (d, r) in dofs.iter().zip(responses) {
-                    let Some(l) = mb.link_mut(d.link_id) else { continue };
-                    let id = l.assembly_id();
-                    let (k, rest, c) = r.map_or((0.0, 0.0, 0.0), |r| (r.stiffness, r.rest, r.damping));
-                    l.joint.set_spring(if d.slide { 0 } else { 3 }, k, rest);
-                    mb.damping_mut()[id] = d.damping + c;
-                }
+            for (k, r) in responses.iter().enumerate() {
+                let d = self.dofs[k];
+                // The passive spring and the limit's, as one implicit spring: Σ k_i (q − r_i).
+                let (kl, rl, c) = r.map_or((0.0, 0.0, 0.0), |r| (r.stiffness, r.rest, r.damping));
+                let k_all = d.stiffness + kl;
+                let rest = if k_all > 0.0 { (d.stiffness * d.springref + kl * rl) / k_all } else { 0.0 };
+                let Some(link) = self.world.multibody_joints.rigid_body_link(d.link).copied() else { continue };
+                let Some(mb) = self.world.multibody_joints.get_multibody_mut(link.multibody) else { continue };
+                let Some(l) = mb.link_mut(link.id) else { continue };
+                let id = l.assembly_id();
+                l.joint.set_spring(d.axis_index(), k_all, rest);
+                mb.damping_mut()[id] = d.damping + c;
             }
             self.world.step();
         }
+    }
+
+    /// Joint positions `qpos[..9]` of the robot.
+    pub fn robot_qpos(&self) -> [f64; ROBOT_DOFS] {
+        std::array::from_fn(|k| self.dof_state(k).0)
+    }
+
+    /// Joint velocities `qvel[..9]` of the robot.
+    pub fn robot_qvel(&self) -> [f64; ROBOT_DOFS] {
+        std::array::from_fn(|k| self.dof_state(k).1)
+    }
+
+    /// Places the robot at `q`, `v` (the objects and the kettle where they are).
+    pub fn set_robot_state(&mut self, q: &[f64; ROBOT_DOFS], v: &[f64; ROBOT_DOFS]) {
+        let (mut qpos, mut qvel) = (self.qpos(), self.qvel());
+        qpos[..ROBOT_DOFS].copy_from_slice(q);
+        qvel[..ROBOT_DOFS].copy_from_slice(v);
+        self.set_state(&qpos, &qvel);
     }
 }

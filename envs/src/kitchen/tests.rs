@@ -86,53 +86,77 @@ fn the_arm_starts_at_the_reset_pose_and_its_servos_pull_toward_their_targets() {
     assert!((q[3] - q0[3]).abs() < 0.05, "joint 4 held near its target: {}", q[3] - q0[3]);
 }
 
-/// sisl's arm stepped from each state of `SISL_KITCHEN_REFERENCE` (written by
+/// sisl's kitchen stepped from each state of `SISL_KITCHEN_REFERENCE` (written by
 /// `bench/kitchen_vs_mujoco.py --reference`) with the recorded servo targets, against MuJoCo's next state.
 #[test]
 #[ignore = "needs SISL_KITCHEN_REFERENCE=F.npz written by bench/kitchen_vs_mujoco.py --reference F.npz"]
-fn arm_one_step_error_against_mujoco_transitions() {
+fn one_step_error_against_mujoco_transitions() {
     use crate::dataset::npz::NpzReader;
+    use crate::kitchen::physics::{NQ, NV};
     let path = std::env::var("SISL_KITCHEN_REFERENCE").expect("SISL_KITCHEN_REFERENCE");
     let substeps: usize = std::env::var("SISL_KITCHEN_SUBSTEPS").map_or(40, |s| s.parse().unwrap());
     let mut npz = NpzReader::open(Path::new(&path)).unwrap();
-    let arr = |npz: &mut NpzReader<std::fs::File>, name: &str| npz.f32(name).unwrap().1;
-    let (q, v, ctrl, nq, nv) =
-        (arr(&mut npz, "qpos"), arr(&mut npz, "qvel"), arr(&mut npz, "ctrl"), arr(&mut npz, "next_qpos"), arr(&mut npz, "next_qvel"));
+    let mut arr = |name: &str| npz.f32(name).unwrap().1;
+    let (q, v, ctrl, nq, kind) = (arr("qpos"), arr("qvel"), arr("ctrl"), arr("next_qpos"), arr("kind"));
     let m = model();
     let mut sim = KitchenSim::new(&m, substeps);
-    let row = |x: &[f32], k: usize| -> [f64; 9] { std::array::from_fn(|i| x[k * 9 + i] as f64) };
-    let (mut joint, mut finger, mut vel) = (vec![], vec![], vec![]);
-    let mut per_joint = [0.0f64; 9];
-    for k in 0..q.len() / 9 {
-        sim.set_robot_state(&row(&q, k), &row(&v, k));
-        sim.set_servo_targets(&row(&ctrl, k));
-        sim.step();
-        let (got, want) = (sim.robot_qpos(), row(&nq, k));
-        let err: Vec<f64> = got.iter().zip(&want).map(|(a, b)| (a - b).abs()).collect();
-        if std::env::var("SISL_KITCHEN_TRACE").is_ok() && k < 40 {
-            println!(
-                "step {k:>3}: joint 2 from {:.4} to {:.4}, MuJoCo {:.4}; target {:.4}",
-                q[k * 9 + 1],
-                got[1],
-                want[1],
-                ctrl[k * 9 + 1]
-            );
+    let row = |x: &[f32], k: usize, n: usize| -> Vec<f64> { x[k * n..(k + 1) * n].iter().map(|v| *v as f64).collect() };
+    let names: Vec<&str> = m.joints.iter().map(|j| j.name.as_str()).collect();
+    for (label, which) in [("arm moving", 0.0), ("objects moving", 1.0)] {
+        let (mut arm, mut kettle, mut per_dof, mut count) = (vec![], vec![], [0.0f64; 23], 0.0);
+        for k in (0..kind.len()).filter(|&k| kind[k] == which) {
+            let (qk, vk) = (row(&q, k, NQ), row(&v, k, NV));
+            sim.set_state(&qk.clone().try_into().unwrap(), &vk.try_into().unwrap());
+            sim.set_servo_targets(&row(&ctrl, k, 9).try_into().unwrap());
+            sim.step();
+            let (got, want) = (sim.qpos(), row(&nq, k, NQ));
+            let err: Vec<f64> = got.iter().zip(&want).map(|(a, b)| (a - b).abs()).collect();
+            for (p, e) in per_dof.iter_mut().zip(&err) {
+                *p += e;
+            }
+            count += 1.0;
+            arm.push(err[..7].iter().copied().fold(0.0, f64::max));
+            kettle.push((23..26).map(|i| err[i] * err[i]).sum::<f64>().sqrt());
+            if std::env::var("SISL_KITCHEN_TRACE").is_ok() && k < 60 {
+                println!("row {k:>3}: {:?}", (9..23).map(|i| ((got[i] - want[i]) * 1e4).round() / 1e4).collect::<Vec<_>>());
+            }
         }
-        for (p, e) in per_joint.iter_mut().zip(&err) {
-            *p += e / (q.len() / 9) as f64;
-        }
-        joint.push(err[..7].iter().copied().fold(0.0, f64::max));
-        finger.push(err[7..].iter().copied().fold(0.0, f64::max));
-        let gv = sim.robot_qvel();
-        vel.push(gv.iter().zip(&row(&nv, k)).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max));
+        let pct = |v: &mut Vec<f64>, p: f64| {
+            v.sort_by(f64::total_cmp);
+            v[((v.len() - 1) as f64 * p).round() as usize]
+        };
+        println!("{label}: {} MuJoCo transitions, {substeps} substeps", arm.len());
+        println!("  arm joints max |Δ|: median {:.2e} p95 {:.2e} rad", pct(&mut arm, 0.5), pct(&mut arm, 0.95));
+        println!("  kettle position |Δ|: median {:.2e} p95 {:.2e} m", pct(&mut kettle, 0.5), pct(&mut kettle, 0.95));
+        let mean: Vec<String> = (7..23).map(|i| format!("{} {:.1e}", names[i], per_dof[i] / count)).collect();
+        println!("  mean |Δ| per DoF: {}", mean.join(", "));
     }
-    let pct = |v: &mut Vec<f64>, p: f64| {
-        v.sort_by(f64::total_cmp);
-        v[((v.len() - 1) as f64 * p).round() as usize]
-    };
-    println!("{} MuJoCo arm transitions, {substeps} substeps", joint.len());
-    println!("  arm joints max |Δ|: median {:.2e} p95 {:.2e} rad", pct(&mut joint, 0.5), pct(&mut joint, 0.95));
-    println!("  fingers max |Δ|:    median {:.2e} p95 {:.2e} m", pct(&mut finger, 0.5), pct(&mut finger, 0.95));
-    println!("  qvel max |Δ|:       median {:.2e} p95 {:.2e}", pct(&mut vel, 0.5), pct(&mut vel, 0.95));
-    println!("  mean |Δ| per DoF:   {:?}", per_joint.map(|e| (e * 1e5).round() / 1e5));
+}
+
+#[test]
+fn the_kettle_rests_on_the_stove_and_a_turned_knob_drives_its_burner() {
+    use crate::kitchen::physics::{NQ, NV};
+    let m = model();
+    let mut sim = KitchenSim::new(&m, 40);
+    let q0 = sim.qpos();
+    let hold: [f64; 9] = std::array::from_fn(|i| q0[i]);
+    sim.set_servo_targets(&hold);
+    for _ in 0..10 {
+        sim.step();
+    }
+    let q = sim.qpos();
+    let moved = (23..26).map(|i| (q[i] - q0[i]).powi(2)).sum::<f64>().sqrt();
+    assert!(moved < 0.003, "the kettle moved {moved} m in 0.8 s at rest (free fall: 3 m)");
+    // Knob 2 (qpos 11) turned at −2 rad/s: damping 2 on armature 0.001 stops it within a millisecond or
+    // so (a few mrad; MuJoCo's the same to 1e-5), and the burner (qpos 12) follows at 1/174 of it.
+    let (mut qpos, mut qvel) = ([0.0; NQ], [0.0; NV]);
+    qpos.copy_from_slice(&q);
+    qvel[11] = -2.0;
+    qvel[12] = -2.0 / 174.0;
+    sim.set_state(&qpos, &qvel);
+    sim.step();
+    let q = sim.qpos();
+    assert!(q[11] < q0[11] - 0.002, "the knob turned: {} → {}", q0[11], q[11]);
+    assert!((q[12] - q[11] / 174.0).abs() < 1e-4, "burner {} against knob/174 {}", q[12], q[11] / 174.0);
+    assert!(q[11] > -1.6, "inside its range: {}", q[11]);
 }

@@ -1,0 +1,33 @@
+//! Criterion benchmark of the kitchen's physics: one env step (40 rapier steps) of the whole scene under random servo targets near the arm's pose.
+#![allow(clippy::unwrap_used)] // a failed unwrap is a failed test (or benchmark)
+
+use std::hint::black_box;
+use std::path::Path;
+
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use sisl_envs::kitchen::{KitchenModel, KitchenSim};
+
+fn sim_step(c: &mut Criterion) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/kitchen/kitchen-model.json");
+    let model = KitchenModel::load(&path).unwrap();
+    let mut sim = KitchenSim::new(&model, 40);
+    let mut g = c.benchmark_group("kitchen");
+    g.throughput(Throughput::Elements(1));
+    let mut k = 0u64;
+    g.bench_function("sim_step", |b| {
+        b.iter(|| {
+            k += 1;
+            let q = sim.robot_qpos();
+            // A small deterministic wander of the servo targets about the current pose.
+            let targets: [f64; 9] = std::array::from_fn(|i| q[i] + 0.05 * ((k as f64 * 0.7 + i as f64 * 1.3).sin()));
+            sim.set_servo_targets(black_box(&targets));
+            sim.step();
+            if k.is_multiple_of(280) {
+                sim = KitchenSim::new(&model, 40);
+            }
+        })
+    });
+}
+
+criterion_group!(benches, sim_step);
+criterion_main!(benches);
