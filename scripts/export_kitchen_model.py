@@ -8,7 +8,8 @@ the joint equalities (knob → burner, switch → light); the position actuators
 ranges); every collidable geom with its contact settings, and the collision meshes' convex hulls; the
 named sites (handles, end effector); the option block. From the env's Python and config files: the
 reset pose `init_qpos` (kitchen_multitask_v0.py), the per-entry observation-noise amplitudes and the
-servo-target bounds (franka_config.xml, times the env's robot_noise_ratio 0.1), the frame skip.
+servo-target bounds (franka_config.xml, times the env's robot_noise_ratio 0.1), the frame skip; each
+subtask's observation entries, completed values and the completion distance (kitchen_envs.py).
 
     scripts/python-env.sh mujoco==3.1.4 >/dev/null && .venv/bin/python scripts/export_kitchen_model.py [--check]
 
@@ -33,6 +34,7 @@ KITCHEN = "d4rl/kitchen/"
 MODEL = KITCHEN + "adept_envs/franka/assets/franka_kitchen_jntpos_act_ab.xml"
 ENV = KITCHEN + "adept_envs/franka/kitchen_multitask_v0.py"
 ROBOT_CONFIG = KITCHEN + "adept_envs/franka/robot/franka_config.xml"
+SUBTASKS = KITCHEN + "kitchen_envs.py"
 # kitchen_multitask_v0.py: KitchenV0(frame_skip=40), robot_noise_ratio = 0.1, N_DOF_ROBOT 9, N_DOF_OBJECT 21.
 FRAME_SKIP, NOISE_RATIO, N_ROBOT, N_OBJECT = 40, 0.1, 9, 21
 
@@ -61,6 +63,25 @@ def init_qpos(env_source):
     return [float(x) for x in ast.literal_eval(found[0])]
 
 
+def subtasks(source):
+    """`OBS_ELEMENT_INDICES`, `OBS_ELEMENT_GOALS` and `BONUS_THRESH` of kitchen_envs.py: each subtask's
+    observation entries and their completed values, and the completion distance."""
+    tree = ast.parse(source)
+    found = {}
+    for node in tree.body:
+        if isinstance(node, ast.Assign) and len(node.targets) == 1 and isinstance(node.targets[0], ast.Name):
+            name = node.targets[0].id
+            if name in ("OBS_ELEMENT_INDICES", "OBS_ELEMENT_GOALS", "BONUS_THRESH"):
+                # The dict values are np.array([...]) calls: read their list literals.
+                text = ast.get_source_segment(source, node.value).replace("np.array(", "(")
+                found[name] = ast.literal_eval(text)
+    if set(found) != {"OBS_ELEMENT_INDICES", "OBS_ELEMENT_GOALS", "BONUS_THRESH"}:
+        sys.exit(f"export_kitchen_model.py: {SUBTASKS} lacks {sorted(set(['OBS_ELEMENT_INDICES', 'OBS_ELEMENT_GOALS', 'BONUS_THRESH']) - set(found))}")
+    table = [{"name": k, "indices": [int(i) for i in v], "goal": [float(g) for g in found["OBS_ELEMENT_GOALS"][k]]}
+             for k, v in found["OBS_ELEMENT_INDICES"].items()]
+    return table, float(found["BONUS_THRESH"])
+
+
 def robot_config(xml_text):
     """Per observation entry (the first 30 qpos): pos_noise_amp · robot_noise_ratio, and pos_bound."""
     root = ET.fromstring(xml_text)
@@ -85,7 +106,7 @@ def mesh_hull(m, mesh):
     return [floats(verts[int(i)]) for i in ids]
 
 
-def export(m, env_source, config_xml):
+def export(m, env_source, config_xml, subtasks_source):
     name = lambda kind, i: mujoco.mj_id2name(m, kind, i) or ""
     O = mujoco.mjtObj
     bodies = [{
@@ -139,6 +160,7 @@ def export(m, env_source, config_xml):
     sites = [{"name": name(O.mjOBJ_SITE, s), "body": int(m.site_bodyid[s]) - 1,
               "pos": floats(m.site_pos[s]), "quat": floats(m.site_quat[s])} for s in range(m.nsite)]
     amps, bounds = robot_config(config_xml)
+    table, threshold = subtasks(subtasks_source)
     qpos = init_qpos(env_source)
     if len(qpos) != m.nq:
         sys.exit(f"export_kitchen_model.py: init_qpos has {len(qpos)} entries, the model {m.nq}")
@@ -150,6 +172,7 @@ def export(m, env_source, config_xml):
         "solver_iterations": int(m.opt.iterations), "gravity": floats(m.opt.gravity),
         "nq": int(m.nq), "nv": int(m.nv), "robot_dofs": N_ROBOT, "object_dofs": N_OBJECT,
         "init_qpos": qpos, "obs_noise_amplitude": amps, "servo_target_bounds": bounds,
+        "subtasks": table, "completion_threshold": threshold,
         "bodies": bodies, "joints": joints, "couplings": couplings, "actuators": actuators,
         "geoms": geoms, "meshes": meshes, "sites": sites,
     }
@@ -159,7 +182,8 @@ def exported_text():
     with tempfile.TemporaryDirectory() as tmp:
         base = extract(tmp)
         model = mujoco.MjModel.from_xml_path(str(base / MODEL))
-        return compact_json(export(model, (base / ENV).read_text(), (base / ROBOT_CONFIG).read_text()))
+        texts = [(base / f).read_text() for f in (ENV, ROBOT_CONFIG, SUBTASKS)]
+        return compact_json(export(model, *texts))
 
 
 if __name__ == "__main__":

@@ -1,4 +1,4 @@
-//! The `Env` trait every world implements (Maze2D now; AntMaze, Kitchen and Office later).
+//! The `Env` trait every world implements, with what the worlds share: task sets and lists, the spec, a step's outcome, the action clip.
 
 use crate::EnvError;
 
@@ -19,6 +19,31 @@ impl TaskSet {
             TaskSet::Test => "test",
             TaskSet::Offline => "offline",
         }
+    }
+}
+
+/// A world's three task lists (its own task type: a maze's start and goal, a kitchen's subtasks).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TaskLists<T> {
+    pub train: Vec<T>,
+    pub test: Vec<T>,
+    pub offline: Vec<T>,
+}
+
+impl<T: Copy> TaskLists<T> {
+    /// The list of a task set.
+    pub fn get(&self, set: TaskSet) -> &[T] {
+        match set {
+            TaskSet::Train => &self.train,
+            TaskSet::Test => &self.test,
+            TaskSet::Offline => &self.offline,
+        }
+    }
+
+    /// Task `index` of `set`.
+    pub fn task(&self, set: TaskSet, index: usize) -> Result<T, EnvError> {
+        let list = self.get(set);
+        list.get(index).copied().ok_or(EnvError::TaskOutOfRange { set: set.name(), index, len: list.len() })
     }
 }
 

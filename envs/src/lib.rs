@@ -14,7 +14,7 @@ pub mod noise;
 pub mod soft_limit;
 pub mod world;
 
-pub use env::{Env, EnvSpec, Step, TaskSet};
+pub use env::{Env, EnvSpec, Step, TaskLists, TaskSet};
 pub use error::EnvError;
 pub use noise::NoiseModel;
 pub use world::{LoadedWorld, WORLDS, WorldConfig};

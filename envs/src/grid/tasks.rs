@@ -4,6 +4,7 @@ use std::path::Path;
 
 use super::layout::MazeLayout;
 use super::planner::plan_path;
+use crate::env::TaskLists;
 use crate::{EnvError, TaskSet};
 
 /// One maze task: reach the goal cell from the start cell.
@@ -13,30 +14,10 @@ pub struct MazeTask {
     pub goal: [i64; 2],
 }
 
-/// The three task lists of the world.
-#[derive(Debug, Clone, PartialEq)]
-pub struct MazeTasks {
-    pub train: Vec<MazeTask>,
-    pub test: Vec<MazeTask>,
-    pub offline: Vec<MazeTask>,
-}
+/// The three task lists of a maze world.
+pub type MazeTasks = TaskLists<MazeTask>;
 
 impl MazeTasks {
-    /// The list of a task set.
-    pub fn get(&self, set: TaskSet) -> &[MazeTask] {
-        match set {
-            TaskSet::Train => &self.train,
-            TaskSet::Test => &self.test,
-            TaskSet::Offline => &self.offline,
-        }
-    }
-
-    /// Task `index` of `set`.
-    pub fn task(&self, set: TaskSet, index: usize) -> Result<MazeTask, EnvError> {
-        let list = self.get(set);
-        list.get(index).copied().ok_or(EnvError::TaskOutOfRange { set: set.name(), index, len: list.len() })
-    }
-
     /// Reads the three lists (paths relative to `base_dir`; train and test goals start at `start`)
     /// and checks that every goal can be reached from its start: an unreachable one is an error
     /// naming its file.

@@ -43,6 +43,16 @@ pub struct ModelSite {
     pub quat: [f64; 4],
 }
 
+/// A subtask: the observation entries it is judged on and their values when it is done (D4RL's
+/// `OBS_ELEMENT_INDICES`, `OBS_ELEMENT_GOALS`).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelSubtask {
+    pub name: String,
+    pub indices: Vec<usize>,
+    pub goal: Vec<f64>,
+}
+
 /// The whole exported kitchen.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -63,6 +73,9 @@ pub struct KitchenModel {
     pub obs_noise_amplitude: Vec<f64>,
     /// The bounds a servo target is clipped to (`pos_bound` of the robot's DoFs).
     pub servo_target_bounds: Vec<[f64; 2]>,
+    /// The seven subtasks, and the distance under which one counts as done (`BONUS_THRESH`).
+    pub subtasks: Vec<ModelSubtask>,
+    pub completion_threshold: f64,
     pub bodies: Vec<ModelBody>,
     pub joints: Vec<ModelJoint>,
     pub couplings: Vec<ModelCoupling>,
@@ -87,6 +100,11 @@ impl KitchenModel {
     /// The joint named `name`.
     pub fn joint(&self, name: &str) -> Option<(usize, &ModelJoint)> {
         self.joints.iter().enumerate().find(|(_, j)| j.name == name)
+    }
+
+    /// The subtask named `name`, by index.
+    pub fn subtask(&self, name: &str) -> Option<usize> {
+        self.subtasks.iter().position(|t| t.name == name)
     }
 
     /// The site named `name`.
@@ -157,6 +175,17 @@ impl KitchenModel {
             if g.kind == "mesh" && g.mesh.as_ref().is_none_or(|m| self.meshes.get(m).is_none_or(|v| v.len() < 4)) {
                 return Err(format!("geom '{}' names no mesh of four or more hull vertices", g.name));
             }
+        }
+        for (k, t) in self.subtasks.iter().enumerate() {
+            if t.indices.is_empty() || t.indices.len() != t.goal.len() || t.indices.iter().any(|&i| i >= self.nq) {
+                return Err(format!("subtask '{}' needs as many goal values as observation entries, each below {}", t.name, self.nq));
+            }
+            if self.subtasks[..k].iter().any(|o| o.name == t.name) {
+                return Err(format!("subtask '{}' is listed twice", t.name));
+            }
+        }
+        if !self.completion_threshold.is_finite() || self.completion_threshold <= 0.0 {
+            return Err("completion_threshold must be positive".into());
         }
         if self.sites.iter().any(|s| s.body < -1 || s.body >= nb) {
             return Err("a site on a body outside the model".into());

@@ -160,3 +160,67 @@ fn the_kettle_rests_on_the_stove_and_a_turned_knob_drives_its_burner() {
     assert!((q[12] - q[11] / 174.0).abs() < 1e-4, "burner {} against knob/174 {}", q[12], q[11] / 174.0);
     assert!(q[11] > -1.6, "inside its range: {}", q[11]);
 }
+
+fn task_files() -> crate::grid::tasks::TaskFiles<'static> {
+    crate::grid::tasks::TaskFiles { train: "kitchen/train-tasks.csv", test: "kitchen/test-tasks.csv", offline: "kitchen/offline-tasks.csv" }
+}
+
+#[test]
+fn the_task_lists_are_the_papers_and_bad_ones_are_one_line() {
+    let m = model();
+    let configs = model_path().parent().unwrap().parent().unwrap().to_path_buf();
+    let tasks = KitchenTasks::load(&configs, &task_files(), &m).unwrap();
+    assert_eq!((tasks.train.len(), tasks.test.len(), tasks.offline.len()), (25, 10, 25));
+    let names = |t: &KitchenTask| t.subtasks.map(|k| m.subtasks[k].name.clone());
+    assert_eq!(names(&tasks.test[0]), ["microwave", "bottom burner", "light switch", "top burner"]);
+    assert_eq!(m.completion_threshold, 0.3);
+    let dir = tempfile::tempdir().unwrap();
+    let header = "subtask1,subtask2,subtask3,subtask4\n";
+    for (text, needle) in [
+        (format!("{header}microwave,kettle,toaster,light switch\n"), "line 2: unknown subtask 'toaster'"),
+        (format!("{header}microwave,kettle,microwave,light switch\n"), "line 2: subtask 'microwave' appears twice"),
+        (format!("{header}microwave,kettle\n"), "line 2: 2 subtasks, a task has 4"),
+        ("a,b,c,d\nmicrowave,kettle,top burner,light switch\n".to_string(), "the header must be subtask1"),
+    ] {
+        std::fs::write(dir.path().join("t.csv"), &text).unwrap();
+        let files = crate::grid::tasks::TaskFiles { train: "t.csv", test: "t.csv", offline: "t.csv" };
+        let err = KitchenTasks::load(dir.path(), &files, &m).unwrap_err().to_string();
+        assert!(err.contains(needle) && err.contains("t.csv") && !err.contains('\n'), "{err}");
+    }
+}
+
+#[test]
+fn a_later_subtask_done_first_is_credited_only_with_the_earlier_ones() {
+    let m = model();
+    let at = |name: &str| m.subtask(name).unwrap();
+    let task = KitchenTask { subtasks: [at("microwave"), at("kettle"), at("bottom burner"), at("light switch")] };
+    let mut obs: Vec<f32> = m.init_qpos.iter().map(|q| *q as f32).collect();
+    let finish = |obs: &mut Vec<f32>, name: &str| {
+        let t = &m.subtasks[at(name)];
+        for (&i, g) in t.indices.iter().zip(&t.goal) {
+            obs[i] = *g as f32;
+        }
+    };
+    let mut credit = OrderedCredit::new(&task);
+    assert_eq!(credit.credit(&m, &obs), 0, "nothing done at the reset state");
+    // The light switch (4th) done first: no credit while the microwave (1st) is not.
+    finish(&mut obs, "light switch");
+    assert_eq!(credit.credit(&m, &obs), 0);
+    finish(&mut obs, "microwave");
+    assert_eq!(credit.credit(&m, &obs), 1, "the microwave alone: the kettle is not done");
+    finish(&mut obs, "kettle");
+    finish(&mut obs, "bottom burner");
+    assert_eq!(credit.credit(&m, &obs), 3, "kettle, burner and the waiting light switch at once");
+    assert!(credit.finished());
+    // Within the distance counts, beyond it does not (the microwave's goal is −0.75, the distance 0.3).
+    assert!(OrderedCredit::done_in(&m, at("microwave"), &{
+        let mut o = obs.clone();
+        o[22] = -0.46;
+        o
+    }));
+    assert!(!OrderedCredit::done_in(&m, at("microwave"), &{
+        let mut o = obs.clone();
+        o[22] = -0.44;
+        o
+    }));
+}
