@@ -70,7 +70,8 @@ pub struct PhysicsConfig {
     /// rapier steps per env step (MuJoCo: 5 RK4 steps of 0.02 s). Each recomputes the contacts
     /// and the limits' springs; the one-step error against MuJoCo halves from 5 to 10 (docs/antmaze.md).
     pub substeps: usize,
-    /// Solver iterations (rapier's small steps, each with its own mass matrix) inside each of them.
+    /// Solver iterations inside each of them (rapier's small steps with the mass matrix held: cheap,
+    /// and no substitute for more steps, docs/antmaze.md).
     pub solver_iterations: usize,
     /// Contact softness: natural frequency, Hz, and damping ratio.
     pub contact_frequency: f64,

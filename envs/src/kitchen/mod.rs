@@ -1,9 +1,13 @@
-//! The Franka Kitchen (issue #26, under construction): MuJoCo's compiled model, read and checked, its physics on rapier, the task lists and the ordered credit; the env follows.
+//! The Franka Kitchen (issue #26, under construction): MuJoCo's compiled model, read and checked, its physics on rapier, the task lists and the ordered credit, and the env; its oracle and its place in the world registry follow.
 
+pub mod config;
+pub mod env;
 pub mod model;
 pub mod physics;
 pub mod tasks;
 
+pub use config::KitchenConfig;
+pub use env::{Kitchen, KitchenWorld};
 pub use model::KitchenModel;
 pub use physics::KitchenSim;
 pub use tasks::{KitchenTask, KitchenTasks, OrderedCredit};

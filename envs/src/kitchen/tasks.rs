@@ -3,9 +3,9 @@
 use std::path::Path;
 
 use super::model::KitchenModel;
-use crate::grid::tasks::TaskFiles;
 use crate::EnvError;
 use crate::env::TaskLists;
+use crate::grid::tasks::TaskFiles;
 
 /// Subtasks per task.
 pub const SUBTASKS_PER_TASK: usize = 4;
@@ -29,7 +29,6 @@ impl KitchenTasks {
         };
         Ok(TaskLists { train: read(files.train)?, test: read(files.test)?, offline: read(files.offline)? })
     }
-
 }
 
 fn parse(text: &str, path: &Path, model: &KitchenModel) -> Result<Vec<KitchenTask>, EnvError> {

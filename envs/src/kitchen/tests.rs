@@ -224,3 +224,74 @@ fn a_later_subtask_done_first_is_credited_only_with_the_earlier_ones() {
         o
     }));
 }
+
+fn world() -> std::sync::Arc<KitchenWorld> {
+    let configs = model_path().parent().unwrap().parent().unwrap().to_path_buf();
+    KitchenWorld::load(&KitchenConfig::default(), &configs).unwrap()
+}
+
+#[test]
+fn the_observation_at_reset_is_the_noisy_reset_pose_then_simpls_constant_goal() {
+    use crate::{Env, TaskSet};
+    let w = world();
+    let mut env = Kitchen::new(w.clone());
+    env.reset(TaskSet::Test, 3, 7).unwrap();
+    let obs = env.observation().to_vec();
+    assert_eq!((obs.len(), env.spec().act_dim, env.spec().max_steps), (60, 9, 280));
+    for (i, o) in obs.iter().take(30).enumerate() {
+        let amp = w.model.obs_noise_amplitude[i] as f32;
+        assert!((o - w.model.init_qpos[i] as f32).abs() <= amp + 1e-6, "entry {i}: {o} vs {}", w.model.init_qpos[i]);
+    }
+    assert!((0..9).any(|i| (obs[i] - w.model.init_qpos[i] as f32).abs() > 1e-4), "the robot's entries are noisy");
+    // The goal half: microwave, kettle, bottom burner and light switch at their completed values, zeros elsewhere.
+    let mut goal = [0.0f32; 30];
+    for (i, g) in
+        [(11, -0.88), (12, -0.01), (17, -0.69), (18, -0.05), (22, -0.75), (23, -0.23), (24, 0.75), (25, 1.62), (26, 0.99), (29, -0.06)]
+    {
+        goal[i] = g;
+    }
+    assert_eq!(&obs[30..], &goal);
+    for (i, ((o, lo), hi)) in obs.iter().zip(&env.spec().obs_low).zip(&env.spec().obs_high).enumerate() {
+        assert!(lo <= o && o <= hi, "entry {i}: {o} outside [{lo}, {hi}]");
+    }
+    assert_eq!(env.remaining().len(), 4);
+    let mut other = Kitchen::new(w);
+    assert!(other.set_from_observation(&obs).unwrap_err().to_string().contains("not the simulator's state"));
+}
+
+#[test]
+fn the_kitchen_is_deterministic_per_task_and_seed_and_zero_action_lets_the_arm_sag() {
+    use crate::{Env, TaskSet};
+    let w = world();
+    let run = |seed: u64| {
+        let mut env = Kitchen::new(w.clone());
+        env.reset(TaskSet::Offline, 2, seed).unwrap();
+        let mut out = env.observation().to_vec();
+        for _ in 0..12 {
+            let s = env.step(&[0.0; 9]);
+            assert!(!s.done() && s.reward == 0.0);
+            out.extend_from_slice(env.observation());
+        }
+        (out, env.sim().robot_qpos())
+    };
+    let (a, q) = run(5);
+    assert_eq!(a, run(5).0);
+    assert_ne!(a, run(6).0);
+    // D4RL's servo target is re-based on every new, noisy observation: a zero action does not hold
+    // the arm (in MuJoCo the hand sags 12 cm in 20 steps).
+    let drift = (0..7).map(|i| (q[i] - w.model.init_qpos[i]).abs()).fold(0.0, f64::max);
+    assert!(drift > 0.005, "the arm held to {drift} rad");
+}
+
+#[test]
+fn bad_kitchen_settings_are_one_line() {
+    let configs = model_path().parent().unwrap().parent().unwrap().to_path_buf();
+    for (cfg, needle) in [
+        (KitchenConfig { substeps: 0, ..KitchenConfig::default() }, "kitchen.substeps"),
+        (KitchenConfig { observation_goal: vec!["toaster".into()], ..KitchenConfig::default() }, "unknown subtask 'toaster'"),
+        (KitchenConfig { action_scale: f64::NAN, ..KitchenConfig::default() }, "kitchen.action_scale"),
+    ] {
+        let err = KitchenWorld::load(&cfg, &configs).unwrap_err().to_string();
+        assert!(err.contains(needle) && !err.contains('\n'), "{err}");
+    }
+}
