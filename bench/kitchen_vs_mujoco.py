@@ -111,10 +111,36 @@ def speed(m, steps, rng):
     return c_loop, n / (time.perf_counter() - t)
 
 
+def zero_action_sag(m, episodes, steps, rng):
+    """D4RL's env under zero actions: noisy observation (uniform, the exported amplitudes), servo target
+    = observed q + 0 (clipped to pos_bound), 40 substeps. Mean end-effector displacement and largest
+    arm-joint drift after `steps` steps, over `episodes` noise draws."""
+    exported = json.loads((ROOT / "configs/kitchen/kitchen-model.json").read_text())
+    init, bounds, amp = (np.array(exported[k]) for k in ("init_qpos", "servo_target_bounds", "obs_noise_amplitude"))
+    d = mujoco.MjData(m)
+    site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "end_effector")
+    moved, drift = [], []
+    for _ in range(episodes):
+        mujoco.mj_resetData(m, d)
+        d.qpos[:] = init
+        mujoco.mj_forward(m, d)
+        start = d.site_xpos[site].copy()
+        obs = d.qpos[:30] + amp * rng.uniform(-1, 1, 30)
+        for _ in range(steps):
+            d.ctrl[:] = np.clip(obs[:ROBOT], bounds[:, 0], bounds[:, 1])
+            for _ in range(kitchen.FRAME_SKIP):
+                mujoco.mj_step(m, d)
+            obs = d.qpos[:30] + amp * rng.uniform(-1, 1, 30)
+        moved.append(np.linalg.norm(d.site_xpos[site] - start))
+        drift.append(np.abs(d.qpos[:7] - init[:7]).max())
+    return float(np.mean(moved)), float(np.mean(drift))
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--reference", type=Path, help="write MuJoCo transitions to this .npz and stop")
     ap.add_argument("--quick", action="store_true", help="a shorter speed run")
+    ap.add_argument("--sag", action="store_true", help="the env under zero actions: how far the arm sags")
     ap.add_argument("--episodes", type=int, default=36)
     ap.add_argument("--length", type=int, default=20)
     args = ap.parse_args()
@@ -122,6 +148,10 @@ def main():
         sys.exit(f"kitchen_vs_mujoco.py: needs mujoco==3.1.4 (MuJoCo 4 rejects the kitchen XML), found {mujoco.__version__}")
     m = load()
     rng = np.random.default_rng(0)
+    if args.sag:
+        moved, drift = zero_action_sag(m, 20, 20, rng)
+        print(f"MuJoCo, zero action for 20 steps (20 noise draws): end effector moved {moved * 100:.1f} cm, arm joints drifted {drift:.3f} rad (means)")
+        return 0
     if args.reference:
         ref = reference(m, args.episodes, args.length, rng)
         np.savez(args.reference, **ref)

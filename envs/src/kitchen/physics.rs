@@ -52,6 +52,10 @@ pub struct KitchenSim {
     /// For each DoF, the bodies it carries (its link and every link below it), for gravity's share.
     carried: Vec<Vec<RigidBodyHandle>>,
     kettle: RigidBodyHandle,
+    /// Each model body as a rapier body and its frame there (the world's, for a static body).
+    frames: Vec<(Option<RigidBodyHandle>, Pose)>,
+    /// Site name → (model body, position in that body's frame).
+    sites: BTreeMap<String, (usize, Vector)>,
     /// Servo targets of the current step, clipped to each servo's control range.
     ctrl: [f64; ROBOT_DOFS],
     /// Effective inertia of each DoF (armature included) at the state last set.
@@ -213,7 +217,24 @@ impl KitchenSim {
             .map(|k| hinge_slides.iter().zip(&dofs).filter(|(i, _)| ancestor(k.body, i.body)).map(|(_, d)| d.link).collect())
             .collect();
         let kettle = head(kettle_joint.body as usize);
-        let mut sim = KitchenSim { world, dofs, carried, kettle, ctrl: [0.0; ROBOT_DOFS], inertia: [1.0; DOFS], substeps: substeps.max(1) };
+        let frames = (0..model.bodies.len())
+            .map(|b| match welded.group[b] {
+                STATIC => (None, welded.offset[b]),
+                g => (Some(heads[&g]), welded.offset[b]),
+            })
+            .collect();
+        let sites = model.sites.iter().filter(|s| s.body >= 0).map(|s| (s.name.clone(), (s.body as usize, vec3(s.pos)))).collect();
+        let mut sim = KitchenSim {
+            world,
+            dofs,
+            carried,
+            kettle,
+            frames,
+            sites,
+            ctrl: [0.0; ROBOT_DOFS],
+            inertia: [1.0; DOFS],
+            substeps: substeps.max(1),
+        };
         for (k, j) in hinge_slides.iter().enumerate() {
             sim.with_dof(k, |mb, id| {
                 mb.armature_mut()[id] = j.armature;
@@ -326,6 +347,17 @@ impl KitchenSim {
         {
             f(mb, id, &w.bodies);
         }
+    }
+
+    /// A named site's world position (`end_effector`, a handle), if the model has it.
+    pub fn site_position(&self, name: &str) -> Option<[f64; 3]> {
+        let (body, local) = self.sites.get(name)?;
+        let (handle, frame) = self.frames[*body];
+        let at = match handle {
+            Some(h) => *self.world.bodies[h].position() * frame * *local,
+            None => frame * *local,
+        };
+        Some([at.x, at.y, at.z])
     }
 
     /// The servo targets for the next step, each clipped to its actuator's control range.

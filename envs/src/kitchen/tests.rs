@@ -295,3 +295,47 @@ fn bad_kitchen_settings_are_one_line() {
         assert!(err.contains(needle) && !err.contains('\n'), "{err}");
     }
 }
+
+#[test]
+fn the_end_effector_and_the_handles_are_where_mujoco_puts_them_at_reset() {
+    let sim = KitchenSim::new(&model(), 40);
+    // mj_forward at the reset state (WORLDS.md §2.3–2.4).
+    for (site, want) in [
+        ("end_effector", [-0.4319, 0.1189, 2.0246]),
+        ("knob2_site", [-0.256, 0.640, 2.226]),
+        ("slide_site", [-0.1085, 0.607, 2.60]),
+        ("microhandle_site", [-0.6419, 0.4926, 1.792]),
+        ("kettle_site", [-0.2728, 0.3483, 1.8784]),
+    ] {
+        let at = sim.site_position(site).unwrap();
+        let d = (0..3).map(|i| (at[i] - want[i]).powi(2)).sum::<f64>().sqrt();
+        assert!(d < 2e-3, "{site} at {at:?}, MuJoCo {want:?}");
+    }
+    assert!(sim.site_position("toaster").is_none());
+}
+
+/// Under zero actions D4RL's servo target follows the noisy, sagging observation: in MuJoCo the hand
+/// moves 13.0 cm in 20 steps and the arm's joints drift 0.25 rad (means over 20 noise draws,
+/// `bench/kitchen_vs_mujoco.py --sag`).
+#[test]
+fn under_zero_actions_the_arm_sags_as_far_as_in_mujoco() {
+    use crate::{Env, TaskSet};
+    let w = world();
+    let (mut moved, mut drift) = (0.0, 0.0);
+    let draws = 6;
+    for seed in 0..draws {
+        let mut env = Kitchen::new(w.clone());
+        env.reset(TaskSet::Train, 0, seed).unwrap();
+        let start = env.sim().site_position("end_effector").unwrap();
+        for _ in 0..20 {
+            env.step(&[0.0; 9]);
+        }
+        let end = env.sim().site_position("end_effector").unwrap();
+        moved += (0..3).map(|i| (end[i] - start[i]).powi(2)).sum::<f64>().sqrt() / draws as f64;
+        let q = env.sim().robot_qpos();
+        drift += (0..7).map(|i| (q[i] - w.model.init_qpos[i]).abs()).fold(0.0, f64::max) / draws as f64;
+    }
+    println!("zero action, 20 steps: end effector moved {:.1} cm, joints drifted {drift:.3} rad", moved * 100.0);
+    assert!((0.08..0.18).contains(&moved), "the hand moved {moved} m (MuJoCo 0.130)");
+    assert!((0.15..0.35).contains(&drift), "the joints drifted {drift} rad (MuJoCo 0.252)");
+}
