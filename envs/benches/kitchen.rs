@@ -1,4 +1,4 @@
-//! Criterion benchmark of the kitchen's physics: one env step (40 rapier steps) of the whole scene under random servo targets near the arm's pose.
+//! Criterion benchmarks of the kitchen's physics: one env step of the whole scene (40 rapier steps, and 10) under servo targets wandering about the arm's pose.
 #![allow(clippy::unwrap_used)] // a failed unwrap is a failed test (or benchmark)
 
 use std::hint::black_box;
@@ -10,11 +10,18 @@ use sisl_envs::kitchen::{KitchenModel, KitchenSim};
 fn sim_step(c: &mut Criterion) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/kitchen/kitchen-model.json");
     let model = KitchenModel::load(&path).unwrap();
-    let mut sim = KitchenSim::new(&model, 40);
     let mut g = c.benchmark_group("kitchen");
     g.throughput(Throughput::Elements(1));
+    // MuJoCo's 40 substeps of 2 ms, and the coarser 10 of 8 ms (docs/kitchen.md: its one-step error).
+    for (name, substeps) in [("sim_step", 40), ("sim_step_10_substeps", 10)] {
+        bench(&mut g, &model, name, substeps);
+    }
+}
+
+fn bench(g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>, model: &KitchenModel, name: &str, substeps: usize) {
+    let mut sim = KitchenSim::new(model, substeps);
     let mut k = 0u64;
-    g.bench_function("sim_step", |b| {
+    g.bench_function(name, |b| {
         b.iter(|| {
             k += 1;
             let q = sim.robot_qpos();
@@ -23,7 +30,7 @@ fn sim_step(c: &mut Criterion) {
             sim.set_servo_targets(black_box(&targets));
             sim.step();
             if k.is_multiple_of(280) {
-                sim = KitchenSim::new(&model, 40);
+                sim = KitchenSim::new(model, substeps);
             }
         })
     });
