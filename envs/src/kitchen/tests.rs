@@ -339,3 +339,32 @@ fn under_zero_actions_the_arm_sags_as_far_as_in_mujoco() {
     assert!((0.08..0.18).contains(&moved), "the hand moved {moved} m (MuJoCo 0.130)");
     assert!((0.15..0.35).contains(&drift), "the joints drifted {drift} rad (MuJoCo 0.252)");
 }
+
+#[test]
+fn the_arms_kinematics_agree_with_the_physics_and_reach_every_handle() {
+    let m = model();
+    let arm = ArmKinematics::new(&m);
+    let mut sim = KitchenSim::new(&m, 40);
+    // Forward kinematics against rapier's multibody at a few joint configurations.
+    for k in 0..4 {
+        let q: [f64; 9] = std::array::from_fn(|i| if i < 7 { m.init_qpos[i] + 0.3 * ((k * 7 + i) as f64).sin() } else { 0.02 });
+        sim.set_robot_state(&q, &[0.0; 9]);
+        let want = sim.site_position("end_effector").unwrap();
+        let got = arm.end_effector(&std::array::from_fn(|i| q[i])).translation;
+        let d = (0..3).map(|i| (got[i] - want[i]).powi(2)).sum::<f64>().sqrt();
+        assert!(d < 1e-9, "configuration {k}: FK {got:?} against the physics {want:?}");
+    }
+    // IK with the reset hand orientation to each handle, from the reset pose: WORLDS.md measured all
+    // reachable (error < 1e-4 m, the kettle's handle 3 mm).
+    let q0: [f64; 7] = std::array::from_fn(|i| m.init_qpos[i]);
+    let hand = arm.end_effector(&q0).rotation;
+    let reset = KitchenSim::new(&m, 40);
+    for site in ["knob2_site", "knob4_site", "light_site", "slide_site", "hinge_site2", "microhandle_site", "kettle_site"] {
+        let at = reset.site_position(site).unwrap();
+        let target = rapier3d_f64::prelude::Vector::new(at[0], at[1], at[2]);
+        let r = arm.solve(&q0, target, Some(hand), 0.3, 1e-5, 400);
+        println!("{site}: {:.1e} m, {:.1e} rad after {} iterations", r.position_error, r.rotation_error, r.iterations);
+        assert!(r.position_error < 4e-3 && r.rotation_error < 0.02, "{site}: {r:?}");
+        assert!(r.q.iter().zip(&m.joints).all(|(q, j)| q >= &j.range[0] && q <= &j.range[1]), "{site}: inside the limits");
+    }
+}
