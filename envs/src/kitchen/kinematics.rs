@@ -32,6 +32,8 @@ pub struct ArmKinematics {
     base: Pose,
     links: [Link; ARM],
     ranges: [[f64; 2]; ARM],
+    /// The posture the solver is pulled toward (the reset pose, off the limits), keeping it off them.
+    rest: [f64; ARM],
     /// The end-effector site in the last link's frame.
     end_effector: Pose,
 }
@@ -52,7 +54,12 @@ impl ArmKinematics {
         let ranges = std::array::from_fn(|k| model.joints[k].range);
         let last = model.joints[ARM - 1].body;
         let site = model.site("end_effector").filter(|s| s.body == last).expect("the end effector sits on the last arm link");
-        ArmKinematics { base, links, ranges, end_effector: Pose::from_parts(vec3(site.pos), quat(site.quat)) }
+        // The reset pose, each joint kept a tenth of its range off its limits (joint 2 starts on one).
+        let rest = std::array::from_fn(|k| {
+            let [lo, hi] = ranges[k];
+            model.init_qpos[k].clamp(lo + 0.1 * (hi - lo), hi - 0.1 * (hi - lo))
+        });
+        ArmKinematics { base, links, ranges, rest, end_effector: Pose::from_parts(vec3(site.pos), quat(site.quat)) }
     }
 
     /// Each link's world pose at joint angles `q`.
@@ -74,14 +81,18 @@ impl ArmKinematics {
     }
 
     /// Damped least squares from `q0` toward the site at `position` (and, when given, `rotation`,
-    /// weighted `rotation_weight` m per rad), each step clamped to the joint limits; stops within
-    /// `tolerance` m (and rad) or after `max_iters`.
+    /// weighted `rotation_weight` m per rad), each step clamped to the joint limits; with a positive
+    /// `posture` (m-equivalent per rad) also pulled toward the reset posture while far from the
+    /// target — what keeps a sequence of short reaches off the limits; stops within `tolerance` m (and
+    /// rad) or after `max_iters`.
+    #[allow(clippy::too_many_arguments)]
     pub fn solve(
         &self,
         q0: &[f64; ARM],
         position: Vector,
         rotation: Option<Rotation>,
         rotation_weight: f64,
+        posture: f64,
         tolerance: f64,
         max_iters: usize,
     ) -> IkResult {
@@ -108,17 +119,21 @@ impl ArmKinematics {
                 }
             }
             let err = [dp.x, dp.y, dp.z, rotation_weight * dr.x, rotation_weight * dr.y, rotation_weight * dr.z];
-            // Δq = Jᵀ (J Jᵀ + λ² I)⁻¹ e.
-            let mut a = [[0.0f64; 6]; 6];
-            for (r, row) in a.iter_mut().enumerate() {
-                for (c, cell) in row.iter_mut().enumerate() {
-                    *cell = (0..ARM).map(|k| jac[r][k] * jac[c][k]).sum::<f64>() + if r == c { damping2 } else { 0.0 };
+            // Δq minimises |J Δq − e|² + λ²|Δq|² + μ²|q + Δq − rest|²:
+            // (JᵀJ + (λ² + μ²) I) Δq = Jᵀ e + μ² (rest − q); μ fades within 5 cm of the target, so
+            // that the posture steers the way there without biasing where it ends.
+            let mu2 = (posture * ((pe + rotation_weight * re) / 0.05).min(1.0)).powi(2);
+            let mut a = [[0.0f64; ARM]; ARM];
+            let mut rhs = [0.0f64; ARM];
+            for k in 0..ARM {
+                for c in 0..ARM {
+                    a[k][c] = (0..6).map(|r| jac[r][k] * jac[r][c]).sum::<f64>() + if k == c { damping2 + mu2 } else { 0.0 };
                 }
+                rhs[k] = (0..6).map(|r| jac[r][k] * err[r]).sum::<f64>() + mu2 * (self.rest[k] - q[k]);
             }
-            let y = solve6(a, err);
+            let step = solve_linear(a, rhs);
             for (k, qk) in q.iter_mut().enumerate() {
-                let step: f64 = (0..6).map(|r| jac[r][k] * y[r]).sum();
-                *qk = (*qk + step.clamp(-0.2, 0.2)).clamp(self.ranges[k][0], self.ranges[k][1]);
+                *qk = (*qk + step[k].clamp(-0.2, 0.2)).clamp(self.ranges[k][0], self.ranges[k][1]);
             }
         }
         unreachable!("the loop returns at max_iters")
@@ -126,13 +141,13 @@ impl ArmKinematics {
 }
 
 /// `x` with `a · x = b` by Gaussian elimination with partial pivoting (`a` is symmetric positive definite here).
-fn solve6(mut a: [[f64; 6]; 6], mut b: [f64; 6]) -> [f64; 6] {
-    for col in 0..6 {
-        let pivot = (col..6).max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs())).unwrap_or(col);
+fn solve_linear<const N: usize>(mut a: [[f64; N]; N], mut b: [f64; N]) -> [f64; N] {
+    for col in 0..N {
+        let pivot = (col..N).max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs())).unwrap_or(col);
         a.swap(col, pivot);
         b.swap(col, pivot);
         let (prow, pb) = (a[col], b[col]);
-        for row in col + 1..6 {
+        for row in col + 1..N {
             let f = a[row][col] / prow[col];
             for (cell, p) in a[row].iter_mut().zip(&prow).skip(col) {
                 *cell -= f * p;
@@ -140,9 +155,9 @@ fn solve6(mut a: [[f64; 6]; 6], mut b: [f64; 6]) -> [f64; 6] {
             b[row] -= f * pb;
         }
     }
-    let mut x = [0.0; 6];
-    for row in (0..6).rev() {
-        x[row] = (b[row] - (row + 1..6).map(|c| a[row][c] * x[c]).sum::<f64>()) / a[row][row];
+    let mut x = [0.0; N];
+    for row in (0..N).rev() {
+        x[row] = (b[row] - (row + 1..N).map(|c| a[row][c] * x[c]).sum::<f64>()) / a[row][row];
     }
     x
 }

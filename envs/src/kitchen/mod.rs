@@ -1,10 +1,11 @@
-//! The Franka Kitchen (issue #26, under construction): MuJoCo's compiled model, read and checked, its physics on rapier, the task lists and the ordered credit, the env and the arm's kinematics; its oracle and its place in the world registry follow.
+//! The Franka Kitchen (issue #26, under construction): MuJoCo's compiled model, read and checked, its physics on rapier, the task lists and the ordered credit, the env, the arm's kinematics and the reaching primitive; its oracle and its place in the world registry follow.
 
 pub mod config;
 pub mod env;
 pub mod kinematics;
 pub mod model;
 pub mod physics;
+pub mod reach;
 pub mod tasks;
 
 pub use config::KitchenConfig;

@@ -362,9 +362,66 @@ fn the_arms_kinematics_agree_with_the_physics_and_reach_every_handle() {
     for site in ["knob2_site", "knob4_site", "light_site", "slide_site", "hinge_site2", "microhandle_site", "kettle_site"] {
         let at = reset.site_position(site).unwrap();
         let target = rapier3d_f64::prelude::Vector::new(at[0], at[1], at[2]);
-        let r = arm.solve(&q0, target, Some(hand), 0.3, 1e-5, 400);
+        let r = arm.solve(&q0, target, Some(hand), 0.3, 0.0, 1e-5, 400);
         println!("{site}: {:.1e} m, {:.1e} rad after {} iterations", r.position_error, r.rotation_error, r.iterations);
         assert!(r.position_error < 4e-3 && r.rotation_error < 0.02, "{site}: {r:?}");
         assert!(r.q.iter().zip(&m.joints).all(|(q, j)| q >= &j.range[0] && q <= &j.range[1]), "{site}: inside the limits");
     }
+}
+
+/// The design's first evidence (WORLDS.md §2.7): three waypoints by the slide door's handle, the hand
+/// held at its reset orientation, fingers closed, open the slide cabinet in MuJoCo in 48–96 steps. The
+/// same push through sisl's env and contacts.
+#[test]
+fn a_scripted_push_opens_the_slide_cabinet_through_the_envs_own_actions() {
+    use crate::kitchen::reach::{ReachConfig, reach_action};
+    use crate::{Env, TaskSet};
+    use rapier3d_f64::prelude::Vector;
+    let mut custom = (*world()).clone();
+    let at = |n: &str| custom.model.subtask(n).unwrap();
+    // No listed task starts with the slide cabinet: one that does.
+    custom.tasks.train = vec![KitchenTask { subtasks: [at("slide cabinet"), at("microwave"), at("kettle"), at("light switch")] }];
+    let w = std::sync::Arc::new(custom);
+    let arm = ArmKinematics::new(&w.model);
+    let task = 0;
+    let mut results = vec![];
+    for seed in 0..3 {
+        let mut env = Kitchen::new(w.clone());
+        env.reset(TaskSet::Train, task, seed).unwrap();
+        let h = env.sim().site_position("slide_site").unwrap();
+        let handle = Vector::new(h[0], h[1], h[2]);
+        let waypoints =
+            [handle + Vector::new(-0.06, -0.12, 0.0), handle + Vector::new(-0.06, 0.0, 0.0), handle + Vector::new(0.25, 0.0, 0.0)];
+        let q0: [f64; 7] = std::array::from_fn(|i| w.model.init_qpos[i]);
+        let hand = arm.end_effector(&q0).rotation;
+        let (mut stage, mut solved_at) = (0, None);
+        for t in 0..150 {
+            let q = env.sim().robot_qpos();
+            let q7: [f64; 7] = std::array::from_fn(|i| q[i]);
+            let at = arm.end_effector(&q7).translation;
+            if stage < waypoints.len() - 1 && (at - waypoints[stage]).length() < 0.02 {
+                stage += 1;
+            }
+            let observed: [f64; 9] = std::array::from_fn(|i| env.observation()[i] as f64);
+            let cfg = ReachConfig { max_step: if stage + 1 < waypoints.len() { 0.05 } else { 0.03 }, ..ReachConfig::default() };
+            let a = reach_action(&arm, &cfg, &q7, &observed, waypoints[stage], hand, 0.0);
+            if std::env::var("SISL_KITCHEN_TRACE").is_ok() && t % 10 == 0 {
+                println!(
+                    "  t {t}: stage {stage}, hand {:.3?} → {:.3?}, {:.3} m, q {:.3?}",
+                    [at.x, at.y, at.z],
+                    waypoints[stage],
+                    (at - waypoints[stage]).length(),
+                    &q7
+                );
+            }
+            let s = env.step(&a);
+            if s.reward > 0.0 && solved_at.is_none() {
+                solved_at = Some(t + 1);
+                break;
+            }
+        }
+        println!("seed {seed}: slide {:.3} m, stage {stage}, solved at {solved_at:?}", env.sim().qpos()[19]);
+        results.push(solved_at);
+    }
+    assert!(results.iter().all(|r| r.is_some_and(|t| t <= 150)), "{results:?}");
 }
