@@ -13,7 +13,6 @@ trot-like actions) for the envs crate's on-demand probe (`SISL_ANT_REFERENCE=OUT
     scripts/python-env.sh mujoco==3.1.4 >/dev/null && .venv/bin/python bench/antmaze_vs_mujoco.py [--quick]
 """
 import argparse
-import os
 import subprocess
 import sys
 import tempfile
@@ -22,11 +21,11 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import mujoco
-import mujoco.rollout
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "scripts"))
 import export_ant_model  # noqa: E402
+import mujoco_speed  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 FRAME_SKIP = 5
@@ -121,12 +120,7 @@ def speed(model, steps, rng):
     data = mujoco.MjData(model)
     data.qpos[:2] = 16.0, 16.0
     controls = 30.0 * rng.uniform(-1, 1, size=(1, steps * FRAME_SKIP, 8))
-    state = np.zeros((1, mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_FULLPHYSICS)))
-    mujoco.mj_getState(model, data, state[0], mujoco.mjtState.mjSTATE_FULLPHYSICS)
-    mujoco.rollout.rollout(model, data, state, controls[:, :100])
-    t = time.perf_counter()
-    mujoco.rollout.rollout(model, data, state, controls)
-    c_loop = steps / (time.perf_counter() - t)
+    c_loop = mujoco_speed.c_rollout_rate(model, data, controls, FRAME_SKIP)
     mujoco.mj_resetData(model, data)
     data.qpos[:2] = 16.0, 16.0
     n = steps // 5
@@ -165,16 +159,9 @@ def main():
         np.savez(args.reference, observations=obs, actions=act, next_observations=nxt, contact=touch.astype(np.float32))
         print(f"wrote {len(obs)} MuJoCo transitions to {args.reference}")
         return 0
-    os.environ.setdefault("RAYON_NUM_THREADS", "1")
-    import criterion_bench
     steps = 5_000 if args.quick else 20_000
     c_loop, py_loop = speed(model, steps, rng)
-    criterion_bench.run("antmaze", 4, warm_up_s=1, only="antmaze/env_step")
-    ours = 1e9 / criterion_bench.mean_ns("antmaze", "env_step")
-    print("speed, one thread, env steps/s (5 MuJoCo RK4 steps = 1 env step)")
-    print(f"  MuJoCo C rollout loop     {c_loop:>10,.0f}")
-    print(f"  MuJoCo Python gym loop    {py_loop:>10,.0f}")
-    print(f"  sisl AntMaze env step     {ours:>10,.0f}   = {ours / c_loop:.2f}x the C loop, {ours / py_loop:.1f}x the Python loop")
+    mujoco_speed.report("antmaze", "env_step", "sisl AntMaze env step", "5 MuJoCo RK4 steps = 1 env step", c_loop, py_loop)
     with tempfile.TemporaryDirectory() as tmp:
         n = 5_000 if args.quick else 50_000
         path = Path(tmp) / "d.npz"

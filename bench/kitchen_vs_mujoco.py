@@ -13,7 +13,6 @@ recorded targets (`SISL_KITCHEN_REFERENCE=OUT.npz … sisl_envs-… one_step --i
 """
 import argparse
 import json
-import os
 import sys
 import tempfile
 import time
@@ -25,9 +24,12 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "scripts"))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import export_kitchen_model as kitchen  # noqa: E402
+import mujoco_speed  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 ROBOT = 9
+# The reset pose, servo bounds and noise amplitudes sisl reads, from the committed export.
+EXPORTED = json.loads((ROOT / "configs/kitchen/kitchen-model.json").read_text())
 
 
 def load():
@@ -59,8 +61,7 @@ def object_velocities(m, rng):
 def reference(m, episodes, length, rng):
     """Episodes from the reset state: under random arm actions (kind 0), or with the arm holding and
     the objects set moving (kind 1). Each row: the state, the servo targets, the next state."""
-    exported = json.loads((ROOT / "configs/kitchen/kitchen-model.json").read_text())
-    init, bounds = np.array(exported["init_qpos"]), np.array(exported["servo_target_bounds"])
+    init, bounds = np.array(EXPORTED["init_qpos"]), np.array(EXPORTED["servo_target_bounds"])
     d = mujoco.MjData(m)
     robot = robot_geoms(m)
     rows = {k: [] for k in ["qpos", "qvel", "ctrl", "next_qpos", "next_qvel", "contact", "kind"]}
@@ -89,19 +90,12 @@ def reference(m, episodes, length, rng):
 def speed(m, steps, rng):
     """Env steps/s (40 substeps each) of MuJoCo's C rollout and of a Python mj_step loop, the arm under
     random servo targets near its reset pose."""
-    import mujoco.rollout
-    exported = json.loads((ROOT / "configs/kitchen/kitchen-model.json").read_text())
-    init = np.array(exported["init_qpos"])
+    init = np.array(EXPORTED["init_qpos"])
     d = mujoco.MjData(m)
     d.qpos[:] = init
     mujoco.mj_forward(m, d)
     ctrl = init[:ROBOT] + 0.05 * rng.uniform(-1, 1, size=(1, steps * kitchen.FRAME_SKIP, ROBOT))
-    state = np.zeros((1, mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_FULLPHYSICS)))
-    mujoco.mj_getState(m, d, state[0], mujoco.mjtState.mjSTATE_FULLPHYSICS)
-    mujoco.rollout.rollout(m, d, state, ctrl[:, :200])
-    t = time.perf_counter()
-    mujoco.rollout.rollout(m, d, state, ctrl)
-    c_loop = steps / (time.perf_counter() - t)
+    c_loop = mujoco_speed.c_rollout_rate(m, d, ctrl, kitchen.FRAME_SKIP)
     n = steps // 4
     t = time.perf_counter()
     for k in range(n):
@@ -115,8 +109,7 @@ def zero_action_sag(m, episodes, steps, rng):
     """D4RL's env under zero actions: noisy observation (uniform, the exported amplitudes), servo target
     = observed q + 0 (clipped to pos_bound), 40 substeps. Mean end-effector displacement and largest
     arm-joint drift after `steps` steps, over `episodes` noise draws."""
-    exported = json.loads((ROOT / "configs/kitchen/kitchen-model.json").read_text())
-    init, bounds, amp = (np.array(exported[k]) for k in ("init_qpos", "servo_target_bounds", "obs_noise_amplitude"))
+    init, bounds, amp = (np.array(EXPORTED[k]) for k in ("init_qpos", "servo_target_bounds", "obs_noise_amplitude"))
     d = mujoco.MjData(m)
     site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "end_effector")
     moved, drift = [], []
@@ -157,15 +150,8 @@ def main():
         np.savez(args.reference, **ref)
         print(f"wrote {len(ref['qpos'])} MuJoCo transitions to {args.reference} ({int(ref['contact'].sum())} with robot contacts)")
         return 0
-    os.environ.setdefault("RAYON_NUM_THREADS", "1")
-    import criterion_bench
     c_loop, py_loop = speed(m, 400 if args.quick else 2000, rng)
-    criterion_bench.run("kitchen", 4, warm_up_s=1, only="kitchen/sim_step")
-    ours = 1e9 / criterion_bench.mean_ns("kitchen", "sim_step")
-    print("speed, one thread, env steps/s (40 substeps of 2 ms each)")
-    print(f"  MuJoCo C rollout loop     {c_loop:>8,.0f}")
-    print(f"  MuJoCo Python loop        {py_loop:>8,.0f}")
-    print(f"  sisl kitchen physics step {ours:>8,.0f}   = {ours / c_loop:.2f}x the C loop, {ours / py_loop:.2f}x the Python loop")
+    mujoco_speed.report("kitchen", "sim_step", "sisl kitchen physics", "40 substeps of 2 ms each", c_loop, py_loop)
     return 0
 
 
