@@ -43,6 +43,12 @@ impl RunDir {
         self.0.join("episodes").join(pass.name(phase, "npz"))
     }
 
+    /// The recorded final evaluation of a pass: at the mean skill where the run scored it, else sampled;
+    /// `None` before the final evaluation (or with `meta_test.eval_episodes = 0`).
+    pub fn final_episodes(&self, pass: Pass) -> Option<PathBuf> {
+        ["eval_mean", "eval"].map(|phase| self.recorded_episodes(pass, phase)).into_iter().find(|f| f.exists())
+    }
+
     /// `run.json`: how the run was launched (`RunInfo`).
     pub fn info(&self) -> PathBuf {
         self.0.join("run.json")

@@ -76,9 +76,9 @@ pub fn evaluate(
     l.record_observations = pass.record;
     let collected = l.collect_in_order(work_order(l, service, pass.order_iteration, version, episodes));
     l.record_observations = false;
-    let (collected, arrived) = collected?;
+    let (collected, mut arrived) = collected?;
     if pass.record {
-        record(l, &pass, &arrived)?;
+        record(l, &pass, &mut arrived)?;
     }
     let results: Vec<_> = arrived.into_iter().map(|a| a.result).collect();
     let log = IterationLog { updates: 0, collected, update_s: 0.0, beta };
@@ -88,7 +88,7 @@ pub fn evaluate(
 }
 
 /// Writes the first arrived episode of each task of `pass` to `RUN_DIR/episodes/{phase}.npz`.
-fn record(l: &Clock, pass: &EvalPass, arrived: &[crate::clock::Arrived]) -> anyhow::Result<()> {
+fn record(l: &Clock, pass: &EvalPass, arrived: &mut [crate::clock::Arrived]) -> anyhow::Result<()> {
     let obs_dim = l.dims.state;
     let mut episodes: Vec<(EpisodeInfo, Vec<f32>)> = Vec::new();
     for a in arrived {
@@ -97,9 +97,9 @@ fn record(l: &Clock, pass: &EvalPass, arrived: &[crate::clock::Arrived]) -> anyh
             continue;
         }
         let steps = a.observations.len() / obs_dim - 1;
-        episodes.push((EpisodeInfo { task, ret: a.result.ret, success: a.result.success, steps }, a.observations.clone()));
+        episodes.push((EpisodeInfo { task, ret: a.result.ret, success: a.result.success, steps }, std::mem::take(&mut a.observations)));
     }
-    let pass = RecordedEpisodes {
+    let recorded = RecordedEpisodes {
         world: l.config.world.name().into(),
         pass: pass.phase.into(),
         task_set: "test".into(),
@@ -108,11 +108,11 @@ fn record(l: &Clock, pass: &EvalPass, arrived: &[crate::clock::Arrived]) -> anyh
         obs_dim,
         episodes,
     };
-    let path = RunDir::new(&l.run_dir).recorded_episodes(l.pass, &pass.pass);
+    let path = RunDir::new(&l.run_dir).recorded_episodes(l.pass, pass.phase);
     if let Some(dir) = path.parent() {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
-    let bytes = pass.to_bytes(&path)?;
+    let bytes = recorded.to_bytes(&path)?;
     write_atomic(&path, &bytes).with_context(|| format!("writing {}", path.display()))
 }
 

@@ -6,7 +6,6 @@ use std::path::Path;
 use sisl_config::Config;
 use sisl_config::cli::bad_input;
 use sisl_config::run_dir::{Pass, RunDir};
-use sisl_core::atomic_file::write_atomic;
 use sisl_core::rng::seeded;
 use sisl_envs::antmaze::AntMaze;
 use sisl_envs::dataset::RecordedEpisodes;
@@ -58,16 +57,7 @@ pub fn run(args: EpisodeArgs) -> anyhow::Result<()> {
     };
     let view = maze::MazeView::of(&world).ok_or_else(|| bad_input(format!("episode draws maze worlds only, not {}", world.name())))?;
 
-    plot::init_fonts();
-    // Drawn beside the destination, then moved there whole.
-    let file = args.out.with_extension("drawing.png");
-    let drawn = draw(&args, &view, &episode, &file);
-    let moved = drawn.and_then(|()| {
-        let bytes = std::fs::read(&file)?;
-        write_atomic(&args.out, &bytes).map_err(|e| bad_input(format!("{}: {e}", args.out.display())))
-    });
-    let _ = std::fs::remove_file(&file);
-    moved?;
+    plot::write_png(&args.out, |file| draw(&args, &view, &episode, file), |e| bad_input(format!("{}: {e}", args.out.display())))?;
     println!("wrote {}: {}", args.out.display(), episode.title);
     Ok(())
 }
@@ -134,13 +124,12 @@ fn recorded(args: &EpisodeArgs, run_dir: &Path) -> anyhow::Result<(LoadedWorld, 
     let dir = RunDir::new(run_dir);
     let config = Config::load(&dir.config()).map_err(|e| bad_input(format!("--run {}: not a run directory ({e})", run_dir.display())))?;
     let world = load_world(&config)?;
-    let pass = match &args.pass {
-        Some(p) if p == "eval" || p == "eval_mean" => p.clone(),
+    let file = match &args.pass {
+        Some(p) if p == "eval" || p == "eval_mean" => dir.recorded_episodes(Pass::Run, p),
         Some(p) => return Err(bad_input(format!("--pass must be eval or eval_mean, got '{p}'"))),
-        None if dir.recorded_episodes(Pass::Run, "eval_mean").exists() => "eval_mean".into(),
-        None => "eval".into(),
+        // Where the run has neither, the sampled pass's file names what is missing.
+        None => dir.final_episodes(Pass::Run).unwrap_or_else(|| dir.recorded_episodes(Pass::Run, "eval")),
     };
-    let file = dir.recorded_episodes(Pass::Run, &pass);
     if !file.exists() {
         return Err(bad_input(format!(
             "{}: no recorded episodes (the run has not finished its final evaluation, or ran with meta_test.eval_episodes = 0)",
@@ -172,7 +161,7 @@ fn recorded(args: &EpisodeArgs, run_dir: &Path) -> anyhow::Result<(LoadedWorld, 
             frames.push((t, ant.sim().shapes()));
         }
     }
-    let how = if pass == "eval_mean" { "at each skill's mean" } else { "sampled" };
+    let how = if rec.pass == "eval_mean" { "at each skill's mean" } else { "sampled" };
     let outcome = if info.success { "reached the goal" } else { "timed out" };
     let title = format!(
         "{} {}, final policy {how}, {} task {}: {outcome} after {} steps, return {}",

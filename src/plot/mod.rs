@@ -24,6 +24,23 @@ pub fn run_plots(run_dir: &std::path::Path) -> anyhow::Result<()> {
     test_paths::test_paths(run_dir).context("drawing the test episodes")
 }
 
+/// Draws a PNG beside `out` with `draw`, then moves it there whole (a reader never sees half a
+/// picture); `on_write` names a failure to write `out`.
+pub fn write_png(
+    out: &std::path::Path,
+    draw: impl FnOnce(&std::path::Path) -> anyhow::Result<()>,
+    on_write: impl FnOnce(std::io::Error) -> anyhow::Error,
+) -> anyhow::Result<()> {
+    init_fonts();
+    let file = out.with_extension("drawing.png");
+    let moved = draw(&file).and_then(|()| {
+        let bytes = std::fs::read(&file)?;
+        sisl_core::atomic_file::write_atomic(out, &bytes).map_err(on_write)
+    });
+    let _ = std::fs::remove_file(&file);
+    moved
+}
+
 /// A plotting failure as one line.
 pub fn err(e: impl std::fmt::Display) -> anyhow::Error {
     anyhow::anyhow!("plotting: {e}")

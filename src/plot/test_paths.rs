@@ -5,7 +5,6 @@ use std::path::Path;
 use plotters::prelude::*;
 use sisl_config::Config;
 use sisl_config::run_dir::{Pass, RunDir};
-use sisl_core::atomic_file::write_atomic;
 use sisl_envs::TaskSet;
 use sisl_envs::dataset::RecordedEpisodes;
 
@@ -19,18 +18,11 @@ pub fn test_paths(run_dir: &Path) -> anyhow::Result<()> {
     let Ok(world) = config.world.load(&config.base_dir) else { return Ok(()) };
     let Some(view) = maze::MazeView::of(&world) else { return Ok(()) };
     for (pass, suffix) in [(Pass::Run, ""), (Pass::MetaTest, "-rerun")] {
-        let Some(file) = ["eval_mean", "eval"].map(|p| dir.recorded_episodes(pass, p)).into_iter().find(|f| f.exists()) else {
-            continue;
-        };
+        let Some(file) = dir.final_episodes(pass) else { continue };
         let rec = RecordedEpisodes::read(&file)?;
         let out = run_dir.join("plots").join(format!("test-paths{suffix}.png"));
         std::fs::create_dir_all(run_dir.join("plots"))?;
-        plot::init_fonts();
-        let drawing = out.with_extension("drawing.png");
-        let drawn = draw(&rec, &world, &view, &drawing);
-        let moved = drawn.and_then(|()| Ok(write_atomic(&out, &std::fs::read(&drawing)?)?));
-        let _ = std::fs::remove_file(&drawing);
-        moved?;
+        plot::write_png(&out, |file| draw(&rec, &world, &view, file), anyhow::Error::from)?;
     }
     Ok(())
 }
