@@ -18,6 +18,12 @@ pub fn pose(pos: [f64; 3], q: [f64; 4]) -> Pose {
     Pose::from_parts(vec3(pos), quat(q))
 }
 
+/// A MuJoCo plane geom (at `pos`, `quat`) as rapier meets it: MuJoCo's planes collide as half-spaces,
+/// so a slab `half_extent` wide and 2 m thick whose top face is the plane.
+pub fn half_space(pos: [f64; 3], q: [f64; 4], half_extent: f64) -> ColliderBuilder {
+    ColliderBuilder::cuboid(half_extent, half_extent, 1.0).position(pose(pos, q) * Pose::from_translation(Vector::new(0.0, 0.0, -1.0)))
+}
+
 /// The group of a static body: welded into the world.
 pub const STATIC: usize = usize::MAX;
 

@@ -4,7 +4,8 @@ use rapier3d_f64::prelude::*;
 
 use super::config::PhysicsConfig;
 use super::model::{AntModel, NQ, NU, NV};
-use crate::mujoco_bodies::{Welded, pose, quat, vec3};
+use crate::joint_drive::{apply_generalised_force, set_implicit};
+use crate::mujoco_bodies::{Welded, half_space, pose, quat, vec3};
 use crate::soft_limit::SoftLimit;
 
 /// Collision group of the floor and walls (MuJoCo `conaffinity 1`): the ant's geoms touch only these.
@@ -60,10 +61,7 @@ impl AntSim {
         let scene = InteractionGroups::new(SCENE, Group::ALL, InteractionTestMode::And);
         let floor_size = 200.0;
         for g in model.geoms.iter().filter(|g| g.kind == "plane") {
-            // MuJoCo planes collide as infinite half-spaces; a thick slab whose top is the plane.
-            let top = pose(g.pos, g.quat);
-            let slab = ColliderBuilder::cuboid(floor_size, floor_size, 1.0)
-                .position(top * Pose::from_translation(Vector::new(0.0, 0.0, -1.0)))
+            let slab = half_space(g.pos, g.quat, floor_size)
                 .friction(g.friction[0])
                 .friction_combine_rule(CoefficientCombineRule::Max)
                 .collision_groups(scene);
@@ -195,18 +193,13 @@ impl AntSim {
                 responses[k] = h.limit.response(angle, rate, self.inertia[k], self.torques[k] - h.damping * rate);
                 let tau = self.torques[k] + responses[k].map_or(0.0, |r| r.force);
                 let axis = *self.world.bodies[h.link].rotation() * h.axis;
-                self.world.bodies[h.link].add_torque(axis * tau, false);
-                self.world.bodies[h.parent].add_torque(-axis * tau, false);
+                apply_generalised_force(&mut self.world.bodies, h.link, h.parent, axis, false, tau);
             }
             if let Some(link) = self.world.multibody_joints.rigid_body_link(self.hinges[0].link).copied()
                 && let Some(mb) = self.world.multibody_joints.get_multibody_mut(link.multibody)
             {
                 for (h, r) in self.hinges.iter().zip(responses) {
-                    let Some(l) = mb.link_mut(h.link_id) else { continue };
-                    let dof = l.assembly_id();
-                    let (k, rest, c) = r.map_or((0.0, 0.0, 0.0), |r| (r.stiffness, r.rest, r.damping));
-                    l.joint.set_spring(3, k, rest);
-                    mb.damping_mut()[dof] = h.damping + c;
+                    set_implicit(mb, h.link_id, 3, h.damping, (0.0, 0.0), r);
                 }
             }
             self.world.step();

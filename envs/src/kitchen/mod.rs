@@ -1,5 +1,6 @@
 //! The Franka Kitchen (issue #26, under construction): MuJoCo's compiled model, read and checked, its physics on rapier, the task lists and the ordered credit, the env, the arm's kinematics and the reaching primitive; its oracle and its place in the world registry follow.
 
+mod colliders;
 pub mod config;
 pub mod env;
 pub mod kinematics;

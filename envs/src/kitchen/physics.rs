@@ -4,7 +4,9 @@ use std::collections::BTreeMap;
 
 use rapier3d_f64::prelude::*;
 
-use super::model::{KitchenModel, ModelGeom, ROBOT_DOFS};
+use super::colliders::insert_colliders;
+use super::model::{KitchenModel, ROBOT_DOFS};
+use crate::joint_drive::{apply_generalised_force, set_implicit};
 use crate::mujoco_bodies::{STATIC, Welded, pose, quat, vec3};
 use crate::soft_limit::{LimitResponse, SoftLimit};
 
@@ -63,41 +65,6 @@ pub struct KitchenSim {
     substeps: usize,
 }
 
-/// MuJoCo's `contype`/`conaffinity` rule (a pair collides where either's type meets the other's
-/// affinity) is rapier's `Or` test of memberships against filters.
-fn collision_groups(g: &ModelGeom) -> InteractionGroups {
-    InteractionGroups::new(Group::from_bits_truncate(g.contype), Group::from_bits_truncate(g.conaffinity), InteractionTestMode::Or)
-}
-
-/// A geom's collider in its body's frame, or `None` for a plane (the floor is built apart).
-fn collider(model: &KitchenModel, g: &ModelGeom, at: Pose) -> Option<ColliderBuilder> {
-    let s = g.size;
-    let shape = match g.kind.as_str() {
-        "sphere" => ColliderBuilder::ball(s[0]),
-        "capsule" => ColliderBuilder::capsule_z(s[1], s[0]),
-        // Cylinders along the local z, as MuJoCo's (rapier's along y).
-        "cylinder" => ColliderBuilder::cylinder(s[1], s[0]).rotation(Vector::new(std::f64::consts::FRAC_PI_2, 0.0, 0.0)),
-        "box" => ColliderBuilder::cuboid(s[0], s[1], s[2]),
-        "ellipsoid" => ColliderBuilder::ball(s[0].max(s[1]).max(s[2])),
-        "mesh" => {
-            let hull = g.mesh.as_ref().and_then(|m| model.meshes.get(m))?;
-            let points: Vec<Vector> = hull.iter().map(|p| vec3(*p)).collect();
-            ColliderBuilder::convex_hull(&points)?
-        }
-        _ => return None,
-    };
-    // A shape's own rotation (the cylinder's) comes after the geom's frame.
-    let own = shape.position;
-    Some(
-        shape
-            .position(at * own)
-            .density(0.0)
-            .friction(g.friction[0])
-            .friction_combine_rule(CoefficientCombineRule::Max)
-            .collision_groups(collision_groups(g)),
-    )
-}
-
 impl KitchenSim {
     /// The kitchen at the model's reset state (`init_qpos`, at rest), stepped `substeps` times per
     /// env step over the model's `frame_skip · timestep` (40 × 2 ms is MuJoCo's own).
@@ -145,28 +112,7 @@ impl KitchenSim {
         }
         let head = |body: usize| heads[&welded.group[body]];
 
-        // Colliders: each geom on its group's body, in the group head's frame (the world's for the static ones).
-        for g in &model.geoms {
-            if g.kind == "plane" {
-                // MuJoCo's plane collides as a half-space: a thick slab whose top is the plane.
-                let top = pose(g.pos, g.quat);
-                let slab = ColliderBuilder::cuboid(100.0, 100.0, 1.0)
-                    .position(top * Pose::from_translation(Vector::new(0.0, 0.0, -1.0)))
-                    .friction(g.friction[0])
-                    .collision_groups(collision_groups(g));
-                world.insert_collider(slab, Some(scene));
-                continue;
-            }
-            let body = usize::try_from(g.body).ok();
-            let (parent, frame) = match body.map(|b| (b, welded.group[b])) {
-                Some((b, STATIC)) => (scene, welded.offset[b]),
-                Some((b, grp)) => (heads[&grp], welded.offset[b]),
-                None => (scene, Pose::IDENTITY),
-            };
-            if let Some(c) = collider(model, g, frame * pose(g.pos, g.quat)) {
-                world.insert_collider(c, Some(parent));
-            }
-        }
+        insert_colliders(&mut world, model, &welded, &heads, scene);
 
         let mut dofs = Vec::with_capacity(DOFS);
         for (k, j) in hinge_slides.iter().enumerate() {
@@ -323,10 +269,18 @@ impl KitchenSim {
         for d in &self.dofs {
             self.world.bodies[d.link].wake_up(true);
         }
-        for k in 0..DOFS {
-            let mut m = 1.0;
-            self.with_dof_bodies(k, |mb, id, bodies| m = 1.0 / mb.dof_inverse_inertia(bodies)[id]);
-            self.inertia[k] = m;
+        // Each DoF's effective inertia, one mass-matrix assembly per multibody.
+        for &r in &roots {
+            let w = &mut self.world;
+            let Some(mb) = w.multibody_joints.get_multibody_mut(r) else { continue };
+            let inv = mb.dof_inverse_inertia(&w.bodies);
+            for (k, d) in self.dofs.iter().enumerate() {
+                if let Some(link) = w.multibody_joints.rigid_body_link(d.link).filter(|l| l.multibody == r)
+                    && let Some(l) = w.multibody_joints.get_multibody(r).and_then(|mb| mb.link(link.id))
+                {
+                    self.inertia[k] = 1.0 / inv[l.assembly_id()];
+                }
+            }
         }
         let rot = quat([qpos[DOFS + 3], qpos[DOFS + 4], qpos[DOFS + 5], qpos[DOFS + 6]]);
         let origin = Vector::new(qpos[DOFS], qpos[DOFS + 1], qpos[DOFS + 2]);
@@ -337,16 +291,6 @@ impl KitchenSim {
         let v_com = Vector::new(qvel[DOFS], qvel[DOFS + 1], qvel[DOFS + 2]) + omega.cross(kettle.center_of_mass() - origin);
         kettle.set_linvel(v_com, true);
         kettle.set_angvel(omega, true);
-    }
-
-    fn with_dof_bodies(&mut self, k: usize, f: impl FnOnce(&mut Multibody, usize, &RigidBodySet)) {
-        let Some(link) = self.world.multibody_joints.rigid_body_link(self.dofs[k].link).copied() else { return };
-        let w = &mut self.world;
-        if let Some(mb) = w.multibody_joints.get_multibody_mut(link.multibody)
-            && let Some(id) = mb.link(link.id).map(|l| l.assembly_id())
-        {
-            f(mb, id, &w.bodies);
-        }
     }
 
     /// A named site's world position (`end_effector`, a handle), if the model has it.
@@ -394,25 +338,23 @@ impl KitchenSim {
         v
     }
 
-    /// Gravity's generalised force on each DoF: the torque about its axis (the force along it, for a
+    /// Gravity's generalised force on DoF `k`: the torque about its axis (the force along it, for a
     /// slide) of the weight of everything it carries. A limit cancels its share of it, as MuJoCo's
     /// constraint does of every force in the unconstrained acceleration.
-    fn gravity_forces(&self) -> [f64; DOFS] {
+    fn gravity_force(&self, k: usize) -> f64 {
         let g = self.world.gravity;
-        std::array::from_fn(|k| {
-            let d = &self.dofs[k];
-            let link = &self.world.bodies[d.link];
-            let axis = *link.rotation() * d.axis;
-            let anchor = link.position() * d.anchor;
-            let (mut force, mut torque) = (Vector::ZERO, Vector::ZERO);
-            for b in &self.carried[k] {
-                let rb = &self.world.bodies[*b];
-                let w = g * rb.mass();
-                force += w;
-                torque += (rb.center_of_mass() - anchor).cross(w);
-            }
-            if d.slide { axis.dot(force) } else { axis.dot(torque) }
-        })
+        let d = &self.dofs[k];
+        let link = &self.world.bodies[d.link];
+        let axis = *link.rotation() * d.axis;
+        let anchor = link.position() * d.anchor;
+        let (mut force, mut torque) = (Vector::ZERO, Vector::ZERO);
+        for b in &self.carried[k] {
+            let rb = &self.world.bodies[*b];
+            let w = g * rb.mass();
+            force += w;
+            torque += (rb.center_of_mass() - anchor).cross(w);
+        }
+        if d.slide { axis.dot(force) } else { axis.dot(torque) }
     }
 
     /// One env step: `substeps` rapier steps; before each, every servo's force
@@ -421,7 +363,6 @@ impl KitchenSim {
     /// gets its spring, damper and force, and every passive spring its stiffness.
     pub fn step(&mut self) {
         for _ in 0..self.substeps {
-            let weight = self.gravity_forces();
             let state: [(f64, f64); DOFS] = std::array::from_fn(|k| self.dof_state(k));
             for d in &self.dofs {
                 for b in [d.link, d.parent] {
@@ -434,33 +375,21 @@ impl KitchenSim {
                 let (q, v) = state[k];
                 let servo = d.servo.map_or(0.0, |s| (s.kp * (self.ctrl[k] - q)).clamp(s.force_range[0], s.force_range[1]));
                 let passive = -d.damping * v - d.stiffness * (q - d.springref);
-                responses[k] = d.limit.response(q, v, self.inertia[k], servo + passive + weight[k]);
+                // Gravity's share matters only to a violated limit: computed only then.
+                let [lo, hi] = d.limit.range;
+                let weight = if q < lo || q > hi { self.gravity_force(k) } else { 0.0 };
+                responses[k] = d.limit.response(q, v, self.inertia[k], servo + passive + weight);
                 let f = servo + responses[k].map_or(0.0, |r| r.force);
-                if f == 0.0 {
-                    continue;
-                }
-                let axis = *self.world.bodies[d.link].rotation() * d.axis;
-                if d.slide {
-                    let at = self.world.bodies[d.link].center_of_mass();
-                    self.world.bodies[d.link].add_force(axis * f, false);
-                    self.world.bodies[d.parent].add_force_at_point(-axis * f, at, false);
-                } else {
-                    self.world.bodies[d.link].add_torque(axis * f, false);
-                    self.world.bodies[d.parent].add_torque(-axis * f, false);
+                if f != 0.0 {
+                    let axis = *self.world.bodies[d.link].rotation() * d.axis;
+                    apply_generalised_force(&mut self.world.bodies, d.link, d.parent, axis, d.slide, f);
                 }
             }
-            for (k, r) in responses.iter().enumerate() {
-                let d = self.dofs[k];
-                // The passive spring and the limit's, as one implicit spring: Σ k_i (q − r_i).
-                let (kl, rl, c) = r.map_or((0.0, 0.0, 0.0), |r| (r.stiffness, r.rest, r.damping));
-                let k_all = d.stiffness + kl;
-                let rest = if k_all > 0.0 { (d.stiffness * d.springref + kl * rl) / k_all } else { 0.0 };
+            for (d, r) in self.dofs.iter().zip(responses) {
                 let Some(link) = self.world.multibody_joints.rigid_body_link(d.link).copied() else { continue };
-                let Some(mb) = self.world.multibody_joints.get_multibody_mut(link.multibody) else { continue };
-                let Some(l) = mb.link_mut(link.id) else { continue };
-                let id = l.assembly_id();
-                l.joint.set_spring(d.axis_index(), k_all, rest);
-                mb.damping_mut()[id] = d.damping + c;
+                if let Some(mb) = self.world.multibody_joints.get_multibody_mut(link.multibody) {
+                    set_implicit(mb, link.id, d.axis_index(), d.damping, (d.stiffness, d.springref), r);
+                }
             }
             self.world.step();
         }
