@@ -154,9 +154,10 @@ impl Env for Kitchen {
     fn step(&mut self, action: &[f32]) -> Step {
         let w = &self.world;
         let dt = w.step_duration();
-        let q_true = self.sim.robot_qpos();
+        // The true joint positions only where the target is not re-based on the observation.
+        let q_true = (!w.config.target_from_observation).then(|| self.sim.robot_qpos());
         let target: [f64; ROBOT_DOFS] = std::array::from_fn(|i| {
-            let from = if w.config.target_from_observation { self.obs[i] as f64 } else { q_true[i] };
+            let from = q_true.map_or(self.obs[i] as f64, |q| q[i]);
             let a = action.get(i).copied().map_or(0.0, clip_action);
             let b = w.model.servo_target_bounds[i];
             (from + w.config.action_scale * a * dt).clamp(b[0], b[1])

@@ -122,8 +122,12 @@ impl KitchenModel {
         if !(self.timestep > 0.0 && self.frame_skip > 0) {
             return Err("timestep and frame_skip must be positive".into());
         }
-        let lens = [("init_qpos", self.init_qpos.len(), self.nq), ("obs_noise_amplitude", self.obs_noise_amplitude.len(), self.nq)];
-        for (what, got, want) in lens.into_iter().chain([("servo_target_bounds", self.servo_target_bounds.len(), ROBOT_DOFS)]) {
+        let lens = [
+            ("init_qpos", self.init_qpos.len(), self.nq),
+            ("obs_noise_amplitude", self.obs_noise_amplitude.len(), self.nq),
+            ("servo_target_bounds", self.servo_target_bounds.len(), ROBOT_DOFS),
+        ];
+        for (what, got, want) in lens {
             if got != want {
                 return Err(format!("{what} has {got} entries, not {want}"));
             }
