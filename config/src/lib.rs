@@ -17,6 +17,7 @@ use std::path::{Path, PathBuf};
 use serde::Deserialize;
 use sisl_envs::antmaze::AntMazeConfig;
 use sisl_envs::dataset::DatasetConfig;
+use sisl_envs::kitchen::KitchenConfig;
 use sisl_envs::maze2d::Maze2dConfig;
 use sisl_envs::{WORLDS, WorldConfig};
 
@@ -46,6 +47,9 @@ struct ConfigFile {
     /// AntMaze settings (defaults: the D4RL ant on the authors' 10×10 maze).
     #[serde(default)]
     antmaze: Option<AntMazeConfig>,
+    /// Kitchen settings (defaults: SiMPL's Franka Kitchen over D4RL's).
+    #[serde(default)]
+    kitchen: Option<KitchenConfig>,
     /// Dataset budget, seed and presets.
     dataset: DatasetConfig,
     /// Skill-model sizes and training (defaults: the paper's).
@@ -144,10 +148,11 @@ impl Config {
             }
         })?;
         let base_dir = file.base_dir.as_deref().unwrap_or(base_dir);
-        let sections = [("maze2d", file.maze2d.is_some()), ("antmaze", file.antmaze.is_some())];
+        let sections = [("maze2d", file.maze2d.is_some()), ("antmaze", file.antmaze.is_some()), ("kitchen", file.kitchen.is_some())];
         let world = match file.world.as_str() {
             "maze2d" => WorldConfig::Maze2d(file.maze2d.unwrap_or_default()),
             "antmaze" => WorldConfig::AntMaze(file.antmaze.unwrap_or_default()),
+            "kitchen" => WorldConfig::Kitchen(file.kitchen.unwrap_or_default()),
             other => return Err(ConfigError(format!("config {shown}: unknown world '{other}' (known: {})", WORLDS.join(", ")))),
         };
         if let Some((name, _)) = sections.iter().find(|(name, given)| *given && *name != file.world) {

@@ -118,4 +118,9 @@ pub trait Env {
     /// (pictures, fidelity checks); the step count and the task stay. Worlds whose observation is
     /// not their whole state say so in the error.
     fn set_from_observation(&mut self, obs: &[f32]) -> Result<(), EnvError>;
+    /// The simulator's true state (`qpos`, `qvel` in MuJoCo's layout) where the observation is not
+    /// it: stored beside a dataset's observations and given to the world's expert.
+    fn simulator_state(&self) -> Option<(Vec<f64>, Vec<f64>)> {
+        None
+    }
 }

@@ -5,17 +5,19 @@ use std::sync::Arc;
 
 use crate::antmaze::{AntMaze, AntMazeConfig, AntMazeExpert, AntMazeWorld};
 use crate::expert::Expert;
+use crate::kitchen::{Kitchen, KitchenConfig, KitchenOracle, KitchenWorld};
 use crate::maze2d::{Maze2d, Maze2dConfig, Maze2dExpert, Maze2dWorld};
 use crate::{Env, EnvError, EnvSpec, TaskSet};
 
 /// The worlds this build knows, as named by a config's `world` key.
-pub const WORLDS: &[&str] = &["maze2d", "antmaze"];
+pub const WORLDS: &[&str] = &["maze2d", "antmaze", "kitchen"];
 
 /// A world's resolved settings.
 #[derive(Debug, Clone, PartialEq)]
 pub enum WorldConfig {
     Maze2d(Maze2dConfig),
     AntMaze(AntMazeConfig),
+    Kitchen(KitchenConfig),
 }
 
 impl WorldConfig {
@@ -24,6 +26,7 @@ impl WorldConfig {
         match self {
             WorldConfig::Maze2d(_) => "maze2d",
             WorldConfig::AntMaze(_) => "antmaze",
+            WorldConfig::Kitchen(_) => "kitchen",
         }
     }
 
@@ -32,6 +35,7 @@ impl WorldConfig {
         match self {
             WorldConfig::Maze2d(c) => Ok(LoadedWorld::Maze2d(Maze2dWorld::load(c, base_dir)?)),
             WorldConfig::AntMaze(c) => Ok(LoadedWorld::AntMaze(AntMazeWorld::load(c, base_dir)?)),
+            WorldConfig::Kitchen(c) => Ok(LoadedWorld::Kitchen(KitchenWorld::load(c, base_dir)?)),
         }
     }
 }
@@ -41,6 +45,7 @@ impl WorldConfig {
 pub enum LoadedWorld {
     Maze2d(Arc<Maze2dWorld>),
     AntMaze(Arc<AntMazeWorld>),
+    Kitchen(Arc<KitchenWorld>),
 }
 
 impl LoadedWorld {
@@ -49,6 +54,7 @@ impl LoadedWorld {
         match self {
             LoadedWorld::Maze2d(_) => "maze2d",
             LoadedWorld::AntMaze(_) => "antmaze",
+            LoadedWorld::Kitchen(_) => "kitchen",
         }
     }
 
@@ -57,6 +63,7 @@ impl LoadedWorld {
         match self {
             LoadedWorld::Maze2d(w) => &w.spec,
             LoadedWorld::AntMaze(w) => &w.spec,
+            LoadedWorld::Kitchen(w) => &w.spec,
         }
     }
 
@@ -65,6 +72,7 @@ impl LoadedWorld {
         match self {
             LoadedWorld::Maze2d(w) => w.tasks.get(set).len(),
             LoadedWorld::AntMaze(w) => w.tasks.get(set).len(),
+            LoadedWorld::Kitchen(w) => w.tasks.get(set).len(),
         }
     }
 
@@ -73,6 +81,7 @@ impl LoadedWorld {
         match self {
             LoadedWorld::Maze2d(w) => Box::new(Maze2d::new(w.clone())),
             LoadedWorld::AntMaze(w) => Box::new(AntMaze::new(w.clone())),
+            LoadedWorld::Kitchen(w) => Box::new(Kitchen::new(w.clone())),
         }
     }
 
@@ -81,6 +90,7 @@ impl LoadedWorld {
         match self {
             LoadedWorld::Maze2d(w) => Box::new(Maze2dExpert::new(w.clone())),
             LoadedWorld::AntMaze(w) => Box::new(AntMazeExpert::new(w.clone())),
+            LoadedWorld::Kitchen(w) => Box::new(KitchenOracle::new(w.clone())),
         }
     }
 
@@ -89,6 +99,7 @@ impl LoadedWorld {
         match self {
             LoadedWorld::Maze2d(w) => serde_json::to_value(&w.config).unwrap_or_default(),
             LoadedWorld::AntMaze(w) => serde_json::to_value(&w.config).unwrap_or_default(),
+            LoadedWorld::Kitchen(w) => serde_json::to_value(&w.config).unwrap_or_default(),
         }
     }
 }

@@ -119,6 +119,7 @@ pub(crate) mod tests {
             timeouts[end - 1] = true;
         }
         OfflineDataset {
+            states: None,
             obs_dim: 1,
             act_dim: 1,
             observations: (0..n).map(|i| i as f32).collect(),

@@ -100,6 +100,9 @@ fn oracle(args: &EpisodeArgs, config_path: &Path) -> anyhow::Result<(LoadedWorld
             frames.push((a.elapsed_steps(), a.sim().shapes()));
         }
         let env = active(&mut ant, &mut other);
+        if let Some((qpos, qvel)) = env.simulator_state() {
+            expert.observe_state(&qpos, &qvel);
+        }
         expert.act(env.observation(), &mut action);
         noise.apply(&mut action, &spec.act_low, &spec.act_high, &mut rng);
         let step = env.step(&action);

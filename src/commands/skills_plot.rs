@@ -52,6 +52,7 @@ fn offline_tasks(world: &LoadedWorld) -> Vec<sisl_envs::grid::MazeTask> {
     match world {
         LoadedWorld::Maze2d(w) => w.tasks.offline.clone(),
         LoadedWorld::AntMaze(w) => w.tasks.offline.clone(),
+        LoadedWorld::Kitchen(_) => vec![],
     }
 }
 

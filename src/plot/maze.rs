@@ -66,6 +66,7 @@ impl MazeView {
                     down_range: (lo[1] - s / 2.0, hi[1] + s / 2.0),
                 })
             }
+            LoadedWorld::Kitchen(_) => None,
         }
     }
 
@@ -81,6 +82,7 @@ impl MazeView {
                 let c = w.frame.centre(w.task(set, index).ok()?.goal);
                 Some((c[0], c[1]))
             }
+            LoadedWorld::Kitchen(_) => None,
         }
     }
 

@@ -8,6 +8,7 @@ mod baselines;
 mod bridge;
 mod dataset;
 mod experiment;
+mod kitchen;
 mod resume;
 mod rogue;
 mod roles;

@@ -28,6 +28,18 @@ pub struct OfflineDataset {
     pub timeouts: Vec<bool>,
     /// World, noise model, seed, sizes, oracle statistics, version.
     pub metadata: serde_json::Value,
+    /// The simulator's true state at each row's observation, for worlds whose observation is not
+    /// it (the kitchen: D4RL's `infos/qpos`, `infos/qvel`).
+    pub states: Option<SimulatorStates>,
+}
+
+/// `[N, nq]` positions and `[N, nv]` velocities in MuJoCo's layout, float64.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct SimulatorStates {
+    pub nq: usize,
+    pub nv: usize,
+    pub qpos: Vec<f64>,
+    pub qvel: Vec<f64>,
 }
 
 /// The member names of the `.npz` file.
@@ -121,6 +133,10 @@ impl OfflineDataset {
             w.add_bool("terminals", &self.terminals)?;
             w.add_bool("timeouts", &self.timeouts)?;
             w.add_str("metadata", &self.metadata.to_string())?;
+            if let Some(st) = &self.states {
+                w.add_f64("infos/qpos", &[n, st.nq], &st.qpos)?;
+                w.add_f64("infos/qvel", &[n, st.nv], &st.qvel)?;
+            }
             w.finish()?.flush().map_err(|source| EnvError::Write { path: path.into(), source })?;
         }
         Ok(out.commit()?)
@@ -144,7 +160,19 @@ impl OfflineDataset {
         if next_shape != obs_shape {
             return Err(EnvError::malformed(path, format!("'next_observations' has shape {next_shape:?}, 'observations' {obs_shape:?}")));
         }
+        let states = if r.names().iter().any(|n| n == "infos/qpos") {
+            let (qs, qpos) = r.f64("infos/qpos")?;
+            let (vs, qvel) = r.f64("infos/qvel")?;
+            if qs.len() != 2 || vs.len() != 2 || qs[0] != terminals.len() || vs[0] != terminals.len() {
+                let rows = terminals.len();
+                return Err(EnvError::malformed(path, format!("'infos/qpos' {qs:?} and 'infos/qvel' {vs:?} must have {rows} rows")));
+            }
+            Some(SimulatorStates { nq: qs[1], nv: vs[1], qpos, qvel })
+        } else {
+            None
+        };
         let dataset = OfflineDataset {
+            states,
             obs_dim: obs_shape[1],
             act_dim: act_shape[1],
             observations,

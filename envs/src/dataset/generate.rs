@@ -6,6 +6,7 @@ use rand::Rng;
 use serde::Serialize;
 
 use super::OfflineDataset;
+use super::format::SimulatorStates;
 use crate::world::LoadedWorld;
 use crate::{EnvError, NoiseModel, TaskSet};
 use sisl_core::rng::seeded;
@@ -44,6 +45,8 @@ struct PairRows {
     timeouts: Vec<bool>,
     stats: CollectionStats,
     complete_steps: usize,
+    /// The true state at each row's observation, where the env reports it.
+    states: Option<SimulatorStates>,
 }
 
 fn collect_pair(
@@ -74,6 +77,12 @@ fn collect_pair(
         loop {
             let obs = env.observation();
             rows.observations.extend_from_slice(obs);
+            if let Some((qpos, qvel)) = env.simulator_state() {
+                expert.observe_state(&qpos, &qvel);
+                let st = rows.states.get_or_insert_with(|| SimulatorStates { nq: qpos.len(), nv: qvel.len(), ..Default::default() });
+                st.qpos.extend_from_slice(&qpos);
+                st.qvel.extend_from_slice(&qvel);
+            }
             expert.act(obs, &mut action);
             opts.noise.apply(&mut action, &spec.act_low, &spec.act_high, &mut rng);
             let step = env.step(&action);
@@ -143,6 +152,7 @@ pub fn generate(
         terminals: Vec::with_capacity(opts.transitions),
         timeouts: Vec::with_capacity(opts.transitions),
         metadata: serde_json::Value::Null,
+        states: None,
     };
     let mut stats = CollectionStats::default();
     let mut complete_steps = 0;
@@ -153,6 +163,11 @@ pub fn generate(
         ds.next_observations.extend(r.next_observations);
         ds.terminals.extend(r.terminals);
         ds.timeouts.extend(r.timeouts);
+        if let Some(st) = r.states {
+            let all = ds.states.get_or_insert_with(|| SimulatorStates { nq: st.nq, nv: st.nv, ..Default::default() });
+            all.qpos.extend(st.qpos);
+            all.qvel.extend(st.qvel);
+        }
         stats.episodes += r.stats.episodes;
         stats.successes += r.stats.successes;
         stats.timeouts += r.stats.timeouts;

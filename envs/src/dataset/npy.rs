@@ -5,6 +5,8 @@
 pub enum Dtype {
     /// `<f4`
     F32,
+    /// `<f8`
+    F64,
     /// `|b1`
     Bool,
     /// `<U{n}`: a fixed-width UTF-32 string of `n` characters.
@@ -15,6 +17,7 @@ impl Dtype {
     fn descr(self) -> String {
         match self {
             Dtype::F32 => "<f4".into(),
+            Dtype::F64 => "<f8".into(),
             Dtype::Bool => "|b1".into(),
             Dtype::Unicode(n) => format!("<U{n}"),
         }
@@ -23,6 +26,7 @@ impl Dtype {
     fn parse(descr: &str) -> Option<Self> {
         match descr {
             "<f4" => Some(Dtype::F32),
+            "<f8" => Some(Dtype::F64),
             "|b1" => Some(Dtype::Bool),
             _ => descr.strip_prefix("<U").and_then(|n| n.parse().ok()).map(Dtype::Unicode),
         }
@@ -32,6 +36,7 @@ impl Dtype {
     pub fn size(self) -> usize {
         match self {
             Dtype::F32 => 4,
+            Dtype::F64 => 8,
             Dtype::Bool => 1,
             Dtype::Unicode(n) => 4 * n,
         }

@@ -42,6 +42,12 @@ impl<W: Write + Seek> NpzWriter<W> {
         self.member(name, Dtype::F32, shape, &bytes)
     }
 
+    /// Adds a float64 array of `shape` (row-major).
+    pub fn add_f64(&mut self, name: &str, shape: &[usize], data: &[f64]) -> Result<(), EnvError> {
+        let bytes: Vec<u8> = data.iter().flat_map(|x| x.to_le_bytes()).collect();
+        self.member(name, Dtype::F64, shape, &bytes)
+    }
+
     /// Adds a boolean vector.
     pub fn add_bool(&mut self, name: &str, data: &[bool]) -> Result<(), EnvError> {
         let bytes: Vec<u8> = data.iter().map(|&b| u8::from(b)).collect();
@@ -111,6 +117,12 @@ impl<R: Read + Seek> NpzReader<R> {
     pub fn f32(&mut self, name: &str) -> Result<(Vec<usize>, Vec<f32>), EnvError> {
         let (h, bytes) = self.raw(name, |d| d == Dtype::F32)?;
         Ok((h.shape, bytes.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect()))
+    }
+
+    /// A float64 array: its shape and row-major values.
+    pub fn f64(&mut self, name: &str) -> Result<(Vec<usize>, Vec<f64>), EnvError> {
+        let (h, bytes) = self.raw(name, |d| d == Dtype::F64)?;
+        Ok((h.shape, bytes.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes"))).collect()))
     }
 
     /// A boolean vector.

@@ -59,6 +59,7 @@ mod tests {
             ends[at - 1] = true;
         }
         OfflineDataset {
+            states: None,
             obs_dim: 2,
             act_dim: 1,
             observations: (0..rows * 2).map(|k| (k / 2) as f32).collect(),

@@ -42,7 +42,7 @@ fn collider(model: &KitchenModel, g: &ModelGeom, at: Pose) -> Option<ColliderBui
     )
 }
 
-/// Every collidable geom on its group's body (`heads`) in the group head's frame, the static ones and
+/// Every collidable geom (its index in the model as the collider's user data) on its group's body (`heads`) in the group head's frame, the static ones and
 /// the floor on `scene` in the world's.
 pub fn insert_colliders(
     world: &mut PhysicsWorld,
@@ -51,7 +51,7 @@ pub fn insert_colliders(
     heads: &BTreeMap<usize, RigidBodyHandle>,
     scene: RigidBodyHandle,
 ) {
-    for g in &model.geoms {
+    for (k, g) in model.geoms.iter().enumerate() {
         if g.kind == "plane" {
             let slab = half_space(g.pos, g.quat, 100.0).friction(g.friction[0]).collision_groups(collision_groups(g));
             world.insert_collider(slab, Some(scene));
@@ -63,7 +63,7 @@ pub fn insert_colliders(
             None => (scene, Pose::IDENTITY),
         };
         if let Some(c) = collider(model, g, frame * pose(g.pos, g.quat)) {
-            world.insert_collider(c, Some(parent));
+            world.insert_collider(c.user_data(k as u128), Some(parent));
         }
     }
 }

@@ -2,6 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::physics::GraspRule;
 use crate::EnvError;
 use crate::error::positive;
 
@@ -29,6 +30,11 @@ pub struct KitchenConfig {
     /// The subtasks whose completed values fill the observation's constant goal half (SiMPL's
     /// `_get_task_goal(task=None)`: the same for every task).
     pub observation_goal: Vec<String>,
+    /// The grasp assist (`physics/grasp.rs`): a joint holds the microwave's, a hinge door's or the
+    /// kettle's handle to the hand while both finger targets are below `close_below` with the
+    /// fingertips within `radius` of it, until both are above `open_above`. Not in the original (its
+    /// fingers hold by friction); absent, off.
+    pub grasp_assist: Option<GraspRule>,
 }
 
 impl Default for KitchenConfig {
@@ -44,6 +50,7 @@ impl Default for KitchenConfig {
             target_from_observation: true,
             action_scale: 2.0,
             observation_goal: ["microwave", "kettle", "bottom burner", "light switch"].map(String::from).to_vec(),
+            grasp_assist: Some(GraspRule { close_below: 0.015, open_above: 0.025, radius: 0.045 }),
         }
     }
 }
@@ -55,6 +62,12 @@ impl KitchenConfig {
         }
         if self.substeps == 0 {
             return Err(EnvError::setting("kitchen.substeps", "must be at least 1"));
+        }
+        if let Some(g) = &self.grasp_assist {
+            positive("kitchen.grasp_assist.radius", g.radius)?;
+            if !(g.close_below.is_finite() && g.open_above.is_finite() && g.close_below < g.open_above) {
+                return Err(EnvError::setting("kitchen.grasp_assist", "close_below must be below open_above"));
+            }
         }
         positive("kitchen.action_scale", self.action_scale)
     }

@@ -163,6 +163,9 @@ impl Env for Kitchen {
             (from + w.config.action_scale * a * dt).clamp(b[0], b[1])
         });
         self.sim.set_servo_targets(&target);
+        if let Some(rule) = &w.config.grasp_assist {
+            self.sim.update_grasp(rule);
+        }
         self.sim.step();
         self.steps += 1;
         self.observe();
@@ -177,6 +180,10 @@ impl Env for Kitchen {
 
     fn elapsed_steps(&self) -> usize {
         self.steps
+    }
+
+    fn simulator_state(&self) -> Option<(Vec<f64>, Vec<f64>)> {
+        Some((self.sim.qpos().to_vec(), self.sim.qvel().to_vec()))
     }
 
     fn set_from_observation(&mut self, _obs: &[f32]) -> Result<(), EnvError> {

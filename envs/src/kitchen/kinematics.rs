@@ -75,6 +75,46 @@ impl ArmKinematics {
         })
     }
 
+    /// The joints' limits.
+    pub fn ranges(&self) -> &[[f64; 2]; ARM] {
+        &self.ranges
+    }
+
+    /// The reset posture the solver is pulled toward.
+    pub fn rest(&self) -> &[f64; ARM] {
+        &self.rest
+    }
+
+    /// A configuration with the end-effector site at `position` with `rotation`, from `restarts`
+    /// starts (the reset posture, then deterministic spreads over the limits): of those within 2 mm
+    /// and 0.02 rad, the one nearest the reset posture with every joint a quarter radian off its
+    /// limits (4 per rad of margin up to that against 1 per rad away); otherwise the closest. What plans
+    /// a start where IK from the current pose stalls on a limit.
+    pub fn plan(&self, position: Vector, rotation: Rotation, restarts: usize) -> IkResult {
+        let mut best: Option<(f64, IkResult)> = None;
+        for k in 0..restarts.max(1) {
+            let start: [f64; ARM] = if k == 0 {
+                self.rest
+            } else {
+                // A low-discrepancy spread over each joint's range (golden-ratio steps).
+                std::array::from_fn(|i| {
+                    let u = ((k * (i + 3)) as f64 * 0.618_033_988_75).fract();
+                    self.ranges[i][0] + u * (self.ranges[i][1] - self.ranges[i][0])
+                })
+            };
+            let r = self.solve(&start, position, Some(rotation), 1.0, 0.0, 1e-6, 300);
+            let reached = r.position_error < 2e-3 && r.rotation_error < 0.02;
+            let margin = (0..ARM).map(|i| (r.q[i] - self.ranges[i][0]).min(self.ranges[i][1] - r.q[i])).fold(f64::INFINITY, f64::min);
+            let away = (0..ARM).map(|i| (r.q[i] - self.rest[i]).powi(2)).sum::<f64>().sqrt();
+            // Near the reset posture, but a quarter radian off every limit where that is possible.
+            let score = if reached { 10.0 + 4.0 * margin.min(0.25) - away } else { -(r.position_error + 0.1 * r.rotation_error) };
+            if best.as_ref().is_none_or(|(s, _)| score > *s) {
+                best = Some((score, r));
+            }
+        }
+        best.expect("at least one start").1
+    }
+
     /// The end-effector site's world pose at `q`.
     pub fn end_effector(&self, q: &[f64; ARM]) -> Pose {
         self.link_poses(q)[ARM - 1] * self.end_effector

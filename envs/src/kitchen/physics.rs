@@ -4,6 +4,10 @@ use std::collections::BTreeMap;
 
 use rapier3d_f64::prelude::*;
 
+mod grasp;
+
+pub use grasp::{GRASPABLE, GRIP_DEPTH, GraspRule, Graspable};
+
 use super::colliders::insert_colliders;
 use super::model::{KitchenModel, ROBOT_DOFS};
 use crate::joint_drive::{apply_generalised_force, set_implicit};
@@ -63,6 +67,8 @@ pub struct KitchenSim {
     /// Effective inertia of each DoF (armature included) at the state last set.
     inertia: [f64; DOFS],
     substeps: usize,
+    /// The grasp assist's joint, while it holds a handle.
+    held: Option<grasp::Held>,
 }
 
 impl KitchenSim {
@@ -180,6 +186,7 @@ impl KitchenSim {
             ctrl: [0.0; ROBOT_DOFS],
             inertia: [1.0; DOFS],
             substeps: substeps.max(1),
+            held: None,
         };
         for (k, j) in hinge_slides.iter().enumerate() {
             sim.with_dof(k, |mb, id| {
@@ -393,6 +400,16 @@ impl KitchenSim {
             }
             self.world.step();
         }
+    }
+
+    /// The pairs of geoms (indices into the model's) in contact now.
+    pub fn contacts(&self) -> Vec<(usize, usize)> {
+        let geom = |h: ColliderHandle| self.world.colliders.get(h).map(|c| c.user_data as usize);
+        self.world
+            .contact_pairs()
+            .filter(|p| p.has_any_active_contact())
+            .filter_map(|p| Some((geom(p.collider1)?, geom(p.collider2)?)))
+            .collect()
     }
 
     /// Joint positions `qpos[..9]` of the robot.

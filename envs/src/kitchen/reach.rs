@@ -1,4 +1,4 @@
-//! Moving the hand toward a point through the env's own action: a bounded step along the way, IK with the hand's orientation held, the servo's sag compensated, and the result as the "velocity" action the env expects — the oracle's motion primitive.
+//! Moving the hand through the env's own action — toward a point (a bounded step along the way, IK with the hand's orientation held) or toward a planned joint configuration — with the servo's sag compensated, as the "velocity" action the env expects: the oracle's motion primitives.
 
 use rapier3d_f64::prelude::*;
 
@@ -54,6 +54,26 @@ pub fn reach_action(
     let to_go = target - hand;
     let waypoint = if to_go.length() > cfg.max_step { hand + to_go * (cfg.max_step / to_go.length()) } else { target };
     let solved = arm.solve(q, waypoint, Some(rotation), cfg.rotation_weight, cfg.posture, 1e-5, 60).q;
+    servo_action(cfg, q, observed, &solved, finger)
+}
+
+/// The action that moves the joints from `q` straight toward `goal` in joint space, at most
+/// `max_step` rad per joint per step (the way from a far pose to a planned one, where IK from the
+/// current pose would stall on a limit).
+pub fn joint_action(
+    cfg: &ReachConfig,
+    q: &[f64; ARM],
+    observed: &[f64; ROBOT_DOFS],
+    goal: &[f64; ARM],
+    max_step: f64,
+    finger: f64,
+) -> [f32; ROBOT_DOFS] {
+    let next: [f64; ARM] = std::array::from_fn(|i| q[i] + (goal[i] - q[i]).clamp(-max_step, max_step));
+    servo_action(cfg, q, observed, &next, finger)
+}
+
+/// The env's action for joint targets `solved` (sag-compensated) and the finger opening.
+fn servo_action(cfg: &ReachConfig, q: &[f64; ARM], observed: &[f64; ROBOT_DOFS], solved: &[f64; ARM], finger: f64) -> [f32; ROBOT_DOFS] {
     let per_unit = cfg.action_scale * cfg.step_duration;
     std::array::from_fn(|i| {
         let want = if i < ARM {

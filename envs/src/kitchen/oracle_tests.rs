@@ -1,0 +1,156 @@
+//! The scripted oracle's tests: each subtask from the reset pose, and whole offline tasks under the experts' action noise.
+
+use std::sync::Arc;
+
+use super::*;
+use crate::expert::Expert;
+use crate::{Env, NoiseModel, TaskSet};
+use sisl_core::rng::seeded;
+
+fn world() -> Arc<KitchenWorld> {
+    let configs = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs");
+    KitchenWorld::load(&KitchenConfig::default(), &configs).unwrap()
+}
+
+/// One episode of the oracle under Gaussian action noise `sigma`: the step at which each subtask was
+/// credited.
+pub(super) fn episode(w: &Arc<KitchenWorld>, set: TaskSet, task: usize, seed: u64, sigma: f64) -> Vec<usize> {
+    let mut env = Kitchen::new(w.clone());
+    let mut oracle = KitchenOracle::new(w.clone());
+    let mut rng = seeded(seed, 99);
+    let noise = NoiseModel::gaussian(sigma).unwrap();
+    env.reset(set, task, seed).unwrap();
+    oracle.begin(set, task, env.observation(), &mut rng).unwrap();
+    let mut credited = vec![];
+    let mut a = [0.0f32; 9];
+    let trace = std::env::var("SISL_KITCHEN_TRACE").is_ok();
+    loop {
+        let (q, v) = env.simulator_state().unwrap();
+        oracle.observe_state(&q, &v);
+        oracle.act(env.observation(), &mut a);
+        if sigma > 0.0 {
+            noise.apply(&mut a, &[-1.0; 9], &[1.0; 9], &mut rng);
+        }
+        let s = env.step(&a);
+        for _ in 0..s.reward as usize {
+            credited.push(env.elapsed_steps());
+        }
+        if trace && env.elapsed_steps().is_multiple_of(5) {
+            let q = env.sim().qpos();
+            let ee = env.sim().site_position("end_effector").unwrap();
+            let m = &w.model;
+            let name = |g: usize| format!("{}/{}", m.bodies.get(m.geoms[g].body as usize).map_or("", |b| b.name.as_str()), m.geoms[g].name);
+            let touching: Vec<String> = env.sim().contacts().into_iter().map(|(a, b)| format!("{}~{}", name(a), name(b))).collect();
+            println!(
+                "  t {:>3} {:?} hand {:.3?} held {:?} objects {:.2?}",
+                env.elapsed_steps(),
+                oracle.progress(),
+                ee,
+                env.sim().held(),
+                &q[9..26]
+            );
+            println!("        touching {touching:?}");
+            println!("        q {:.3?} obs {:.3?}", &env.sim().robot_qpos()[..7], &env.observation()[..7]);
+            let tip = env.sim().grip_point().unwrap();
+            let near: Vec<(String, f64)> = crate::kitchen::physics::GRASPABLE
+                .iter()
+                .map(|g| {
+                    let p = env.sim().site_position(g.site).unwrap();
+                    (g.site.to_string(), ((tip.x - p[0]).powi(2) + (tip.y - p[1]).powi(2) + (tip.z - p[2]).powi(2)).sqrt())
+                })
+                .collect();
+            println!("        fingers {:.3?} tips from handles {near:.3?}", &env.sim().robot_qpos()[7..]);
+        }
+        if s.done() {
+            break;
+        }
+    }
+    credited
+}
+
+/// A world whose training list is one task per subtask, that subtask first.
+fn each_subtask_first(w: &KitchenWorld) -> Arc<KitchenWorld> {
+    let mut custom = w.clone();
+    let n = custom.model.subtasks.len();
+    custom.tasks.train = (0..n).map(|k| KitchenTask { subtasks: std::array::from_fn(|i| (k + i) % n) }).collect();
+    Arc::new(custom)
+}
+
+/// Each subtask first, from the reset pose, three noise seeds at σ = 0.05. What the oracle does today
+/// (docs/kitchen.md): the slide cabinet, the hinge cabinet, the microwave and the kettle every time
+/// within 120 steps; the burners and the light switch at least once in three.
+#[test]
+fn the_oracle_solves_each_subtask_from_the_reset_pose() {
+    let w = each_subtask_first(&world());
+    let only: Option<String> = std::env::var("SISL_KITCHEN_SUBTASK").ok();
+    let reliable = ["slide cabinet", "hinge cabinet", "microwave", "kettle"];
+    let mut failed = vec![];
+    for k in 0..w.model.subtasks.len() {
+        let name = w.model.subtasks[k].name.clone();
+        if only.as_ref().is_some_and(|o| o != &name) {
+            continue;
+        }
+        let firsts: Vec<Option<usize>> = (0..3).map(|seed| episode(&w, TaskSet::Train, k, seed, 0.05).first().copied()).collect();
+        println!("{name}: first credit at {firsts:?}");
+        let ok = if reliable.contains(&name.as_str()) {
+            firsts.iter().all(|t| t.is_some_and(|t| t <= 120))
+        } else {
+            firsts.iter().any(Option::is_some)
+        };
+        if !ok {
+            failed.push((name, firsts));
+        }
+    }
+    assert!(failed.is_empty(), "{failed:?}");
+}
+
+/// Where the oracle's plans put the hand (a diagnostic: `--ignored --nocapture`).
+#[test]
+#[ignore = "a diagnostic print"]
+fn print_the_planned_starts() {
+    let w = world();
+    let oracle = KitchenOracle::new(w.clone());
+    for (k, t) in w.model.subtasks.iter().enumerate() {
+        let q = oracle.planned_start(k);
+        let arm = ArmKinematics::new(&w.model);
+        let at = arm.end_effector(&q).translation;
+        println!("{}: q {:.3?} hand {:.3?}", t.name, q, [at.x, at.y, at.z]);
+        println!("   at the handle {:.3?}", oracle.planned_grasp(k));
+    }
+}
+
+/// The oracle on every offline task (`SISL_KITCHEN_SEEDS` noise seeds each, σ = 0.05): how many of
+/// the four subtasks each episode completes within 280 steps, and each subtask's rate where it was
+/// attempted (a measurement: `--ignored --nocapture`).
+#[test]
+#[ignore = "a measurement, ~1 min per seed"]
+fn measure_the_oracle_on_the_offline_tasks() {
+    let w = world();
+    let seeds: u64 = std::env::var("SISL_KITCHEN_SEEDS").map_or(2, |s| s.parse().unwrap());
+    let n = w.model.subtasks.len();
+    let (mut tried, mut solved) = (vec![0usize; n], vec![0usize; n]);
+    let mut full = 0;
+    let mut returns = vec![];
+    let only: Option<usize> = std::env::var("SISL_KITCHEN_TASK").ok().map(|s| s.parse().unwrap());
+    for task in (0..w.tasks.offline.len()).filter(|t| only.is_none_or(|o| o == *t)) {
+        for seed in 0..seeds {
+            let credited = episode(&w, TaskSet::Offline, task, seed, 0.05);
+            let t = w.tasks.offline[task];
+            // Subtask i was attempted when the ones before it were done.
+            for (i, &k) in t.subtasks.iter().enumerate() {
+                if i <= credited.len() {
+                    tried[k] += 1;
+                    solved[k] += usize::from(i < credited.len());
+                }
+            }
+            full += usize::from(credited.len() == 4);
+            returns.push(credited.len());
+            println!("task {task:>2} seed {seed}: {} of 4 at {credited:?}", credited.len());
+        }
+    }
+    let episodes = returns.len();
+    println!("all four within 280 steps: {full} of {episodes}; mean return {:.2}", returns.iter().sum::<usize>() as f64 / episodes as f64);
+    for k in 0..n {
+        println!("  {:<14} {:>3} of {:>3} attempted", w.model.subtasks[k].name, solved[k], tried[k]);
+    }
+}

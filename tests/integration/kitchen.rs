@@ -1,0 +1,107 @@
+//! Kitchen end to end with the real binaries: a dataset from the scripted oracle with the simulator's true states beside the observations, a smoke SiMPL and SISL run, and its bad input.
+
+use sisl_envs::dataset::OfflineDataset;
+
+use crate::support::{assert_final_eval, assert_nothing_left, config, entries, metrics_rows, run, stderr};
+
+#[test]
+fn a_kitchen_dataset_holds_the_true_states_beside_the_noisy_observations() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("kitchen.npz");
+    let cfg = config("kitchen-smoke.toml");
+    let o = run(&["dataset", cfg.to_str().unwrap(), "--noise", "0.05", "--transitions", "1500", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let ds = OfflineDataset::read_npz(&out).unwrap();
+    assert_eq!((ds.len(), ds.obs_dim, ds.act_dim), (1500, 60, 9));
+    assert_eq!(ds.metadata["world"], "kitchen");
+    assert_eq!(ds.metadata["noise"]["sigma"], 0.05);
+    assert_eq!(ds.metadata["offline_pairs"], 25);
+    // D4RL's infos: qpos (30) and qvel (29) at each row's observation, float64.
+    let st = ds.states.as_ref().expect("the kitchen stores its simulator states");
+    assert_eq!((st.nq, st.nv, st.qpos.len(), st.qvel.len()), (30, 29, 1500 * 30, 1500 * 29));
+    // Each episode starts at D4RL's fixed reset, at rest; its observation is that plus the noise.
+    for ep in ds.episodes() {
+        let row = ep.start;
+        let q = &st.qpos[row * 30..(row + 1) * 30];
+        assert!((q[1] - -1.76848573).abs() < 1e-6 && (q[25] - 1.61944683).abs() < 1e-6, "episode at row {row} starts at {q:?}");
+        assert!(st.qvel[row * 29..(row + 1) * 29].iter().all(|v| *v == 0.0));
+        let obs = &ds.observations[row * 60..row * 60 + 30];
+        assert!(obs.iter().zip(q).all(|(o, q)| (*o as f64 - q).abs() <= 0.0101), "noise within D4RL's amplitudes");
+        assert!(obs[..9].iter().zip(q).any(|(o, q)| (*o as f64 - q).abs() > 1e-3), "the observation is noisy");
+    }
+    // The goal half is SiMPL's constant one.
+    assert!(ds.observations.chunks(60).all(|o| o[30 + 22] == -0.75 && o[30 + 11] == -0.88));
+    assert!(ds.actions.iter().all(|a| (-1.0..=1.0).contains(a)));
+    assert_eq!(entries(dir.path()), vec!["kitchen.npz"]);
+    // An AntMaze config refuses it.
+    let ant = config("antmaze-smoke.toml");
+    let o = run(&["skills", ant.to_str().unwrap(), "--dataset", out.to_str().unwrap(), "--out", dir.path().join("s").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("is of world 'kitchen', the config is for 'antmaze'"), "{}", stderr(&o));
+}
+
+#[test]
+fn simpl_and_sisl_run_end_to_end_on_the_kitchen() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cache = tmp.path().join("cache");
+    let cfg = config("kitchen-smoke.toml");
+    for algo in ["simpl", "sisl"] {
+        let run_dir = tmp.path().join(algo);
+        let args = ["run", cfg.to_str().unwrap(), "--algo", algo, "--out", run_dir.to_str().unwrap(), "--cache", cache.to_str().unwrap()];
+        let out = run(&args);
+        assert!(out.status.success(), "{algo}: {}", stderr(&out));
+        let train = metrics_rows(&run_dir, "metrics.csv", "train");
+        assert_eq!(train.len(), 4, "{algo}: 4 iterations");
+        for r in &train {
+            assert!((0.0..=4.0).contains(&r["return"]), "{algo}: a kitchen return counts subtasks, 0 to 4: {r:?}");
+            assert!(r["updates"] >= 1.0);
+        }
+        if algo == "sisl" {
+            assert!(train.iter().all(|r| r["imp_updates"] >= 1.0 && r["reward_mse"].is_finite()), "π_imp and R̂ trained: {train:?}");
+        }
+        assert_eq!(metrics_rows(&run_dir, "metrics.csv", "test").len(), 3);
+        assert_final_eval(&run_dir, "metrics.csv", "summary.json");
+        assert_nothing_left(&run_dir);
+        let rec = sisl_envs::dataset::RecordedEpisodes::read(&run_dir.join("episodes/eval_mean.npz")).unwrap();
+        assert_eq!((rec.world.as_str(), rec.algo.as_str(), rec.obs_dim), ("kitchen", algo, 60));
+    }
+}
+
+#[test]
+fn bad_kitchen_input_gets_one_line_and_exit_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let write = |name: &str, text: &str| {
+        let p = dir.path().join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    };
+    let configs = config("kitchen.toml").parent().unwrap().to_path_buf();
+    let base = format!("world = \"kitchen\"\nbase_dir = \"{}\"\n[dataset]\ntransitions = 100\n", configs.display());
+    let header = "subtask1,subtask2,subtask3,subtask4\n";
+    let toaster = write("toaster.csv", &format!("{header}microwave,toaster,kettle,light switch\n"));
+    let twice = write("twice.csv", &format!("{header}microwave,kettle,microwave,light switch\n"));
+    let cases = [
+        ("substeps.toml", format!("{base}[kitchen]\nsubsteps = 0\n"), "kitchen.substeps".to_string()),
+        ("unknown.toml", format!("{base}[kitchen]\noffline_tasks = \"{}\"\n", toaster.display()), "unknown subtask 'toaster'".into()),
+        ("twice.toml", format!("{base}[kitchen]\ntrain_tasks = \"{}\"\n", twice.display()), "subtask 'microwave' appears twice".into()),
+        (
+            "grasp.toml",
+            format!("{base}[kitchen.grasp_assist]\nclose_below = 0.03\nopen_above = 0.02\nradius = 0.04\n"),
+            "kitchen.grasp_assist".into(),
+        ),
+        (
+            "section.toml",
+            "world = \"antmaze\"\n[kitchen]\nmax_steps = 5\n[dataset]\ntransitions = 100\n".to_string(),
+            "section [kitchen] does not apply".into(),
+        ),
+    ];
+    for (name, text, needle) in cases {
+        let cfg = write(name, &text);
+        let out = dir.path().join(format!("{name}.npz"));
+        let o = run(&["dataset", cfg.to_str().unwrap(), "--noise", "0.1", "--out", out.to_str().unwrap()]);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{name}: {err}");
+        assert!(err.contains(&needle) && err.trim().lines().count() == 1, "{name}: {err}");
+        assert!(!out.exists(), "{name}: nothing written");
+    }
+}
