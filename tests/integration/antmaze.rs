@@ -2,7 +2,7 @@
 
 use sisl_envs::dataset::OfflineDataset;
 
-use crate::support::{assert_final_eval, assert_nothing_left, config, entries, metrics_rows, run, stderr};
+use crate::support::{config, dataset_refuses, entries, run, simpl_and_sisl_smoke, stderr};
 
 #[test]
 fn an_antmaze_dataset_round_trips_with_the_oracles_statistics() {
@@ -33,29 +33,9 @@ fn an_antmaze_dataset_round_trips_with_the_oracles_statistics() {
 #[test]
 fn simpl_and_sisl_run_end_to_end_on_the_ant() {
     let tmp = tempfile::tempdir().unwrap();
-    let cache = tmp.path().join("cache");
-    let cfg = config("antmaze-smoke.toml");
-    for algo in ["simpl", "sisl"] {
-        let run_dir = tmp.path().join(algo);
-        let args = ["run", cfg.to_str().unwrap(), "--algo", algo, "--out", run_dir.to_str().unwrap(), "--cache", cache.to_str().unwrap()];
-        let out = run(&args);
-        assert!(out.status.success(), "{algo}: {}", stderr(&out));
-        let train = metrics_rows(&run_dir, "metrics.csv", "train");
-        assert_eq!(train.len(), 4, "{algo}: 4 iterations");
-        for r in &train {
-            assert!((0.0..=1.0).contains(&r["return"]), "{algo}: an AntMaze return is a success in [0, 1]: {r:?}");
-            assert!(r["updates"] >= 1.0);
-        }
-        if algo == "sisl" {
-            assert!(train.iter().all(|r| r["imp_updates"] >= 1.0 && r["reward_mse"].is_finite()), "π_imp and R̂ trained: {train:?}");
-        }
-        assert_eq!(metrics_rows(&run_dir, "metrics.csv", "test").len(), 3);
-        assert_final_eval(&run_dir, "metrics.csv", "summary.json");
-        assert_nothing_left(&run_dir);
+    for (algo, run_dir) in simpl_and_sisl_smoke(tmp.path(), &config("antmaze-smoke.toml"), "antmaze", 29, 1.0) {
         // The final policy's test episodes were recorded, drawn on the maze, and one can be drawn alone.
         let rec = sisl_envs::dataset::RecordedEpisodes::read(&run_dir.join("episodes/eval_mean.npz")).unwrap();
-        assert_eq!((rec.world.as_str(), rec.algo.as_str(), rec.obs_dim), ("antmaze", algo, 29));
-        assert!(!rec.episodes.is_empty() && rec.episodes.iter().all(|(i, obs)| obs.len() == (i.steps + 1) * 29));
         assert!(run_dir.join("plots/test-paths.png").exists(), "{algo}: the test paths drawn");
         let task = rec.episodes[0].0.task.to_string();
         let png = tmp.path().join(format!("{algo}.png"));
@@ -109,22 +89,18 @@ fn bad_antmaze_input_gets_one_line_and_exit_2() {
     let configs = config("antmaze.toml").parent().unwrap().to_path_buf();
     let base = format!("world = \"antmaze\"\nbase_dir = \"{}\"\n[dataset]\ntransitions = 100\n", configs.display());
     let cases = [
-        ("substeps.toml", format!("{base}[antmaze.physics]\nsubsteps = 0\n"), "antmaze.physics.substeps"),
-        ("start.toml", format!("{base}[antmaze]\nstart = [0, 0]\n"), "antmaze.start"),
-        ("goal.toml", format!("{base}[antmaze]\ntrain_goals = \"{}\"\n", write("wall.csv", "row,col\n2,3\n").display()), "not a free cell"),
+        ("substeps.toml", format!("{base}[antmaze.physics]\nsubsteps = 0\n"), "antmaze.physics.substeps".to_string()),
+        ("start.toml", format!("{base}[antmaze]\nstart = [0, 0]\n"), "antmaze.start".into()),
+        (
+            "goal.toml",
+            format!("{base}[antmaze]\ntrain_goals = \"{}\"\n", write("wall.csv", "row,col\n2,3\n").display()),
+            "not a free cell".into(),
+        ),
         (
             "section.toml",
             "world = \"maze2d\"\n[antmaze]\nmax_steps = 5\n[dataset]\ntransitions = 100\n".to_string(),
-            "section [antmaze] does not apply",
+            "section [antmaze] does not apply".into(),
         ),
     ];
-    for (name, text, needle) in cases {
-        let cfg = write(name, &text);
-        let out = dir.path().join(format!("{name}.npz"));
-        let o = run(&["dataset", cfg.to_str().unwrap(), "--noise", "0.1", "--out", out.to_str().unwrap()]);
-        let err = stderr(&o);
-        assert_eq!(o.status.code(), Some(2), "{name}: {err}");
-        assert!(err.contains(needle) && err.trim().lines().count() == 1, "{name}: {err}");
-        assert!(!out.exists(), "{name}: nothing written");
-    }
+    dataset_refuses(dir.path(), &cases);
 }

@@ -2,7 +2,7 @@
 
 use sisl_envs::dataset::OfflineDataset;
 
-use crate::support::{assert_final_eval, assert_nothing_left, config, entries, metrics_rows, run, stderr};
+use crate::support::{config, dataset_refuses, entries, run, simpl_and_sisl_smoke, stderr};
 
 #[test]
 fn a_kitchen_dataset_holds_the_true_states_beside_the_noisy_observations() {
@@ -43,28 +43,8 @@ fn a_kitchen_dataset_holds_the_true_states_beside_the_noisy_observations() {
 #[test]
 fn simpl_and_sisl_run_end_to_end_on_the_kitchen() {
     let tmp = tempfile::tempdir().unwrap();
-    let cache = tmp.path().join("cache");
-    let cfg = config("kitchen-smoke.toml");
-    for algo in ["simpl", "sisl"] {
-        let run_dir = tmp.path().join(algo);
-        let args = ["run", cfg.to_str().unwrap(), "--algo", algo, "--out", run_dir.to_str().unwrap(), "--cache", cache.to_str().unwrap()];
-        let out = run(&args);
-        assert!(out.status.success(), "{algo}: {}", stderr(&out));
-        let train = metrics_rows(&run_dir, "metrics.csv", "train");
-        assert_eq!(train.len(), 4, "{algo}: 4 iterations");
-        for r in &train {
-            assert!((0.0..=4.0).contains(&r["return"]), "{algo}: a kitchen return counts subtasks, 0 to 4: {r:?}");
-            assert!(r["updates"] >= 1.0);
-        }
-        if algo == "sisl" {
-            assert!(train.iter().all(|r| r["imp_updates"] >= 1.0 && r["reward_mse"].is_finite()), "π_imp and R̂ trained: {train:?}");
-        }
-        assert_eq!(metrics_rows(&run_dir, "metrics.csv", "test").len(), 3);
-        assert_final_eval(&run_dir, "metrics.csv", "summary.json");
-        assert_nothing_left(&run_dir);
-        let rec = sisl_envs::dataset::RecordedEpisodes::read(&run_dir.join("episodes/eval_mean.npz")).unwrap();
-        assert_eq!((rec.world.as_str(), rec.algo.as_str(), rec.obs_dim), ("kitchen", algo, 60));
-    }
+    let runs = simpl_and_sisl_smoke(tmp.path(), &config("kitchen-smoke.toml"), "kitchen", 60, 4.0);
+    assert_eq!(runs.len(), 2);
 }
 
 #[test]
@@ -95,13 +75,5 @@ fn bad_kitchen_input_gets_one_line_and_exit_2() {
             "section [kitchen] does not apply".into(),
         ),
     ];
-    for (name, text, needle) in cases {
-        let cfg = write(name, &text);
-        let out = dir.path().join(format!("{name}.npz"));
-        let o = run(&["dataset", cfg.to_str().unwrap(), "--noise", "0.1", "--out", out.to_str().unwrap()]);
-        let err = stderr(&o);
-        assert_eq!(o.status.code(), Some(2), "{name}: {err}");
-        assert!(err.contains(&needle) && err.trim().lines().count() == 1, "{name}: {err}");
-        assert!(!out.exists(), "{name}: nothing written");
-    }
+    dataset_refuses(dir.path(), &cases);
 }

@@ -185,3 +185,52 @@ pub fn sisl_smoke_ablated(dir: &Path, ablation: &str) -> (PathBuf, String) {
     assert_nothing_left(&run_dir);
     (run_dir, stderr(&out))
 }
+
+/// `sisl run CONFIG --algo A` for SiMPL and SISL under `tmp` (one skill cache): each ends with 4
+/// train rows whose returns lie in [0, `max_return`] after at least one update, 3 test rows, a final
+/// evaluation whose recorded episodes are of `world` and `obs_dim`, and nothing left running; SISL's
+/// π_imp and R̂ trained. Returns each algorithm's run directory.
+pub fn simpl_and_sisl_smoke(tmp: &Path, cfg: &Path, world: &str, obs_dim: usize, max_return: f64) -> Vec<(&'static str, PathBuf)> {
+    let cache = tmp.join("cache");
+    ["simpl", "sisl"]
+        .into_iter()
+        .map(|algo| {
+            let run_dir = tmp.join(algo);
+            let args =
+                ["run", cfg.to_str().unwrap(), "--algo", algo, "--out", run_dir.to_str().unwrap(), "--cache", cache.to_str().unwrap()];
+            let out = run(&args);
+            assert!(out.status.success(), "{algo}: {}", stderr(&out));
+            let train = metrics_rows(&run_dir, "metrics.csv", "train");
+            assert_eq!(train.len(), 4, "{algo}: 4 iterations");
+            for r in &train {
+                assert!((0.0..=max_return).contains(&r["return"]), "{algo}: a {world} return lies in [0, {max_return}]: {r:?}");
+                assert!(r["updates"] >= 1.0);
+            }
+            if algo == "sisl" {
+                assert!(train.iter().all(|r| r["imp_updates"] >= 1.0 && r["reward_mse"].is_finite()), "π_imp and R̂ trained: {train:?}");
+            }
+            assert_eq!(metrics_rows(&run_dir, "metrics.csv", "test").len(), 3);
+            assert_final_eval(&run_dir, "metrics.csv", "summary.json");
+            assert_nothing_left(&run_dir);
+            let rec = sisl_envs::dataset::RecordedEpisodes::read(&run_dir.join("episodes/eval_mean.npz")).unwrap();
+            assert_eq!((rec.world.as_str(), rec.algo.as_str(), rec.obs_dim), (world, algo, obs_dim));
+            assert!(!rec.episodes.is_empty() && rec.episodes.iter().all(|(i, obs)| obs.len() == (i.steps + 1) * obs_dim));
+            (algo, run_dir)
+        })
+        .collect()
+}
+
+/// `sisl dataset` on each (file name, config text, what the message must name) written into `dir`:
+/// exit 2, one line naming it, nothing written.
+pub fn dataset_refuses(dir: &Path, cases: &[(&str, String, String)]) {
+    for (name, text, needle) in cases {
+        let cfg = dir.join(name);
+        std::fs::write(&cfg, text).unwrap();
+        let out = dir.join(format!("{name}.npz"));
+        let o = run(&["dataset", cfg.to_str().unwrap(), "--noise", "0.1", "--out", out.to_str().unwrap()]);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{name}: {err}");
+        assert!(err.contains(needle.as_str()) && err.trim().lines().count() == 1, "{name}: {err}");
+        assert!(!out.exists(), "{name}: nothing written");
+    }
+}
