@@ -78,7 +78,7 @@ fn each_subtask_first(w: &KitchenWorld) -> Arc<KitchenWorld> {
 
 /// Each subtask first, from the reset pose, three noise seeds at σ = 0.05. What the oracle does today
 /// (docs/kitchen.md): the slide cabinet, the hinge cabinet, the microwave and the kettle every time
-/// within 120 steps; the burners and the light switch at least once in three.
+/// within 120 steps; the burners and the (slow) light switch at least once in three.
 #[test]
 fn the_oracle_solves_each_subtask_from_the_reset_pose() {
     let w = each_subtask_first(&world());

@@ -1,0 +1,237 @@
+//! The kitchen oracle's seven scripts: for each subtask, where the hand starts in front of its handle, where it engages it, and the stages that follow — a knob twisted about its axis, the light switch's lever swept round, the slide door pushed, a held door walked round its hinge, the held kettle carried.
+
+use rapier3d_f64::prelude::*;
+
+use super::{CLOSED, KitchenOracle, OPEN};
+use crate::kitchen::kinematics::ARM;
+use crate::kitchen::physics::{GRIP_DEPTH, NQ};
+
+/// The fingertips lie this far beyond the end-effector site along the approach: they press on a held bar.
+pub(super) const GRIP: f64 = GRIP_DEPTH;
+/// The kettle handle's bar radius.
+const KETTLE_BAR: f64 = 0.032;
+
+/// The light switch: the hand sweeps toward −x at this height and depth (the end-effector site; the
+/// fingertips 5 cm deeper stay just in front of the knobs' bars, y 0.622), from `LIGHT_FROM` x to `LIGHT_TO`,
+/// pushing the lever's tip round its pivot; the lever sits between the two knobs' bars, 1.8 cm apart.
+const LIGHT_SWEEP: [f64; 2] = [0.565, 2.28];
+const LIGHT_FROM: f64 = -0.25;
+const LIGHT_TO: f64 = -0.46;
+
+/// What one subtask's script moves, read from the model's names.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) enum Script {
+    /// Twist a knob (its site on its axis) to past `until` (qpos `dof`).
+    Knob { site: &'static str, dof: usize, until: f64 },
+    /// Push the light switch's lever round its pivot.
+    LightSwitch,
+    /// Push the slide door's handle along +x.
+    Slide,
+    /// Grasp a door's handle and walk it round its hinge (`body` the door's, `dof` its qpos entry) to `until`.
+    /// `planned_in`: reach the handle along the planned joint path (IK from in front stalls on a limit).
+    Door { site: &'static str, hinge: [f64; 3], dof: usize, until: f64, bar: f64, planned_in: bool },
+    /// Lift the kettle by its handle onto the back burner.
+    Kettle,
+}
+
+/// Where the hand goes this step.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Command {
+    pub(super) to: Vector,
+    pub(super) rotation: Rotation,
+    pub(super) finger: f64,
+    pub(super) max_step: f64,
+    /// While some joint is farther than the distance (rad) from this planned configuration, move
+    /// there in joint space instead.
+    pub(super) planned: Option<([f64; ARM], f64)>,
+}
+
+/// The handles the scripts aim at.
+pub(super) const SITES: [&str; 7] =
+    ["knob2_site", "knob4_site", "light_site", "slide_site", "hinge_site2", "microhandle_site", "kettle_site"];
+
+/// The true state the oracle plans on, with the handles' positions there.
+pub(super) struct View {
+    pub(super) q: [f64; NQ],
+    pub(super) hand: Vector,
+    pub(super) sites: [Vector; SITES.len()],
+}
+
+impl View {
+    fn site(&self, name: &str) -> Vector {
+        SITES.iter().position(|s| *s == name).map_or(Vector::ZERO, |i| self.sites[i])
+    }
+}
+
+impl KitchenOracle {
+    pub(super) fn script(&self, subtask: usize) -> Script {
+        match self.world.model.subtasks[subtask].name.as_str() {
+            "bottom burner" => Script::Knob { site: "knob2_site", dof: 11, until: -0.8 },
+            "top burner" => Script::Knob { site: "knob4_site", dof: 15, until: -0.8 },
+            "light switch" => Script::LightSwitch,
+            "slide cabinet" => Script::Slide,
+            "hinge cabinet" => {
+                Script::Door { site: "hinge_site2", hinge: [-0.224, 0.71, 2.6], dof: 21, until: 1.35, bar: 0.022, planned_in: false }
+            }
+            "microwave" => Script::Door {
+                site: "microhandle_site",
+                hinge: [-1.1276, 0.4549, 1.792],
+                dof: 22,
+                until: -0.55,
+                bar: 0.02,
+                planned_in: true,
+            },
+            _ => Script::Kettle,
+        }
+    }
+
+    /// This step's command for the current subtask, or None when it is finished.
+    pub(super) fn command(&mut self, v: &View, subtask: usize, script: Script) -> Option<Command> {
+        let back = Vector::new(0.0, -1.0, 0.0);
+        let level = self.level;
+        if self.stage == 0 {
+            // In front of the handle: in joint space to the planned configuration while far.
+            let (to, rotation, finger) = self.pre_pose(v, script);
+            // (the light switch's narrow approach needs its start to 1.5 cm, a knob's to 2)
+            let tolerance = match script {
+                Script::Knob { .. } => 0.02,
+                _ => 0.035,
+            };
+            let mut c = self.reach_to(v, to, rotation, finger, tolerance, 0.05);
+            c.planned = Some((self.planned[subtask][0], 0.1));
+            return Some(c);
+        }
+        if self.stage == 1 {
+            // At the handle: straight in by IK (from the planned configuration in front, continued
+            // from the one at the handle); in joint space only if the hand is thrown far off.
+            let (to, rotation, finger, tolerance) = self.grasp_pose(v, script);
+            // A handle the assist holds is reached when the fingertips are on it.
+            // (the env's rule, a little inside its radius).
+            let radius = self.world.config.grasp_assist.map_or(0.0, |g| g.radius - 0.003);
+            let held = self.held_site(script).is_some_and(|site| {
+                let q7: [f64; ARM] = std::array::from_fn(|i| v.q[i]);
+                let ee = self.arm.end_effector(&q7);
+                (ee.translation + ee.rotation * Vector::Z * GRIP - v.site(site)).length() < radius
+            });
+            let mut c = self.reach_to(v, to, rotation, finger, tolerance, 0.03);
+            if held && self.stage == 1 {
+                self.advance(v.hand);
+            }
+            let within = if matches!(script, Script::Door { planned_in: true, .. }) { 0.03 } else { 0.5 };
+            c.planned = Some((self.planned[subtask][1], within));
+            return Some(c);
+        }
+        Some(match (script, self.stage) {
+            (Script::Knob { site, .. }, 2) => self.hold(v, v.site(site) + back * 0.045, level, CLOSED, 3),
+            (Script::Knob { site, dof, until }, 3) => {
+                // Twist about the knob's axis (world −y), leading the knob by 0.3 rad.
+                let turn = (v.q[dof] - 0.5).max(-1.4);
+                if v.q[dof] < until {
+                    self.advance(v.hand);
+                }
+                let to = v.site(site) + back * 0.045;
+                Command { to, rotation: Rotation::from_axis_angle(-Vector::Y, turn) * level, finger: CLOSED, max_step: 0.03, planned: None }
+            }
+            (Script::Knob { .. }, 4) => self.hold(v, self.stage_start, self.rotation_now(), OPEN, 2),
+            (Script::Knob { .. } | Script::Slide | Script::LightSwitch, 5) => {
+                self.reach_to(v, self.stage_start + back * 0.10, level, CLOSED, 0.03, 0.05)
+            }
+            (Script::LightSwitch, 2..=4) => {
+                // Sweep toward −x: the closed fingers meet the lever's tip on its +x side.
+                if v.q[17] < -0.55 {
+                    self.stage = 4;
+                    self.advance(v.hand);
+                }
+                // Aiming 5 cm ahead: the servos' push has to beat the switch's friction loss.
+                let to = Vector::new(LIGHT_TO, LIGHT_SWEEP[0], LIGHT_SWEEP[1]);
+                Command { to, rotation: level, finger: CLOSED, max_step: 0.05, planned: None }
+            }
+            (Script::Slide, s) => {
+                let handle = v.site("slide_site");
+                match s {
+                    2..=4 => {
+                        if v.q[19] > 0.2 {
+                            self.stage = 4;
+                            self.advance(v.hand);
+                        }
+                        Command { to: handle + Vector::new(0.15, 0.0, 0.0), rotation: level, finger: CLOSED, max_step: 0.03, planned: None }
+                    }
+                    _ => return None,
+                }
+            }
+            (Script::Door { site, bar, .. }, 2) => self.hold(v, v.site(site) + back * (GRIP + bar + 0.003), level, CLOSED, 3),
+            (Script::Door { hinge, dof, until, planned_in, .. }, 3) => {
+                // Walk the held handle round the hinge, 0.25 rad ahead of the door. The ball joint
+                // leaves the hand's orientation free: it turns with the door where the arm allows
+                // (the hinge door), stays level where turning takes the reach it needs (the microwave).
+                let hinge = Vector::new(hinge[0], hinge[1], hinge[2]);
+                let ahead = until.signum() * 0.25;
+                let turn = Rotation::from_axis_angle(Vector::Z, ahead);
+                let to = hinge + turn * (v.hand - hinge);
+                let rotation = if planned_in { level } else { Rotation::from_axis_angle(Vector::Z, v.q[dof] + ahead) * level };
+                if (until > 0.0 && v.q[dof] > until) || (until < 0.0 && v.q[dof] < until) {
+                    self.advance(v.hand);
+                }
+                Command { to, rotation, finger: CLOSED, max_step: 0.04, planned: None }
+            }
+            (Script::Door { .. }, 4) => self.hold(v, self.stage_start, self.rotation_now(), OPEN, 3),
+            (Script::Door { .. }, 5) => {
+                self.reach_to(v, self.stage_start + back * 0.08 + Vector::Z * 0.05, self.rotation_now(), OPEN, 0.03, 0.05)
+            }
+            (Script::Kettle, s) => {
+                let handle = v.site("kettle_site");
+                // Toward the back burner (the goal, y 0.75, is out of a downward hand's reach; y 0.60 is within
+                // the 0.3 of it), the handle 0.259 above the kettle's origin.
+                let drop = Vector::new(-0.24, 0.60, self.world.model.init_qpos[25] + 0.259);
+                let down = self.down;
+                match s {
+                    2 => self.hold(v, handle + Vector::Z * (GRIP + KETTLE_BAR + 0.003), down, CLOSED, 3),
+                    3 => self.reach_to(v, self.stage_start + Vector::Z * 0.08, down, CLOSED, 0.02, 0.04),
+                    4 => self.reach_to(v, drop + Vector::Z * (GRIP + KETTLE_BAR + 0.08), down, CLOSED, 0.02, 0.04),
+                    5 => self.reach_to(v, drop + Vector::Z * (GRIP + KETTLE_BAR + 0.01), down, CLOSED, 0.01, 0.03),
+                    6 => self.hold(v, self.stage_start, down, OPEN, 3),
+                    7 => self.reach_to(v, self.stage_start + Vector::Z * 0.10, down, OPEN, 0.03, 0.05),
+                    _ => return None,
+                }
+            }
+            _ => return None,
+        })
+    }
+
+    /// Where each script starts: in front of (or above) its handle, the hand's orientation, the fingers.
+    pub(super) fn pre_pose(&self, v: &View, script: Script) -> (Vector, Rotation, f64) {
+        let back = Vector::new(0.0, -1.0, 0.0);
+        match script {
+            Script::Knob { site, .. } => (v.site(site) + back * 0.10, self.level, OPEN),
+            // In front, then straight in: the fingers clear the lever's tip by ~1 cm and knob 4's
+            // bar (1.8 cm below the switch) by as much.
+            Script::LightSwitch => (Vector::new(LIGHT_FROM, LIGHT_SWEEP[0] - 0.10, LIGHT_SWEEP[1]), self.level, CLOSED),
+            Script::Slide => (v.site("slide_site") + Vector::new(-0.06, -0.12, 0.0), self.level, CLOSED),
+            Script::Door { site, .. } => (v.site(site) + back * 0.12, self.level, OPEN),
+            Script::Kettle => (v.site("kettle_site") + Vector::Z * (GRIP + 0.12), self.down, OPEN),
+        }
+    }
+
+    /// The handle the grasp assist holds for this script, if it grasps.
+    pub(super) fn held_site(&self, script: Script) -> Option<&'static str> {
+        match script {
+            Script::Door { site, .. } => Some(site),
+            Script::Kettle => Some("kettle_site"),
+            _ => None,
+        }
+    }
+
+    /// Where each script engages its handle (the hand, its orientation, the fingers) and how near
+    /// counts as there.
+    pub(super) fn grasp_pose(&self, v: &View, script: Script) -> (Vector, Rotation, f64, f64) {
+        let back = Vector::new(0.0, -1.0, 0.0);
+        match script {
+            Script::Knob { site, .. } => (v.site(site) + back * 0.045, self.level, OPEN, 0.012),
+            Script::LightSwitch => (Vector::new(LIGHT_FROM, LIGHT_SWEEP[0], LIGHT_SWEEP[1]), self.level, CLOSED, 0.015),
+            Script::Slide => (v.site("slide_site") + Vector::new(-0.06, 0.0, 0.0), self.level, CLOSED, 0.015),
+            // Closed fingertips on the bar's near side.
+            Script::Door { site, bar, .. } => (v.site(site) + back * (GRIP + bar + 0.003), self.level, CLOSED, 0.012),
+            Script::Kettle => (v.site("kettle_site") + Vector::Z * (GRIP + KETTLE_BAR + 0.003), self.down, CLOSED, 0.012),
+        }
+    }
+}
