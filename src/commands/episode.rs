@@ -1,4 +1,4 @@
-//! `sisl episode`: one episode — of a world's oracle (with optional action noise) or recorded by a run's final evaluation — drawn as its path on the maze and, for the ant, a strip of frames of its bodies from the side and from above.
+//! `sisl episode`: one episode — of a world's oracle (with optional action noise) or recorded by a run's final evaluation — drawn as its path on the maze and, for the ant, a strip of frames of its bodies from the side and from above; for the kitchen, a strip of the arm, the handles and the kettle.
 
 use plotters::prelude::*;
 use std::path::Path;
@@ -38,6 +38,9 @@ struct Episode {
     path: Vec<Vec<f32>>,
     frames: Vec<Frame>,
     goal: Option<(f64, f64)>,
+    /// The simulator's positions at each step, where the world reports them apart from the
+    /// observation (the kitchen's, drawn from them).
+    states: Vec<Vec<f64>>,
 }
 
 /// Every this many steps the ant's bodies are kept for the strip (and at the last step).
@@ -55,6 +58,13 @@ pub fn run(args: EpisodeArgs) -> anyhow::Result<()> {
         (None, Some(config)) => oracle(&args, config)?,
         (None, None) => return Err(bad_input("give a world config or --run RUN_DIR")),
     };
+    if let LoadedWorld::Kitchen(w) = &world {
+        let frames = plot::kitchen::frames(w, &episode.states, args.frames);
+        let draw = |file: &Path| plot::kitchen::draw_strip(file, &episode.title, &frames);
+        plot::write_png(&args.out, draw, |e| bad_input(format!("{}: {e}", args.out.display())))?;
+        println!("wrote {}: {}", args.out.display(), episode.title);
+        return Ok(());
+    }
     let view = maze::MazeView::of(&world).ok_or_else(|| bad_input(format!("episode draws maze worlds only, not {}", world.name())))?;
 
     plot::write_png(&args.out, |file| draw(&args, &view, &episode, file), |e| bad_input(format!("{}: {e}", args.out.display())))?;
@@ -93,8 +103,10 @@ fn oracle(args: &EpisodeArgs, config_path: &Path) -> anyhow::Result<(LoadedWorld
     env.reset(set, args.task, seed).map_err(bad_input)?;
     expert.begin(set, args.task, env.observation(), &mut rng).map_err(bad_input)?;
     let mut path = vec![env.observation().to_vec()];
+    let mut states: Vec<Vec<f64>> = env.simulator_state().map(|(q, _)| q).into_iter().collect();
     let mut frames: Vec<Frame> = vec![];
     let mut action = vec![0f32; spec.act_dim];
+    let mut ret = 0.0;
     let outcome = loop {
         if let Some(a) = ant.as_ref().filter(|a| a.elapsed_steps() % FRAME_EVERY == 0) {
             frames.push((a.elapsed_steps(), a.sim().shapes()));
@@ -107,8 +119,14 @@ fn oracle(args: &EpisodeArgs, config_path: &Path) -> anyhow::Result<(LoadedWorld
         noise.apply(&mut action, &spec.act_low, &spec.act_high, &mut rng);
         let step = env.step(&action);
         path.push(env.observation().to_vec());
+        states.extend(env.simulator_state().map(|(q, _)| q));
+        ret += step.reward;
         if step.done() {
-            break if step.terminated { "reached the goal" } else { "timed out" };
+            break match (&world, step.terminated) {
+                (LoadedWorld::Kitchen(_), _) => format!("return {ret} of 4"),
+                (_, true) => "reached the goal".to_string(),
+                (_, false) => "timed out".to_string(),
+            };
         }
     };
     let steps = path.len() - 1;
@@ -118,7 +136,7 @@ fn oracle(args: &EpisodeArgs, config_path: &Path) -> anyhow::Result<(LoadedWorld
     let title =
         format!("{} oracle, {} task {}, seed {seed}, σ = {sigma}: {outcome} after {steps} steps", world.name(), set.name(), args.task);
     let goal = maze::MazeView::goal(&world, set, args.task);
-    Ok((world, Episode { title, path, frames, goal }))
+    Ok((world, Episode { title, path, frames, goal, states }))
 }
 
 /// An episode a run's final evaluation recorded: its observations replayed into the world for the
@@ -176,13 +194,18 @@ fn recorded(args: &EpisodeArgs, run_dir: &Path) -> anyhow::Result<(LoadedWorld, 
         info.ret
     );
     let goal = maze::MazeView::goal(&world, set, args.task);
-    Ok((world, Episode { title, path, frames, goal }))
+    // The kitchen's observation starts with its (noisy) positions: drawn from them.
+    let states = match &world {
+        LoadedWorld::Kitchen(_) => path.iter().map(|o| o[..sisl_envs::kitchen::physics::NQ].iter().map(|x| *x as f64).collect()).collect(),
+        _ => vec![],
+    };
+    Ok((world, Episode { title, path, frames, goal, states }))
 }
 
 type Frame = (usize, Vec<bodies::Shape>);
 
 fn draw(args: &EpisodeArgs, view: &maze::MazeView, episode: &Episode, file: &Path) -> anyhow::Result<()> {
-    let Episode { title, path, frames, goal } = episode;
+    let Episode { title, path, frames, goal, .. } = episode;
     let strip = !frames.is_empty();
     // The map with the title's first part as its caption, a line below it with the outcome, then the strip.
     let (width, height) = if strip { (1600, 1190) } else { (800, 830) };

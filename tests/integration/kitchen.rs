@@ -1,4 +1,4 @@
-//! Kitchen end to end with the real binaries: a dataset from the scripted oracle with the simulator's true states beside the observations, a smoke SiMPL and SISL run, and its bad input.
+//! Kitchen end to end with the real binaries: a dataset from the scripted oracle with the simulator's true states beside the observations, a smoke SiMPL and SISL run with a recorded episode drawn, an oracle episode's picture, and its bad input.
 
 use sisl_envs::dataset::OfflineDataset;
 
@@ -44,7 +44,30 @@ fn a_kitchen_dataset_holds_the_true_states_beside_the_noisy_observations() {
 fn simpl_and_sisl_run_end_to_end_on_the_kitchen() {
     let tmp = tempfile::tempdir().unwrap();
     let runs = simpl_and_sisl_smoke(tmp.path(), &config("kitchen-smoke.toml"), "kitchen", 60, 4.0);
-    assert_eq!(runs.len(), 2);
+    // A recorded test episode of the final policy drawn as a strip of frames.
+    let (algo, run_dir) = &runs[1];
+    let rec = sisl_envs::dataset::RecordedEpisodes::read(&run_dir.join("episodes/eval_mean.npz")).unwrap();
+    let task = rec.episodes[0].0.task.to_string();
+    let png = tmp.path().join("recorded.png");
+    let o = run(&["episode", "--run", run_dir.to_str().unwrap(), "--task", &task, "--frames", "4", "--out", png.to_str().unwrap()]);
+    assert!(o.status.success(), "{algo}: {}", stderr(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).contains(&format!("kitchen {algo}, final policy at each skill's mean, test task {task}")));
+    let bytes = std::fs::read(&png).unwrap();
+    assert!(bytes.starts_with(b"\x89PNG") && bytes.len() > 10_000, "the arm drawn, {} bytes", bytes.len());
+}
+
+#[test]
+fn an_oracle_episode_is_drawn_as_a_strip_of_the_arm() {
+    let dir = tempfile::tempdir().unwrap();
+    let png = dir.path().join("episode.png");
+    let cfg = config("kitchen-smoke.toml");
+    let o = run(&["episode", cfg.to_str().unwrap(), "--task", "5", "--noise", "0.05", "--out", png.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains("kitchen oracle, offline task 5") && out.contains(" of 4 after 60 steps"), "{out}");
+    let bytes = std::fs::read(&png).unwrap();
+    assert!(bytes.starts_with(b"\x89PNG") && bytes.len() > 20_000, "a PNG with the arm in it: {} bytes", bytes.len());
+    assert_eq!(entries(dir.path()), vec!["episode.png"], "no drawing left beside it");
 }
 
 #[test]

@@ -4,8 +4,10 @@ use std::collections::BTreeMap;
 
 use rapier3d_f64::prelude::*;
 
+mod drawing;
 mod grasp;
 
+pub use drawing::Shape;
 pub use grasp::{GRASPABLE, GRIP_DEPTH, GraspRule, Graspable};
 
 use super::colliders::insert_colliders;
