@@ -18,11 +18,19 @@ const LIGHT_SWEEP: [f64; 2] = [0.565, 2.28];
 const LIGHT_FROM: f64 = -0.25;
 const LIGHT_TO: f64 = -0.46;
 
+/// Where the hand's point goes to twist a knob: 4.5 cm in front of its site (the bar between the
+/// pads), set off by `aim` (x, z).
+fn knob_point(v: &View, site: &str, aim: [f64; 2]) -> Vector {
+    v.site(site) + Vector::new(aim[0], -0.045, aim[1])
+}
+
 /// What one subtask's script moves, read from the model's names.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(super) enum Script {
     /// Twist a knob (its site on its axis) to past `until` (qpos `dof`).
-    Knob { site: &'static str, dof: usize, until: f64 },
+    /// `aim`: where the hand's point is set off the knob's site (z up, x away from the light switch's
+    /// lever beside the top knob: a hand a little low and toward −x catches it with an open finger).
+    Knob { site: &'static str, dof: usize, until: f64, aim: [f64; 2] },
     /// Push the light switch's lever round its pivot.
     LightSwitch,
     /// Push the slide door's handle along +x.
@@ -66,8 +74,8 @@ impl View {
 impl KitchenOracle {
     pub(super) fn script(&self, subtask: usize) -> Script {
         match self.world.model.subtasks[subtask].name.as_str() {
-            "bottom burner" => Script::Knob { site: "knob2_site", dof: 11, until: -0.8 },
-            "top burner" => Script::Knob { site: "knob4_site", dof: 15, until: -0.8 },
+            "bottom burner" => Script::Knob { site: "knob2_site", dof: 11, until: -0.8, aim: [0.01, 0.0] },
+            "top burner" => Script::Knob { site: "knob4_site", dof: 15, until: -0.8, aim: [0.01, 0.015] },
             "light switch" => Script::LightSwitch,
             "slide cabinet" => Script::Slide,
             "hinge cabinet" => {
@@ -122,14 +130,14 @@ impl KitchenOracle {
             return Some(c);
         }
         Some(match (script, self.stage) {
-            (Script::Knob { site, .. }, 2) => self.hold(v, v.site(site) + back * 0.045, level, CLOSED, 3),
-            (Script::Knob { site, dof, until }, 3) => {
-                // Twist about the knob's axis (world −y), leading the knob by 0.3 rad.
+            (Script::Knob { site, aim, .. }, 2) => self.hold(v, knob_point(v, site, aim), level, CLOSED, 3),
+            (Script::Knob { site, dof, until, aim }, 3) => {
+                // Twist about the knob's axis (world −y), leading the knob by 0.5 rad.
                 let turn = (v.q[dof] - 0.5).max(-1.4);
                 if v.q[dof] < until {
                     self.advance(v.hand);
                 }
-                let to = v.site(site) + back * 0.045;
+                let to = knob_point(v, site, aim);
                 Command { to, rotation: Rotation::from_axis_angle(-Vector::Y, turn) * level, finger: CLOSED, max_step: 0.03, planned: None }
             }
             (Script::Knob { .. }, 4) => self.hold(v, self.stage_start, self.rotation_now(), OPEN, 2),
@@ -202,7 +210,7 @@ impl KitchenOracle {
     pub(super) fn pre_pose(&self, v: &View, script: Script) -> (Vector, Rotation, f64) {
         let back = Vector::new(0.0, -1.0, 0.0);
         match script {
-            Script::Knob { site, .. } => (v.site(site) + back * 0.10, self.level, OPEN),
+            Script::Knob { site, aim, .. } => (knob_point(v, site, aim) + back * 0.055, self.level, OPEN),
             // In front, then straight in: the fingers clear the lever's tip by ~1 cm and knob 4's
             // bar (1.8 cm below the switch) by as much.
             Script::LightSwitch => (Vector::new(LIGHT_FROM, LIGHT_SWEEP[0] - 0.10, LIGHT_SWEEP[1]), self.level, CLOSED),
@@ -226,7 +234,7 @@ impl KitchenOracle {
     pub(super) fn grasp_pose(&self, v: &View, script: Script) -> (Vector, Rotation, f64, f64) {
         let back = Vector::new(0.0, -1.0, 0.0);
         match script {
-            Script::Knob { site, .. } => (v.site(site) + back * 0.045, self.level, OPEN, 0.012),
+            Script::Knob { site, aim, .. } => (knob_point(v, site, aim), self.level, OPEN, 0.012),
             Script::LightSwitch => (Vector::new(LIGHT_FROM, LIGHT_SWEEP[0], LIGHT_SWEEP[1]), self.level, CLOSED, 0.015),
             Script::Slide => (v.site("slide_site") + Vector::new(-0.06, 0.0, 0.0), self.level, CLOSED, 0.015),
             // Closed fingertips on the bar's near side.
