@@ -24,6 +24,10 @@ const PAPER: &[(&str, &str, f64, f64, f64)] = &[
     ("antmaze", "0.5", 0.76, 0.77, 0.82),
     ("antmaze", "1.0", 0.50, 0.33, 0.60),
     ("antmaze", "1.5", 0.30, 0.27, 0.41),
+    ("kitchen", "expert", 3.11, 3.40, 3.97),
+    ("kitchen", "0.1", 3.37, 3.76, 3.91),
+    ("kitchen", "0.2", 2.06, 2.18, 3.73),
+    ("kitchen", "0.3", 0.83, 0.81, 3.48),
 ];
 /// Table 1's numbers of the methods without offline data, one for every dataset of a world.
 const PAPER_NO_DATA: &[(&str, &str, f64)] = &[
@@ -35,6 +39,10 @@ const PAPER_NO_DATA: &[(&str, &str, f64)] = &[
     ("antmaze", "sac-rnd", 0.00),
     ("antmaze", "pearl", 0.00),
     ("antmaze", "pearl-rnd", 0.00),
+    ("kitchen", "sac", 0.01),
+    ("kitchen", "sac-rnd", 0.02),
+    ("kitchen", "pearl", 0.23),
+    ("kitchen", "pearl-rnd", 0.42),
 ];
 
 /// How Table 1 names a world.
@@ -42,6 +50,7 @@ fn world_label(world: &str) -> &str {
     match world {
         "maze2d" => "Maze2D",
         "antmaze" => "AntMaze",
+        "kitchen" => "Kitchen",
         other => other,
     }
 }
@@ -341,6 +350,16 @@ mod tests {
             format!("{{\"final_test_return\": {final_return}, \"final_eval_return\": {eval}, \"final_eval_mean_return\": {eval_mean}}}");
         std::fs::write(dir.join("summary.json"), summary).unwrap();
         std::fs::write(dir.join("metrics.csv"), format!("phase,iteration,return\ntest,1,0\ntest,2,{final_return}\n")).unwrap();
+    }
+
+    #[test]
+    fn the_papers_kitchen_numbers_are_table_1s() {
+        assert_eq!(paper("kitchen", "sisl", "0.3"), Some(3.48));
+        assert_eq!(paper("kitchen", "simpl", "0.3"), Some(0.81));
+        assert_eq!(paper("kitchen", "spirl", "expert"), Some(3.11));
+        assert_eq!(paper("kitchen", "pearl-rnd", "0.2"), Some(0.42), "one number for every dataset of the world");
+        assert_eq!(paper("kitchen", "sisl", "1.5"), None);
+        assert_eq!(world_label("kitchen"), "Kitchen");
     }
 
     #[test]
