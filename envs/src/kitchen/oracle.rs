@@ -7,7 +7,7 @@ use sisl_core::rng::SislRng;
 
 mod scripts;
 
-use scripts::{Command, GRIP, SITES, View};
+use scripts::{Command, GRIP, SITES, Script, View};
 
 use super::env::KitchenWorld;
 use super::kinematics::{ARM, ArmKinematics};
@@ -27,6 +27,7 @@ const HOME_CLEAR_STEPS: usize = 8;
 const HOME_WITHIN: f64 = 0.3;
 /// A stage that has not finished after this many steps restarts its subtask.
 const STALL_STEPS: usize = 40;
+const LIGHT_STALL_STEPS: usize = 6;
 
 /// The scripted oracle, one episode at a time.
 pub struct KitchenOracle {
@@ -229,7 +230,11 @@ impl Expert for KitchenOracle {
         }
         self.steps += 1;
         self.stage_steps += 1;
-        if self.stage_steps > STALL_STEPS && !self.homing {
+        // The light switch's sweep jams within a few steps when it jams at all: it restarts sooner.
+        let sweeping =
+            self.current < task.subtasks.len() && self.script(task.subtasks[self.current]) == Script::LightSwitch && self.stage >= 2;
+        let stall = if sweeping { LIGHT_STALL_STEPS } else { STALL_STEPS };
+        if self.stage_steps > stall && !self.homing {
             // A stalled stage: if the subtask is done anyway (inside the completion distance),
             // let go and move on; otherwise start it again.
             let k = task.subtasks[self.current.min(task.subtasks.len() - 1)];
