@@ -58,16 +58,14 @@ pub fn run(args: EpisodeArgs) -> anyhow::Result<()> {
         (None, Some(config)) => oracle(&args, config)?,
         (None, None) => return Err(bad_input("give a world config or --run RUN_DIR")),
     };
+    let on_write = |e: std::io::Error| bad_input(format!("{}: {e}", args.out.display()));
     if let LoadedWorld::Kitchen(w) = &world {
         let frames = plot::kitchen::frames(w, &episode.states, args.frames);
-        let draw = |file: &Path| plot::kitchen::draw_strip(file, &episode.title, &frames);
-        plot::write_png(&args.out, draw, |e| bad_input(format!("{}: {e}", args.out.display())))?;
-        println!("wrote {}: {}", args.out.display(), episode.title);
-        return Ok(());
+        plot::write_png(&args.out, |file| plot::kitchen::draw_strip(file, &episode.title, &frames), on_write)?;
+    } else {
+        let view = maze::MazeView::of(&world).ok_or_else(|| bad_input(format!("episode draws maze worlds only, not {}", world.name())))?;
+        plot::write_png(&args.out, |file| draw(&args, &view, &episode, file), on_write)?;
     }
-    let view = maze::MazeView::of(&world).ok_or_else(|| bad_input(format!("episode draws maze worlds only, not {}", world.name())))?;
-
-    plot::write_png(&args.out, |file| draw(&args, &view, &episode, file), |e| bad_input(format!("{}: {e}", args.out.display())))?;
     println!("wrote {}: {}", args.out.display(), episode.title);
     Ok(())
 }

@@ -25,9 +25,9 @@ pub fn frames(world: &KitchenWorld, states: &[Vec<f64>], count: usize) -> Vec<Ki
         .filter_map(|t| {
             let q: [f64; NQ] = states[t].get(..NQ)?.try_into().ok()?;
             sim.set_state(&q, &[0.0; NV]);
-            let obs: Vec<f32> = q.iter().map(|x| *x as f32).collect();
-            let done: Vec<&str> = (0..world.model.subtasks.len())
-                .filter(|&k| OrderedCredit::done_in(&world.model, k, &obs))
+            let m = &world.model;
+            let done: Vec<&str> = (0..m.subtasks.len())
+                .filter(|&k| OrderedCredit::goal_distance(m, k, |i| q[i]) < m.completion_threshold)
                 .map(|k| world.model.subtasks[k].name.as_str())
                 .collect();
             let label = if done.is_empty() { "none satisfied".to_string() } else { done.join(", ") };

@@ -14,7 +14,7 @@ use super::kinematics::{ARM, ArmKinematics};
 use super::model::ROBOT_DOFS;
 use super::physics::{KitchenSim, NQ, NV};
 use super::reach::{ReachConfig, joint_action, reach_action};
-use super::tasks::KitchenTask;
+use super::tasks::{KitchenTask, OrderedCredit};
 use crate::expert::Expert;
 use crate::{EnvError, TaskSet};
 
@@ -28,6 +28,11 @@ const HOME_WITHIN: f64 = 0.3;
 /// A stage that has not finished after this many steps restarts its subtask.
 const STALL_STEPS: usize = 40;
 const LIGHT_STALL_STEPS: usize = 6;
+
+/// The largest joint difference between two arm configurations (rad).
+fn joint_gap(a: &[f64; ARM], b: &[f64; ARM]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
+}
 
 /// The scripted oracle, one episode at a time.
 pub struct KitchenOracle {
@@ -50,8 +55,6 @@ pub struct KitchenOracle {
     stage_steps: usize,
     /// Where the hand was when the stage began (retreats and lifts are relative to it).
     stage_start: Vector,
-    /// Steps taken this episode.
-    steps: usize,
     /// Going back toward the reset posture after a finished subtask.
     homing: bool,
 }
@@ -63,7 +66,7 @@ impl KitchenOracle {
         let level = arm.end_effector(&q0).rotation;
         // Pointing down, fingers along y: of the two hand turns that give it, the one the arm reaches
         // above the kettle's handle.
-        let handle = world.model.init_qpos[23..26].to_vec();
+        let handle = &world.model.init_qpos[23..26];
         let above = Vector::new(handle[0], handle[1], handle[2] + 0.259 + GRIP + 0.12);
         let down = [-1.0, 1.0]
             .map(|s| {
@@ -94,14 +97,12 @@ impl KitchenOracle {
             stage: 0,
             stage_steps: 0,
             stage_start: Vector::ZERO,
-            steps: 0,
             homing: false,
             planned: vec![],
             world,
         };
         // Each script's start, planned from the reset state (every object closed, the kettle on its burner).
-        let sites = SITES.map(|n| oracle.planner.site_position(n).map_or(Vector::ZERO, |p| Vector::new(p[0], p[1], p[2])));
-        let view = View { q: oracle.q, hand: Vector::ZERO, sites };
+        let view = oracle.view(Vector::ZERO);
         // The configuration at the handle by random restarts (continuing from the reset pose pins
         // joint 2 on its limit), the one in front of it continued back from there.
         oracle.planned = (0..oracle.world.model.subtasks.len())
@@ -157,9 +158,13 @@ impl KitchenOracle {
     /// Subtask `k` done in the true state, 0.02 inside the completion distance.
     fn done_with_margin(&self, k: usize) -> bool {
         let m = &self.world.model;
-        let t = &m.subtasks[k];
-        let d2: f64 = t.indices.iter().zip(&t.goal).map(|(&i, g)| (self.q[i] - g).powi(2)).sum();
-        d2.sqrt() < m.completion_threshold - 0.02
+        OrderedCredit::goal_distance(m, k, |i| self.q[i]) < m.completion_threshold - 0.02
+    }
+
+    /// The true state with the hand at `hand` and the handles where the planner puts them.
+    fn view(&self, hand: Vector) -> View {
+        let sites = SITES.map(|n| self.planner.site_position(n).map_or(Vector::ZERO, |p| Vector::new(p[0], p[1], p[2])));
+        View { q: self.q, hand, sites }
     }
 
     /// The hand's orientation now.
@@ -173,7 +178,7 @@ impl Expert for KitchenOracle {
     fn begin(&mut self, set: TaskSet, task: usize, _obs: &[f32], _rng: &mut SislRng) -> Result<(), EnvError> {
         self.task = Some(self.world.task(set, task)?);
         self.q = std::array::from_fn(|i| self.world.model.init_qpos[i]);
-        (self.current, self.stage, self.stage_steps, self.steps, self.homing) = (0, 0, 0, 0, false);
+        (self.current, self.stage, self.stage_steps, self.homing) = (0, 0, 0, false);
         Ok(())
     }
 
@@ -201,7 +206,7 @@ impl Expert for KitchenOracle {
                     command = Some(Command { to: clear, rotation: self.rotation_now(), finger: OPEN, max_step: 0.05, planned: None });
                     break;
                 }
-                if (0..ARM).map(|i| (rest[i] - q7[i]).abs()).fold(0.0, f64::max) > HOME_WITHIN {
+                if joint_gap(&rest, &q7) > HOME_WITHIN {
                     let home = self.arm.end_effector(&rest).translation;
                     command = Some(Command { to: home, rotation: self.level, finger: OPEN, max_step: 0.05, planned: Some((rest, 0.0)) });
                     break;
@@ -212,8 +217,7 @@ impl Expert for KitchenOracle {
                 continue;
             }
             let script = self.script(task.subtasks[self.current]);
-            let sites = SITES.map(|n| self.planner.site_position(n).map_or(Vector::ZERO, |p| Vector::new(p[0], p[1], p[2])));
-            let view = View { q: self.q, hand, sites };
+            let view = self.view(hand);
             let before = self.stage;
             match self.command(&view, task.subtasks[self.current], script) {
                 Some(c) => {
@@ -228,21 +232,19 @@ impl Expert for KitchenOracle {
                 }
             }
         }
-        self.steps += 1;
         self.stage_steps += 1;
-        // The light switch's sweep jams within a few steps when it jams at all: it restarts sooner.
-        let sweeping =
-            self.current < task.subtasks.len() && self.script(task.subtasks[self.current]) == Script::LightSwitch && self.stage >= 2;
-        let stall = if sweeping { LIGHT_STALL_STEPS } else { STALL_STEPS };
-        if self.stage_steps > stall && !self.homing {
-            // A stalled stage: if the subtask is done anyway (inside the completion distance),
-            // let go and move on; otherwise start it again.
-            let k = task.subtasks[self.current.min(task.subtasks.len() - 1)];
-            if self.current < task.subtasks.len() && self.done_with_margin(k) {
-                self.homing = true;
-                self.stage_start = hand;
+        // A stalled stage (the light switch's sweep jams within a few steps when it jams at all, so
+        // it gives up sooner): if the subtask is done anyway (inside the completion distance), let go
+        // and move on; otherwise start it again.
+        if let Some(&k) = task.subtasks.get(self.current).filter(|_| !self.homing) {
+            let sweeping = self.script(k) == Script::LightSwitch && self.stage >= 2;
+            if self.stage_steps > if sweeping { LIGHT_STALL_STEPS } else { STALL_STEPS } {
+                if self.done_with_margin(k) {
+                    self.homing = true;
+                    self.stage_start = hand;
+                }
+                (self.stage, self.stage_steps) = (0, 0);
             }
-            (self.stage, self.stage_steps) = (0, 0);
         }
         let c = command.unwrap_or(Command { to: hand, rotation: self.rotation_now(), finger: OPEN, max_step: 0.03, planned: None });
         let cfg = ReachConfig { max_step: c.max_step, ..self.reach };
@@ -250,11 +252,10 @@ impl Expert for KitchenOracle {
         // leaves), at most 2 cm.
         let offset = c.to - hand;
         let aim = if offset.length() < 0.04 { c.to + Vector::Z * offset.z.clamp(-0.02, 0.02) } else { c.to };
-        let far = |goal: &[f64; ARM], within: f64| (0..ARM).map(|i| (goal[i] - q7[i]).abs()).fold(0.0, f64::max) > within;
         let a = match c.planned {
             // (until the joints are near it or the hand within 3 cm of the point: what is left is
             // sag, which the Cartesian reach corrects)
-            Some((goal, within)) if far(&goal, within) && offset.length() > 0.03 => {
+            Some((goal, within)) if joint_gap(&goal, &q7) > within && offset.length() > 0.03 => {
                 joint_action(&cfg, &q7, &observed, &goal, 0.12, c.finger)
             }
             _ => reach_action(&self.arm, &cfg, &q7, &observed, aim, c.rotation, c.finger),

@@ -73,12 +73,16 @@ impl OrderedCredit {
         OrderedCredit { remaining: task.subtasks.to_vec() }
     }
 
-    /// Whether subtask `k` is done in observation `obs`: its entries within the completion distance of
-    /// their goal values (Euclidean over the entries).
-    pub fn done_in(model: &KitchenModel, k: usize, obs: &[f32]) -> bool {
+    /// How far subtask `k`'s entries of a state (`at(i)`: its qpos entry i) are from their goal values
+    /// (Euclidean over the entries); done below the model's completion distance.
+    pub fn goal_distance(model: &KitchenModel, k: usize, at: impl Fn(usize) -> f64) -> f64 {
         let t = &model.subtasks[k];
-        let d2: f64 = t.indices.iter().zip(&t.goal).map(|(&i, g)| (obs[i] as f64 - g).powi(2)).sum();
-        d2.sqrt() < model.completion_threshold
+        t.indices.iter().zip(&t.goal).map(|(&i, g)| (at(i) - g).powi(2)).sum::<f64>().sqrt()
+    }
+
+    /// Whether subtask `k` is done in observation `obs`: within the completion distance.
+    pub fn done_in(model: &KitchenModel, k: usize, obs: &[f32]) -> bool {
+        Self::goal_distance(model, k, |i| obs[i] as f64) < model.completion_threshold
     }
 
     /// Credits, in order, the remaining subtasks done in `obs` up to the first one that is not, removes

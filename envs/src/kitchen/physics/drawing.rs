@@ -13,14 +13,13 @@ impl KitchenSim {
     /// the kettle, at the current state.
     pub fn skeleton(&self) -> Vec<Shape> {
         let p = |v: rapier3d_f64::prelude::Vector| [v.x, v.y, v.z];
-        let mut chain: Vec<[f64; 3]> = vec![p(self.world.bodies[self.dofs[0].parent].translation())];
-        chain.extend(self.dofs[..7].iter().map(|d| {
-            let link = &self.world.bodies[d.link];
-            p(link.position() * d.anchor)
-        }));
-        chain.extend(self.site_position("end_effector"));
-        let mut out: Vec<Shape> =
-            chain.windows(2).map(|w| (w[0], w[1], if w[1] == chain[chain.len() - 1] { 0.025 } else { 0.05 })).collect();
+        let base = p(self.world.bodies[self.dofs[0].parent].translation());
+        let joints: Vec<[f64; 3]> =
+            std::iter::once(base).chain(self.dofs[..7].iter().map(|d| p(self.world.bodies[d.link].position() * d.anchor))).collect();
+        let mut out: Vec<Shape> = joints.windows(2).map(|w| (w[0], w[1], 0.05)).collect();
+        if let (Some(&wrist), Some(ee)) = (joints.last(), self.site_position("end_effector")) {
+            out.push((wrist, ee, 0.025));
+        }
         out.extend(HANDLES.iter().filter_map(|h| self.site_position(h)).map(|at| (at, at, 0.02)));
         let kettle = p(self.world.bodies[self.kettle].translation());
         out.push(([kettle[0], kettle[1], kettle[2] + 0.07], [kettle[0], kettle[1], kettle[2] + 0.07], 0.1));
