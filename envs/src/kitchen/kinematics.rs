@@ -36,6 +36,12 @@ pub struct ArmKinematics {
     rest: [f64; ARM],
     /// The end-effector site in the last link's frame.
     end_effector: Pose,
+    /// Each link's mass with everything it carries that has no arm hinge of its own (the hand, the
+    /// fingers at their reference), and that mass's centre in the link's frame.
+    masses: [(f64, Vector); ARM],
+    gravity: Vector,
+    /// Each hinge's position-servo gain (N·m per rad).
+    kp: [f64; ARM],
 }
 
 impl ArmKinematics {
@@ -59,7 +65,50 @@ impl ArmKinematics {
             let [lo, hi] = ranges[k];
             model.init_qpos[k].clamp(lo + 0.1 * (hi - lo), hi - 0.1 * (hi - lo))
         });
-        ArmKinematics { base, links, ranges, rest, end_effector: Pose::from_parts(vec3(site.pos), quat(site.quat)) }
+        // Each link's share of the weight: every body whose nearest arm link up the tree is it (the
+        // hand welded to the last, and the fingers at their reference opening).
+        let mut masses = [(0.0, Vector::ZERO); ARM];
+        for (i, b) in model.bodies.iter().enumerate().filter(|(_, b)| b.mass > 0.0) {
+            let (mut at, mut frame) = (i, Pose::IDENTITY);
+            let link = loop {
+                if let Some(k) = (0..ARM).find(|&k| model.joints[k].body as usize == at) {
+                    break Some(k);
+                }
+                let body = &model.bodies[at];
+                frame = pose(body.pos, body.quat) * frame;
+                match usize::try_from(body.parent) {
+                    Ok(p) => at = p,
+                    Err(_) => break None,
+                }
+            };
+            if let Some(k) = link {
+                let (m, c) = masses[k];
+                let total = m + b.mass;
+                masses[k] = (total, (c * m + frame * vec3(b.ipos) * b.mass) / total);
+            }
+        }
+        let end_effector = Pose::from_parts(vec3(site.pos), quat(site.quat));
+        let kp = std::array::from_fn(|k| model.actuators.iter().find(|a| a.joint == k).map_or(f64::INFINITY, |a| a.kp));
+        ArmKinematics { base, links, ranges, rest, end_effector, masses, gravity: vec3(model.gravity), kp }
+    }
+
+    /// The generalised force gravity puts on each hinge at `q` (N·m): what a servo holding `q`
+    /// has to cancel.
+    pub fn gravity_torques(&self, q: &[f64; ARM]) -> [f64; ARM] {
+        let links = self.link_poses(q);
+        let weights: [(f64, Vector); ARM] = std::array::from_fn(|k| (self.masses[k].0, links[k] * self.masses[k].1));
+        std::array::from_fn(|k| {
+            let axis = links[k].rotation * self.links[k].axis;
+            let anchor = links[k] * self.links[k].anchor;
+            weights[k..].iter().map(|&(m, c)| axis.dot((c - anchor).cross(self.gravity * m))).sum()
+        })
+    }
+
+    /// How far gravity deflects each hinge from its servo's target when the arm rests at `q` (rad):
+    /// the target that holds `q` is `q` minus this.
+    pub fn servo_sag(&self, q: &[f64; ARM]) -> [f64; ARM] {
+        let torques = self.gravity_torques(q);
+        std::array::from_fn(|k| torques[k] / self.kp[k])
     }
 
     /// Each link's world pose at joint angles `q`.

@@ -23,7 +23,7 @@ const OPEN: f64 = 0.04;
 const CLOSED: f64 = 0.0;
 /// Homing between subtasks first backs the hand up and away for at most this many steps.
 const HOME_CLEAR_STEPS: usize = 8;
-/// Homing between subtasks ends with every joint this near the reset posture (rad).
+/// Homing between subtasks ends with every joint this near the next script's planned start (rad).
 const HOME_WITHIN: f64 = 0.3;
 /// A stage that has not finished after this many steps restarts its subtask.
 const STALL_STEPS: usize = 40;
@@ -198,17 +198,18 @@ impl Expert for KitchenOracle {
         while self.current < task.subtasks.len() {
             if self.homing {
                 // Between subtasks: up and back from where the subtask ended (clear of what it
-                // moved), then in joint space to near the reset posture, where every script was
-                // planned to start.
+                // moved), then in joint space to near the next script's planned start (the reset
+                // posture after the last one).
                 let rest = *self.arm.rest();
                 let clear = self.stage_start + Vector::new(0.0, -0.08, 0.08);
                 if self.stage_steps < HOME_CLEAR_STEPS && (hand - clear).length() > 0.03 {
                     command = Some(Command { to: clear, rotation: self.rotation_now(), finger: OPEN, max_step: 0.05, planned: None });
                     break;
                 }
-                if joint_gap(&rest, &q7) > HOME_WITHIN {
-                    let home = self.arm.end_effector(&rest).translation;
-                    command = Some(Command { to: home, rotation: self.level, finger: OPEN, max_step: 0.05, planned: Some((rest, 0.0)) });
+                let goal = task.subtasks.get(self.current + 1).map_or(rest, |&k| self.planned[k][0]);
+                if joint_gap(&goal, &q7) > HOME_WITHIN {
+                    let home = self.arm.end_effector(&goal).translation;
+                    command = Some(Command { to: home, rotation: self.level, finger: OPEN, max_step: 0.05, planned: Some((goal, 0.0)) });
                     break;
                 }
                 self.homing = false;
@@ -256,7 +257,7 @@ impl Expert for KitchenOracle {
             // (until the joints are near it or the hand within 3 cm of the point: what is left is
             // sag, which the Cartesian reach corrects)
             Some((goal, within)) if joint_gap(&goal, &q7) > within && offset.length() > 0.03 => {
-                joint_action(&cfg, &q7, &observed, &goal, 0.12, c.finger)
+                joint_action(&self.arm, &cfg, &q7, &observed, &goal, 0.12, c.finger)
             }
             _ => reach_action(&self.arm, &cfg, &q7, &observed, aim, c.rotation, c.finger),
         };

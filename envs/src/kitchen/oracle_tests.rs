@@ -132,21 +132,38 @@ fn measure_the_oracle_on_the_offline_tasks() {
     let mut full = 0;
     let mut returns = vec![];
     let only: Option<usize> = std::env::var("SISL_KITCHEN_TASK").ok().map(|s| s.parse().unwrap());
-    for task in (0..w.tasks.offline.len()).filter(|t| only.is_none_or(|o| o == *t)) {
-        for seed in 0..seeds {
-            let credited = episode(&w, TaskSet::Offline, task, seed, 0.05);
-            let t = w.tasks.offline[task];
-            // Subtask i was attempted when the ones before it were done.
-            for (i, &k) in t.subtasks.iter().enumerate() {
-                if i <= credited.len() {
-                    tried[k] += 1;
-                    solved[k] += usize::from(i < credited.len());
-                }
+    // The episodes over every core (each is deterministic in its task and seed), reported in order.
+    let jobs: Vec<(usize, u64)> =
+        (0..w.tasks.offline.len()).filter(|t| only.is_none_or(|o| o == *t)).flat_map(|t| (0..seeds).map(move |s| (t, s))).collect();
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let workers = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let mut results: Vec<(usize, u64, Vec<usize>)> = std::thread::scope(|scope| {
+        let handles: Vec<_> = (0..workers)
+            .map(|_| {
+                scope.spawn(|| {
+                    let mut mine = vec![];
+                    while let Some(&(task, seed)) = jobs.get(next.fetch_add(1, std::sync::atomic::Ordering::Relaxed)) {
+                        mine.push((task, seed, episode(&w, TaskSet::Offline, task, seed, 0.05)));
+                    }
+                    mine
+                })
+            })
+            .collect();
+        handles.into_iter().flat_map(|h| h.join().expect("an episode panicked")).collect()
+    });
+    results.sort_by_key(|r| (r.0, r.1));
+    for (task, seed, credited) in results {
+        let t = w.tasks.offline[task];
+        // Subtask i was attempted when the ones before it were done.
+        for (i, &k) in t.subtasks.iter().enumerate() {
+            if i <= credited.len() {
+                tried[k] += 1;
+                solved[k] += usize::from(i < credited.len());
             }
-            full += usize::from(credited.len() == 4);
-            returns.push(credited.len());
-            println!("task {task:>2} seed {seed}: {} of 4 at {credited:?}", credited.len());
         }
+        full += usize::from(credited.len() == 4);
+        returns.push(credited.len());
+        println!("task {task:>2} seed {seed}: {} of 4 at {credited:?}", credited.len());
     }
     let episodes = returns.len();
     println!("all four within 280 steps: {full} of {episodes}; mean return {:.2}", returns.iter().sum::<usize>() as f64 / episodes as f64);

@@ -197,6 +197,20 @@ impl KitchenSim {
                 mb.frictions_mut()[id] = j.frictionloss;
             });
         }
+        // Hard stops just past each soft limit: rapier solves the soft limit apart from the contacts,
+        // so a contact would otherwise drive a light DoF far past it (the closed fingers gave way
+        // 1.6 cm under a push MuJoCo's hold to 1 mm). A hundredth of the range beyond, or twice as far
+        // as the reset state already is.
+        for (k, j) in hinge_slides.iter().enumerate() {
+            let [lo, hi] = j.range;
+            let q0 = model.init_qpos[j.qpos_adr];
+            let margin = (0.01 * (hi - lo)).max(2.0 * (lo - q0)).max(2.0 * (q0 - hi));
+            let axis = if sim.dofs[k].slide { JointAxis::LinX } else { JointAxis::AngX };
+            let Some(link) = sim.world.multibody_joints.rigid_body_link(sim.dofs[k].link).copied() else { continue };
+            if let Some(l) = sim.world.multibody_joints.get_multibody_mut(link.multibody).and_then(|mb| mb.link_mut(link.id)) {
+                l.joint.data.set_limits(axis, [lo - margin, hi + margin]);
+            }
+        }
         for c in &model.couplings {
             sim.couple(c.follows, c.joint, c.polycoef[1]);
         }

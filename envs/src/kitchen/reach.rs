@@ -19,6 +19,10 @@ pub struct ReachConfig {
     /// joint's remaining error, where that error is below `compensation_range` rad.
     pub compensation: f64,
     pub compensation_range: f64,
+    /// Cancel gravity's sag at the target (the servo's target set past it by the sag it would settle
+    /// at, from the arm's kinematics and masses). Off by default: the scripts' waypoints were tuned
+    /// on the sagging arm, and the oracle chained over the offline tasks did worse with it (docs/kitchen.md).
+    pub gravity: bool,
     /// The env's action semantics: desired velocity per unit action (rad/s) and the step's duration (s).
     pub action_scale: f64,
     pub step_duration: f64,
@@ -32,6 +36,7 @@ impl Default for ReachConfig {
             posture: 0.03,
             compensation: 1.5,
             compensation_range: 0.15,
+            gravity: false,
             action_scale: 2.0,
             step_duration: 0.08,
         }
@@ -54,13 +59,14 @@ pub fn reach_action(
     let to_go = target - hand;
     let waypoint = if to_go.length() > cfg.max_step { hand + to_go * (cfg.max_step / to_go.length()) } else { target };
     let solved = arm.solve(q, waypoint, Some(rotation), cfg.rotation_weight, cfg.posture, 1e-5, 60).q;
-    servo_action(cfg, q, observed, &solved, finger)
+    servo_action(arm, cfg, q, observed, &solved, finger)
 }
 
 /// The action that moves the joints from `q` straight toward `goal` in joint space, at most
 /// `max_step` rad per joint per step (the way from a far pose to a planned one, where IK from the
 /// current pose would stall on a limit).
 pub fn joint_action(
+    arm: &ArmKinematics,
     cfg: &ReachConfig,
     q: &[f64; ARM],
     observed: &[f64; ROBOT_DOFS],
@@ -69,16 +75,25 @@ pub fn joint_action(
     finger: f64,
 ) -> [f32; ROBOT_DOFS] {
     let next: [f64; ARM] = std::array::from_fn(|i| q[i] + (goal[i] - q[i]).clamp(-max_step, max_step));
-    servo_action(cfg, q, observed, &next, finger)
+    servo_action(arm, cfg, q, observed, &next, finger)
 }
 
-/// The env's action for joint targets `solved` (sag-compensated) and the finger opening.
-fn servo_action(cfg: &ReachConfig, q: &[f64; ARM], observed: &[f64; ROBOT_DOFS], solved: &[f64; ARM], finger: f64) -> [f32; ROBOT_DOFS] {
+/// The env's action for joint targets `solved` (gravity's sag and the servo's lag compensated) and
+/// the finger opening.
+fn servo_action(
+    arm: &ArmKinematics,
+    cfg: &ReachConfig,
+    q: &[f64; ARM],
+    observed: &[f64; ROBOT_DOFS],
+    solved: &[f64; ARM],
+    finger: f64,
+) -> [f32; ROBOT_DOFS] {
     let per_unit = cfg.action_scale * cfg.step_duration;
+    let sag = if cfg.gravity { arm.servo_sag(solved) } else { [0.0; ARM] };
     std::array::from_fn(|i| {
         let want = if i < ARM {
             let err = solved[i] - q[i];
-            solved[i] + if err.abs() < cfg.compensation_range { cfg.compensation * err } else { 0.0 }
+            solved[i] - sag[i] + if err.abs() < cfg.compensation_range { cfg.compensation * err } else { 0.0 }
         } else {
             finger
         };

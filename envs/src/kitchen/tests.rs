@@ -369,6 +369,40 @@ fn the_arms_kinematics_agree_with_the_physics_and_reach_every_handle() {
     }
 }
 
+/// The arm's gravity torques from the kinematics (what the oracle's servo targets cancel) hold it still
+/// in the physics: a servo aimed past each pose by `servo_sag` keeps it within 2 mrad, one aimed at the
+/// pose itself lets it sag several times as far. (MuJoCo's `qfrc_bias` at the reset pose: joint 2
+/// 16.4 N·m, joint 3 −22.5, joint 4 −6.7, against 16.4, −22.5, −6.7 here.)
+#[test]
+fn the_arms_gravity_torques_hold_it_still_in_the_physics() {
+    let m = model();
+    let arm = ArmKinematics::new(&m);
+    let reset: [f64; 7] = std::array::from_fn(|i| m.init_qpos[i]);
+    let tau = arm.gravity_torques(&reset);
+    println!("gravity at reset: {tau:.3?}");
+    for (k, want) in [(1, -16.357), (2, 22.484), (3, 6.749)] {
+        assert!((tau[k] - want).abs() < 0.05 * want.abs(), "joint {}: {} N·m against MuJoCo's {want}", k + 1, tau[k]);
+    }
+    let drift = |q: &[f64; 7], compensate: bool| {
+        let mut sim = KitchenSim::new(&m, 40);
+        let full: [f64; 9] = std::array::from_fn(|i| if i < 7 { q[i] } else { 0.02 });
+        sim.set_robot_state(&full, &[0.0; 9]);
+        let sag = if compensate { arm.servo_sag(q) } else { [0.0; 7] };
+        sim.set_servo_targets(&std::array::from_fn(|i| if i < 7 { q[i] - sag[i] } else { 0.02 }));
+        for _ in 0..10 {
+            sim.step();
+        }
+        let now = sim.robot_qpos();
+        (0..7).map(|i| (now[i] - q[i]).abs()).fold(0.0, f64::max)
+    };
+    for k in 0..3 {
+        let q: [f64; 7] = std::array::from_fn(|i| arm.rest()[i] + 0.25 * ((k * 7 + i) as f64).cos());
+        let (held, sagged) = (drift(&q, true), drift(&q, false));
+        println!("configuration {k}: {held:.2e} rad compensated, {sagged:.2e} rad not");
+        assert!(held < 2e-3 && sagged > 4.0 * held, "configuration {k}: {held} rad compensated, {sagged} not");
+    }
+}
+
 /// The design's first evidence (WORLDS.md §2.7): three waypoints by the slide door's handle, the hand
 /// held at its reset orientation, fingers closed, open the slide cabinet in MuJoCo in 48–96 steps. The
 /// same push through sisl's env and contacts.
@@ -424,4 +458,33 @@ fn a_scripted_push_opens_the_slide_cabinet_through_the_envs_own_actions() {
         results.push(solved_at);
     }
     assert!(results.iter().all(|r| r.is_some_and(|t| t <= 150)), "{results:?}");
+}
+
+/// The hard stops behind the soft limits: a finger and the light switch's lever driven fast into
+/// their limits stop within a hundredth of their range past them (the soft limit alone, solved apart
+/// from the contacts, let a push drive the closed finger 1.6 cm past its limit, where MuJoCo's gives 1 mm).
+#[test]
+fn a_dof_driven_into_its_limit_stops_within_its_hard_stop() {
+    let m = model();
+    for (dof, rate) in [(8usize, -1.0), (17, 3.0), (22, 3.0)] {
+        let mut sim = KitchenSim::new(&m, 40);
+        let mut q: [f64; 30] = std::array::from_fn(|i| m.init_qpos[i]);
+        let mut v = [0.0; 29];
+        let [lo, hi] = m.joints[dof].range;
+        q[dof] = if rate < 0.0 { lo } else { hi };
+        v[dof] = rate;
+        // (the light follows its switch: light = switch / 14)
+        if dof == 17 {
+            (q[18], v[18]) = (q[17] / 14.0, rate / 14.0);
+        }
+        sim.set_state(&q, &v);
+        let mut worst: f64 = 0.0;
+        for _ in 0..5 {
+            sim.step();
+            let x = sim.qpos()[dof];
+            worst = worst.max(lo - x).max(x - hi);
+        }
+        println!("{}: {:.2e} past its limit at worst", m.joints[dof].name, worst);
+        assert!(worst <= 0.0101 * (hi - lo), "{}: {worst} past its limit", m.joints[dof].name);
+    }
 }
