@@ -27,7 +27,7 @@ const HOME_CLEAR_STEPS: usize = 8;
 const HOME_WITHIN: f64 = 0.3;
 /// A stage that has not finished after this many steps restarts its subtask.
 const STALL_STEPS: usize = 40;
-const LIGHT_STALL_STEPS: usize = 6;
+const LIGHT_STALL_STEPS: usize = 15;
 
 /// The largest joint difference between two arm configurations (rad).
 fn joint_gap(a: &[f64; ARM], b: &[f64; ARM]) -> f64 {
@@ -234,11 +234,11 @@ impl Expert for KitchenOracle {
             }
         }
         self.stage_steps += 1;
-        // A stalled stage (the light switch's sweep jams within a few steps when it jams at all, so
+        // A stalled stage (the light switch's turn jams within a few steps when it jams at all, so
         // it gives up sooner): if the subtask is done anyway (inside the completion distance), let go
         // and move on; otherwise start it again.
         if let Some(&k) = task.subtasks.get(self.current).filter(|_| !self.homing) {
-            let sweeping = self.script(k) == Script::LightSwitch && self.stage >= 2;
+            let sweeping = self.script(k) == Script::LightSwitch && self.stage >= 3;
             if self.stage_steps > if sweeping { LIGHT_STALL_STEPS } else { STALL_STEPS } {
                 if self.done_with_margin(k) {
                     self.homing = true;

@@ -11,12 +11,30 @@ pub(super) const GRIP: f64 = GRIP_DEPTH;
 /// The kettle handle's bar radius.
 const KETTLE_BAR: f64 = 0.032;
 
-/// The light switch: the hand sweeps toward −x at this height and depth (the end-effector site; the
-/// fingertips 5 cm deeper stay just in front of the knobs' bars, y 0.622), from `LIGHT_FROM` x to `LIGHT_TO`,
-/// pushing the lever's tip round its pivot; the lever sits between the two knobs' bars, 1.8 cm apart.
-const LIGHT_SWEEP: [f64; 2] = [0.565, 2.28];
-const LIGHT_FROM: f64 = -0.25;
-const LIGHT_TO: f64 = -0.46;
+/// The light switch's pivot (MuJoCo's joint anchor, axis +z) and its lever's direction at angle 0
+/// (toward the light site). The closed fingers (5.6 cm across) come in beside the lever's +x side
+/// `LIGHT_SIDEWAYS` to its right, move onto it, then turn with it round the pivot as one body, the hand's
+/// orientation turning too, `LIGHT_AHEAD` rad ahead of the lever: a push straight along −x jams (the
+/// contact would have to slide along the lever against the fingers' friction of 1.0).
+const LIGHT_PIVOT: [f64; 3] = [-0.40, 0.6907, 2.28];
+const LIGHT_LEVER: [f64; 2] = [0.387, -0.922];
+/// The fingertips' point on the lever: this far out from the pivot and beside its axis.
+const LIGHT_RADIUS: f64 = 0.11;
+const LIGHT_BESIDE: f64 = 0.05;
+const LIGHT_SIDEWAYS: f64 = 0.07;
+const LIGHT_AHEAD: f64 = 0.5;
+/// The hand's turn lags the lever's angle by this much (rad).
+const LIGHT_TURN_LAG: f64 = 0.1;
+
+/// Where the hand (the end-effector site) goes for the fingertips to touch the lever's +x side at
+/// switch angle `q`.
+fn light_start(q: f64) -> Vector {
+    let u = Rotation::from_axis_angle(Vector::Z, q) * Vector::new(LIGHT_LEVER[0], LIGHT_LEVER[1], 0.0);
+    // (on the side the lever turns away from toward its negative limit)
+    let side = Vector::new(-u.y, u.x, 0.0);
+    let tip = Vector::new(LIGHT_PIVOT[0], LIGHT_PIVOT[1], LIGHT_PIVOT[2]) + u * LIGHT_RADIUS + side * LIGHT_BESIDE;
+    tip - Vector::Y * GRIP
+}
 
 /// Where the hand's point goes to twist a knob: 4.5 cm in front of its site (the bar between the
 /// pads), set off by `aim` (x, z).
@@ -36,8 +54,9 @@ pub(super) enum Script {
     /// Push the slide door's handle along +x.
     Slide,
     /// Grasp a door's handle and walk it round its hinge (`body` the door's, `dof` its qpos entry) to `until`.
-    /// `planned_in`: reach the handle along the planned joint path (IK from in front stalls on a limit).
-    Door { site: &'static str, hinge: [f64; 3], dof: usize, until: f64, bar: f64, planned_in: bool },
+    /// `planned_in`: reach the handle along the planned joint path (IK from in front stalls on a limit);
+    /// `front`: how far in front of the handle the script starts.
+    Door { site: &'static str, hinge: [f64; 3], dof: usize, until: f64, bar: f64, planned_in: bool, front: f64 },
     /// Lift the kettle by its handle onto the back burner.
     Kettle,
 }
@@ -78,9 +97,15 @@ impl KitchenOracle {
             "top burner" => Script::Knob { site: "knob4_site", dof: 15, until: -0.8, aim: [0.01, 0.015] },
             "light switch" => Script::LightSwitch,
             "slide cabinet" => Script::Slide,
-            "hinge cabinet" => {
-                Script::Door { site: "hinge_site2", hinge: [-0.224, 0.71, 2.6], dof: 21, until: 1.35, bar: 0.022, planned_in: false }
-            }
+            "hinge cabinet" => Script::Door {
+                site: "hinge_site2",
+                hinge: [-0.224, 0.71, 2.6],
+                dof: 21,
+                until: 1.35,
+                bar: 0.022,
+                planned_in: false,
+                front: 0.18,
+            },
             "microwave" => Script::Door {
                 site: "microhandle_site",
                 hinge: [-1.1276, 0.4549, 1.792],
@@ -88,6 +113,7 @@ impl KitchenOracle {
                 until: -0.55,
                 bar: 0.02,
                 planned_in: true,
+                front: 0.12,
             },
             _ => Script::Kettle,
         }
@@ -100,9 +126,10 @@ impl KitchenOracle {
         if self.stage == 0 {
             // In front of the handle: in joint space to the planned configuration while far.
             let (to, rotation, finger) = self.pre_pose(v, script);
-            // (the light switch's narrow approach needs its start to 1.5 cm, a knob's to 2)
+            // (the light switch's narrow approach needs its start to 1.2 cm, a knob's to 2)
             let tolerance = match script {
                 Script::Knob { .. } => 0.02,
+                Script::LightSwitch => 0.012,
                 _ => 0.035,
             };
             let mut c = self.reach_to(v, to, rotation, finger, tolerance, 0.05);
@@ -125,7 +152,12 @@ impl KitchenOracle {
             if held && self.stage == 1 {
                 self.advance(v.hand);
             }
-            let within = if matches!(script, Script::Door { planned_in: true, .. }) { 0.03 } else { 0.5 };
+            let within = match script {
+                Script::Door { planned_in: true, .. } => 0.03,
+                // (straight in: a joint-space detour would sweep the fingers into the lever's tip)
+                Script::LightSwitch => f64::INFINITY,
+                _ => 0.5,
+            };
             c.planned = Some((self.planned[subtask][1], within));
             return Some(c);
         }
@@ -144,15 +176,26 @@ impl KitchenOracle {
             (Script::Knob { .. } | Script::Slide | Script::LightSwitch, 5) => {
                 self.reach_to(v, self.stage_start + back * 0.10, level, CLOSED, 0.03, 0.05)
             }
-            (Script::LightSwitch, 2..=4) => {
-                // Sweep toward −x: the closed fingers meet the lever's tip on its +x side.
+            (Script::LightSwitch, 2) => {
+                // Sideways onto the lever's +x side (a little past it, so that the push starts).
+                let to = light_start(v.q[17]) - Vector::X * 0.01;
+                if v.hand.x < to.x + 0.01 || v.q[17] < -0.05 {
+                    self.advance(v.hand);
+                }
+                Command { to, rotation: level, finger: CLOSED, max_step: 0.03, planned: None }
+            }
+            (Script::LightSwitch, 3 | 4) => {
+                // The hand as one with the lever round the pivot (its orientation turning too, so that
+                // the fingers need not slide on it), `LIGHT_AHEAD` rad ahead of the lever.
                 if v.q[17] < -0.55 {
                     self.stage = 4;
                     self.advance(v.hand);
                 }
-                // Aiming 5 cm ahead: the servos' push has to beat the switch's friction loss.
-                let to = Vector::new(LIGHT_TO, LIGHT_SWEEP[0], LIGHT_SWEEP[1]);
-                Command { to, rotation: level, finger: CLOSED, max_step: 0.05, planned: None }
+                let pivot = Vector::new(LIGHT_PIVOT[0], LIGHT_PIVOT[1], LIGHT_PIVOT[2]);
+                let turn = Rotation::from_axis_angle(Vector::Z, v.q[17] - LIGHT_AHEAD);
+                let to = pivot + turn * (light_start(0.0) - pivot);
+                let rotation = Rotation::from_axis_angle(Vector::Z, v.q[17] - LIGHT_TURN_LAG) * level;
+                Command { to, rotation, finger: CLOSED, max_step: 0.05, planned: None }
             }
             (Script::Slide, s) => {
                 let handle = v.site("slide_site");
@@ -211,11 +254,11 @@ impl KitchenOracle {
         let back = Vector::new(0.0, -1.0, 0.0);
         match script {
             Script::Knob { site, aim, .. } => (knob_point(v, site, aim) + back * 0.055, self.level, OPEN),
-            // In front, then straight in: the fingers clear the lever's tip by ~1 cm and knob 4's
-            // bar (1.8 cm below the switch) by as much.
-            Script::LightSwitch => (Vector::new(LIGHT_FROM, LIGHT_SWEEP[0] - 0.10, LIGHT_SWEEP[1]), self.level, CLOSED),
+            // In front of the lever and to its right, then straight in (clear of its tip and of knob 4's
+            // bar), then sideways onto it.
+            Script::LightSwitch => (light_start(v.q[17]) + Vector::new(LIGHT_SIDEWAYS, -0.10, 0.0), self.level, CLOSED),
             Script::Slide => (v.site("slide_site") + Vector::new(-0.06, -0.12, 0.0), self.level, CLOSED),
-            Script::Door { site, .. } => (v.site(site) + back * 0.12, self.level, OPEN),
+            Script::Door { site, front, .. } => (v.site(site) + back * front, self.level, OPEN),
             Script::Kettle => (v.site("kettle_site") + Vector::Z * (GRIP + 0.12), self.down, OPEN),
         }
     }
@@ -235,7 +278,7 @@ impl KitchenOracle {
         let back = Vector::new(0.0, -1.0, 0.0);
         match script {
             Script::Knob { site, aim, .. } => (knob_point(v, site, aim), self.level, OPEN, 0.012),
-            Script::LightSwitch => (Vector::new(LIGHT_FROM, LIGHT_SWEEP[0], LIGHT_SWEEP[1]), self.level, CLOSED, 0.015),
+            Script::LightSwitch => (light_start(v.q[17]) + Vector::X * LIGHT_SIDEWAYS, self.level, CLOSED, 0.012),
             Script::Slide => (v.site("slide_site") + Vector::new(-0.06, 0.0, 0.0), self.level, CLOSED, 0.015),
             // Closed fingertips on the bar's near side.
             Script::Door { site, bar, .. } => (v.site(site) + back * (GRIP + bar + 0.003), self.level, CLOSED, 0.012),
