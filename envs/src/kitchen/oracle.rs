@@ -23,8 +23,10 @@ const OPEN: f64 = 0.04;
 const CLOSED: f64 = 0.0;
 /// Homing between subtasks first backs the hand up and away for at most this many steps.
 const HOME_CLEAR_STEPS: usize = 8;
-/// Homing between subtasks ends with every joint this near the next script's planned start (rad).
+/// Homing between subtasks ends with every joint this near the next script's planned start (rad),
+/// toward which it goes for at most `HOME_DIRECT_STEPS` steps before it makes for the reset posture.
 const HOME_WITHIN: f64 = 0.3;
+const HOME_DIRECT_STEPS: usize = 30;
 /// A stage that has not finished after this many steps restarts its subtask.
 const STALL_STEPS: usize = 40;
 const LIGHT_STALL_STEPS: usize = 15;
@@ -206,7 +208,12 @@ impl Expert for KitchenOracle {
                     command = Some(Command { to: clear, rotation: self.rotation_now(), finger: OPEN, max_step: 0.05, planned: None });
                     break;
                 }
-                let goal = task.subtasks.get(self.current + 1).map_or(rest, |&k| self.planned[k][0]);
+                // (by way of the reset posture if that does not get there in time: a joint-space path
+                // can run into what the subtask just opened)
+                let goal = match task.subtasks.get(self.current + 1) {
+                    Some(&k) if self.stage_steps < HOME_DIRECT_STEPS => self.planned[k][0],
+                    _ => rest,
+                };
                 if joint_gap(&goal, &q7) > HOME_WITHIN {
                     let home = self.arm.end_effector(&goal).translation;
                     command = Some(Command { to: home, rotation: self.level, finger: OPEN, max_step: 0.05, planned: Some((goal, 0.0)) });

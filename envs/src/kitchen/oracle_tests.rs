@@ -119,7 +119,7 @@ fn print_the_planned_starts() {
     }
 }
 
-/// The oracle on every offline task (`SISL_KITCHEN_SEEDS` noise seeds each, σ = 0.05): how many of
+/// The oracle on every offline task (`SISL_KITCHEN_SEEDS` noise seeds each, σ = `SISL_KITCHEN_SIGMA`, 0.05): how many of
 /// the four subtasks each episode completes within 280 steps, and each subtask's rate where it was
 /// attempted (a measurement: `--ignored --nocapture`).
 #[test]
@@ -127,6 +127,7 @@ fn print_the_planned_starts() {
 fn measure_the_oracle_on_the_offline_tasks() {
     let w = world();
     let seeds: u64 = std::env::var("SISL_KITCHEN_SEEDS").map_or(2, |s| s.parse().unwrap());
+    let sigma: f64 = std::env::var("SISL_KITCHEN_SIGMA").map_or(0.05, |s| s.parse().unwrap());
     let n = w.model.subtasks.len();
     let (mut tried, mut solved) = (vec![0usize; n], vec![0usize; n]);
     let mut full = 0;
@@ -143,7 +144,7 @@ fn measure_the_oracle_on_the_offline_tasks() {
                 scope.spawn(|| {
                     let mut mine = vec![];
                     while let Some(&(task, seed)) = jobs.get(next.fetch_add(1, std::sync::atomic::Ordering::Relaxed)) {
-                        mine.push((task, seed, episode(&w, TaskSet::Offline, task, seed, 0.05)));
+                        mine.push((task, seed, episode(&w, TaskSet::Offline, task, seed, sigma)));
                     }
                     mine
                 })
@@ -166,7 +167,10 @@ fn measure_the_oracle_on_the_offline_tasks() {
         println!("task {task:>2} seed {seed}: {} of 4 at {credited:?}", credited.len());
     }
     let episodes = returns.len();
-    println!("all four within 280 steps: {full} of {episodes}; mean return {:.2}", returns.iter().sum::<usize>() as f64 / episodes as f64);
+    println!(
+        "σ = {sigma}: all four within 280 steps: {full} of {episodes}; mean return {:.2}",
+        returns.iter().sum::<usize>() as f64 / episodes as f64
+    );
     for k in 0..n {
         println!("  {:<14} {:>3} of {:>3} attempted", w.model.subtasks[k].name, solved[k], tried[k]);
     }
