@@ -24,6 +24,8 @@ pub(super) fn episode(w: &Arc<KitchenWorld>, set: TaskSet, task: usize, seed: u6
     let mut credited = vec![];
     let mut a = [0.0f32; 9];
     let trace = std::env::var("SISL_KITCHEN_TRACE").is_ok();
+    // Each step's true state, servo targets and next state, for bench/kitchen_replay.py to step in MuJoCo.
+    let mut record = std::env::var("SISL_KITCHEN_RECORD").ok().map(|p| std::fs::File::create(p).expect("the record file can be created"));
     loop {
         let (q, v) = env.simulator_state().unwrap();
         oracle.observe_state(&q, &v);
@@ -31,7 +33,13 @@ pub(super) fn episode(w: &Arc<KitchenWorld>, set: TaskSet, task: usize, seed: u6
         if sigma > 0.0 {
             noise.apply(&mut a, &[-1.0; 9], &[1.0; 9], &mut rng);
         }
+        let before = record.is_some().then(|| env.simulator_state().unwrap());
         let s = env.step(&a);
+        if let (Some(file), Some((q, v))) = (record.as_mut(), before) {
+            use std::io::Write;
+            let row = serde_json::json!({"t": env.elapsed_steps(), "qpos": q, "qvel": v, "ctrl": env.sim().servo_targets(), "next_qpos": env.sim().qpos()});
+            writeln!(file, "{row}").expect("the record file is writable");
+        }
         for _ in 0..s.reward as usize {
             credited.push(env.elapsed_steps());
         }

@@ -327,6 +327,11 @@ impl KitchenSim {
         Some([at.x, at.y, at.z])
     }
 
+    /// The servo targets the last step ran with (MuJoCo's `ctrl`).
+    pub fn servo_targets(&self) -> [f64; ROBOT_DOFS] {
+        self.ctrl
+    }
+
     /// The servo targets for the next step, each clipped to its actuator's control range.
     pub fn set_servo_targets(&mut self, ctrl: &[f64; ROBOT_DOFS]) {
         for ((c, target), d) in self.ctrl.iter_mut().zip(ctrl).zip(&self.dofs) {
