@@ -19,6 +19,8 @@ pub use physics::KitchenSim;
 pub use tasks::{KitchenTask, KitchenTasks, OrderedCredit};
 
 #[cfg(test)]
+mod arm_tests;
+#[cfg(test)]
 mod oracle_tests;
 #[cfg(test)]
 mod tests;

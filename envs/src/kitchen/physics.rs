@@ -6,6 +6,7 @@ use rapier3d_f64::prelude::*;
 
 mod drawing;
 mod grasp;
+mod state;
 
 pub use drawing::Shape;
 pub use grasp::{GRASPABLE, GRIP_DEPTH, GraspRule, Graspable};
@@ -13,7 +14,7 @@ pub use grasp::{GRASPABLE, GRIP_DEPTH, GraspRule, Graspable};
 use super::colliders::insert_colliders;
 use super::model::{KitchenModel, ROBOT_DOFS};
 use crate::joint_drive::{apply_generalised_force, set_implicit};
-use crate::mujoco_bodies::{STATIC, Welded, pose, quat, vec3};
+use crate::mujoco_bodies::{STATIC, Welded, pose, vec3};
 use crate::soft_limit::{LimitResponse, SoftLimit};
 
 /// Hinge and slide DoFs: the robot's 9, then the objects' 14, in qpos order.
@@ -46,10 +47,15 @@ struct Dof {
     servo: Option<Servo>,
 }
 
+/// The free coordinate of a slide's or a hinge's joint (its frame's x axis).
+fn free_axis(slide: bool) -> JointAxis {
+    if slide { JointAxis::LinX } else { JointAxis::AngX }
+}
+
 impl Dof {
-    /// The joint coordinate's index among rapier's six (LinX for a slide, AngX for a hinge).
+    /// The joint coordinate's index among rapier's six.
     fn axis_index(&self) -> usize {
-        if self.slide { 0 } else { 3 }
+        free_axis(self.slide) as usize
     }
 }
 
@@ -135,9 +141,17 @@ impl KitchenSim {
                 STATIC => (fixed[&root_of[k]], welded.offset[root_of[k]].inverse() * welded.offset[p]),
                 grp => (heads[&grp], welded.offset[p]),
             };
+            // A hard stop just past the soft limit (MuJoCo's, applied each substep): rapier solves the
+            // soft limit apart from the contacts, so a contact would otherwise drive a light DoF far
+            // past it (the closed fingers gave way 1.6 cm under a push MuJoCo's hold to 1 mm). A
+            // hundredth of the range beyond, or twice as far as the reset state already is.
+            let [lo, hi] = j.range;
+            let q0 = model.init_qpos[j.qpos_adr];
+            let margin = (0.01 * (hi - lo)).max(2.0 * (lo - q0)).max(2.0 * (q0 - hi));
             let joint = GenericJointBuilder::new(mask)
                 .local_frame1(parent_frame * pose(model.bodies[b].pos, model.bodies[b].quat) * frame)
                 .local_frame2(frame)
+                .limits(free_axis(slide), [lo - margin, hi + margin])
                 .contacts_enabled(false)
                 .build();
             world.insert_multibody_joint(parent_body, head(b), joint).expect("the kitchen's joints form trees");
@@ -197,20 +211,6 @@ impl KitchenSim {
                 mb.frictions_mut()[id] = j.frictionloss;
             });
         }
-        // Hard stops just past each soft limit: rapier solves the soft limit apart from the contacts,
-        // so a contact would otherwise drive a light DoF far past it (the closed fingers gave way
-        // 1.6 cm under a push MuJoCo's hold to 1 mm). A hundredth of the range beyond, or twice as far
-        // as the reset state already is.
-        for (k, j) in hinge_slides.iter().enumerate() {
-            let [lo, hi] = j.range;
-            let q0 = model.init_qpos[j.qpos_adr];
-            let margin = (0.01 * (hi - lo)).max(2.0 * (lo - q0)).max(2.0 * (q0 - hi));
-            let axis = if sim.dofs[k].slide { JointAxis::LinX } else { JointAxis::AngX };
-            let Some(link) = sim.world.multibody_joints.rigid_body_link(sim.dofs[k].link).copied() else { continue };
-            if let Some(l) = sim.world.multibody_joints.get_multibody_mut(link.multibody).and_then(|mb| mb.link_mut(link.id)) {
-                l.joint.data.set_limits(axis, [lo - margin, hi + margin]);
-            }
-        }
         for c in &model.couplings {
             sim.couple(c.follows, c.joint, c.polycoef[1]);
         }
@@ -257,65 +257,6 @@ impl KitchenSim {
         mb.link(link.id).map_or((0.0, 0.0), |l| (l.joint().coords()[d.axis_index()], mb.generalized_velocity()[l.assembly_id()]))
     }
 
-    /// Places the kitchen at MuJoCo's state (`qpos`, `qvel`): the DoFs, and the kettle's position,
-    /// quaternion (normalised), world linear velocity of its frame and body-frame angular velocity.
-    pub fn set_state(&mut self, qpos: &[f64; NQ], qvel: &[f64; NV]) {
-        let mut roots: Vec<MultibodyIndex> = vec![];
-        for k in 0..DOFS {
-            let Some(link) = self.world.multibody_joints.rigid_body_link(self.dofs[k].link).copied() else { continue };
-            if !roots.contains(&link.multibody) {
-                roots.push(link.multibody);
-            }
-        }
-        let w = &mut self.world;
-        for &r in &roots {
-            if let Some(mb) = w.multibody_joints.get_multibody_mut(r) {
-                mb.forward_kinematics(&w.bodies, true);
-            }
-        }
-        for (k, d) in self.dofs.iter().enumerate() {
-            let Some(link) = w.multibody_joints.rigid_body_link(d.link).copied() else { continue };
-            let Some(mb) = w.multibody_joints.get_multibody_mut(link.multibody) else { continue };
-            let Some((id, now)) = mb.link(link.id).map(|l| (l.assembly_id(), l.joint().coords()[d.axis_index()])) else { continue };
-            let mut disp = vec![0.0; mb.ndofs()];
-            disp[id] = qpos[k] - now;
-            mb.apply_displacements(&disp);
-            mb.generalized_velocity_mut()[id] = qvel[k];
-        }
-        for &r in &roots {
-            if let Some(mb) = w.multibody_joints.get_multibody_mut(r) {
-                mb.forward_kinematics(&w.bodies, false);
-                mb.update_rigid_bodies(&mut w.bodies, true);
-            }
-        }
-        // A state set from outside moves bodies that may be asleep: wake them all.
-        for d in &self.dofs {
-            self.world.bodies[d.link].wake_up(true);
-        }
-        // Each DoF's effective inertia, one mass-matrix assembly per multibody.
-        for &r in &roots {
-            let w = &mut self.world;
-            let Some(mb) = w.multibody_joints.get_multibody_mut(r) else { continue };
-            let inv = mb.dof_inverse_inertia(&w.bodies);
-            for (k, d) in self.dofs.iter().enumerate() {
-                if let Some(link) = w.multibody_joints.rigid_body_link(d.link).filter(|l| l.multibody == r)
-                    && let Some(l) = w.multibody_joints.get_multibody(r).and_then(|mb| mb.link(link.id))
-                {
-                    self.inertia[k] = 1.0 / inv[l.assembly_id()];
-                }
-            }
-        }
-        let rot = quat([qpos[DOFS + 3], qpos[DOFS + 4], qpos[DOFS + 5], qpos[DOFS + 6]]);
-        let origin = Vector::new(qpos[DOFS], qpos[DOFS + 1], qpos[DOFS + 2]);
-        let kettle = &mut self.world.bodies[self.kettle];
-        kettle.set_position(Pose::from_parts(origin, rot), true);
-        let omega = rot * Vector::new(qvel[DOFS + 3], qvel[DOFS + 4], qvel[DOFS + 5]);
-        // rapier's linear velocity is the centre of mass's.
-        let v_com = Vector::new(qvel[DOFS], qvel[DOFS + 1], qvel[DOFS + 2]) + omega.cross(kettle.center_of_mass() - origin);
-        kettle.set_linvel(v_com, true);
-        kettle.set_angvel(omega, true);
-    }
-
     /// A named site's world position (`end_effector`, a handle), if the model has it.
     pub fn site_position(&self, name: &str) -> Option<[f64; 3]> {
         let (body, local) = self.sites.get(name)?;
@@ -338,32 +279,6 @@ impl KitchenSim {
             let range = d.servo.map_or([f64::NEG_INFINITY, f64::INFINITY], |s| s.ctrl_range);
             *c = target.clamp(range[0], range[1]);
         }
-    }
-
-    /// MuJoCo's `qpos`: the 23 DoFs, then the kettle's position and quaternion (w, x, y, z).
-    pub fn qpos(&self) -> [f64; NQ] {
-        let mut q = [0.0; NQ];
-        for (k, x) in q.iter_mut().take(DOFS).enumerate() {
-            *x = self.dof_state(k).0;
-        }
-        let kettle = &self.world.bodies[self.kettle];
-        let (t, r) = (kettle.translation(), *kettle.rotation());
-        q[DOFS..].copy_from_slice(&[t.x, t.y, t.z, r.w, r.x, r.y, r.z]);
-        q
-    }
-
-    /// MuJoCo's `qvel`: the DoFs' rates, then the kettle's frame velocity (world) and angular velocity (body frame).
-    pub fn qvel(&self) -> [f64; NV] {
-        let mut v = [0.0; NV];
-        for (k, x) in v.iter_mut().take(DOFS).enumerate() {
-            *x = self.dof_state(k).1;
-        }
-        let kettle = &self.world.bodies[self.kettle];
-        let omega = kettle.angvel();
-        let lin = kettle.linvel() + omega.cross(kettle.translation() - kettle.center_of_mass());
-        let ang = kettle.rotation().inverse() * omega;
-        v[DOFS..].copy_from_slice(&[lin.x, lin.y, lin.z, ang.x, ang.y, ang.z]);
-        v
     }
 
     /// Gravity's generalised force on DoF `k`: the torque about its axis (the force along it, for a
@@ -431,23 +346,5 @@ impl KitchenSim {
             .filter(|p| p.has_any_active_contact())
             .filter_map(|p| Some((geom(p.collider1)?, geom(p.collider2)?)))
             .collect()
-    }
-
-    /// Joint positions `qpos[..9]` of the robot.
-    pub fn robot_qpos(&self) -> [f64; ROBOT_DOFS] {
-        std::array::from_fn(|k| self.dof_state(k).0)
-    }
-
-    /// Joint velocities `qvel[..9]` of the robot.
-    pub fn robot_qvel(&self) -> [f64; ROBOT_DOFS] {
-        std::array::from_fn(|k| self.dof_state(k).1)
-    }
-
-    /// Places the robot at `q`, `v` (the objects and the kettle where they are).
-    pub fn set_robot_state(&mut self, q: &[f64; ROBOT_DOFS], v: &[f64; ROBOT_DOFS]) {
-        let (mut qpos, mut qvel) = (self.qpos(), self.qvel());
-        qpos[..ROBOT_DOFS].copy_from_slice(q);
-        qvel[..ROBOT_DOFS].copy_from_slice(v);
-        self.set_state(&qpos, &qvel);
     }
 }

@@ -152,13 +152,9 @@ impl KitchenOracle {
             if held && self.stage == 1 {
                 self.advance(v.hand);
             }
-            let within = match script {
-                Script::Door { planned_in: true, .. } => 0.03,
-                // (straight in: a joint-space detour would sweep the fingers into the lever's tip)
-                Script::LightSwitch => f64::INFINITY,
-                _ => 0.5,
-            };
-            c.planned = Some((self.planned[subtask][1], within));
+            let within = if matches!(script, Script::Door { planned_in: true, .. }) { 0.03 } else { 0.5 };
+            // (the light switch straight in: a joint-space detour would sweep the fingers into the lever's tip)
+            c.planned = (script != Script::LightSwitch).then_some((self.planned[subtask][1], within));
             return Some(c);
         }
         Some(match (script, self.stage) {
