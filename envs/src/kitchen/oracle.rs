@@ -59,6 +59,9 @@ pub struct KitchenOracle {
     stage_start: Vector,
     /// Going back toward the reset posture after a finished subtask.
     homing: bool,
+    /// The hand's position at the last step, and how far it moved in that step (m).
+    last_hand: Option<Vector>,
+    hand_speed: f64,
 }
 
 impl KitchenOracle {
@@ -100,6 +103,8 @@ impl KitchenOracle {
             stage_steps: 0,
             stage_start: Vector::ZERO,
             homing: false,
+            last_hand: None,
+            hand_speed: 0.0,
             planned: vec![],
             world,
         };
@@ -181,6 +186,7 @@ impl Expert for KitchenOracle {
         self.task = Some(self.world.task(set, task)?);
         self.q = std::array::from_fn(|i| self.world.model.init_qpos[i]);
         (self.current, self.stage, self.stage_steps, self.homing) = (0, 0, 0, false);
+        (self.last_hand, self.hand_speed) = (None, 0.0);
         Ok(())
     }
 
@@ -195,6 +201,8 @@ impl Expert for KitchenOracle {
         let task = self.task.expect("Expert::begin must be called after each reset");
         let q7: [f64; ARM] = std::array::from_fn(|i| self.q[i]);
         let hand = self.arm.end_effector(&q7).translation;
+        self.hand_speed = self.last_hand.map_or(0.0, |last| (hand - last).length());
+        self.last_hand = Some(hand);
         let observed: [f64; ROBOT_DOFS] = std::array::from_fn(|i| obs.get(i).copied().unwrap_or(0.0) as f64);
         let mut command = None;
         while self.current < task.subtasks.len() {

@@ -85,13 +85,11 @@ fn each_subtask_first(w: &KitchenWorld) -> Arc<KitchenWorld> {
 }
 
 /// Each subtask first, from the reset pose, three noise seeds at σ = 0.05. What the oracle does today
-/// (docs/kitchen.md): the top burner, the light switch, the slide cabinet, the hinge cabinet, the
-/// microwave and the kettle every time within 120 steps; the bottom burner at least once in three.
+/// (docs/kitchen.md): every subtask every time within 120 steps.
 #[test]
 fn the_oracle_solves_each_subtask_from_the_reset_pose() {
     let w = each_subtask_first(&world());
     let only: Option<String> = std::env::var("SISL_KITCHEN_SUBTASK").ok();
-    let reliable = ["top burner", "light switch", "slide cabinet", "hinge cabinet", "microwave", "kettle"];
     let mut failed = vec![];
     for k in 0..w.model.subtasks.len() {
         let name = w.model.subtasks[k].name.clone();
@@ -100,12 +98,7 @@ fn the_oracle_solves_each_subtask_from_the_reset_pose() {
         }
         let firsts: Vec<Option<usize>> = (0..3).map(|seed| episode(&w, TaskSet::Train, k, seed, 0.05).first().copied()).collect();
         println!("{name}: first credit at {firsts:?}");
-        let ok = if reliable.contains(&name.as_str()) {
-            firsts.iter().all(|t| t.is_some_and(|t| t <= 120))
-        } else {
-            firsts.iter().any(Option::is_some)
-        };
-        if !ok {
+        if !firsts.iter().all(|t| t.is_some_and(|t| t <= 120)) {
             failed.push((name, firsts));
         }
     }

@@ -132,7 +132,10 @@ impl KitchenOracle {
                 Script::LightSwitch => 0.012,
                 _ => 0.035,
             };
-            let mut c = self.reach_to(v, to, rotation, finger, tolerance, 0.05);
+            // (and the hand moving less than that per step: one passing through on a fast joint-space
+            // move overshoots it by centimetres, onto the handle's face)
+            let settled = self.hand_speed < tolerance;
+            let mut c = self.reach_to(v, to, rotation, finger, if settled { tolerance } else { 0.0 }, 0.05);
             c.planned = Some((self.planned[subtask][0], 0.1));
             return Some(c);
         }
