@@ -5,11 +5,16 @@ use rapier3d_f64::prelude::*;
 use super::{CLOSED, KitchenOracle, OPEN};
 use crate::kitchen::kinematics::ARM;
 use crate::kitchen::physics::{GRIP_DEPTH, NQ};
+use crate::kitchen::tasks::OrderedCredit;
 
 /// The fingertips lie this far beyond the end-effector site along the approach: they press on a held bar.
 pub(super) const GRIP: f64 = GRIP_DEPTH;
 /// The kettle handle's bar radius.
 const KETTLE_BAR: f64 = 0.032;
+/// The kettle's carry ends this far inside its completion distance, and setting it down takes at most
+/// `KETTLE_SET_DOWN_STEPS` steps.
+const KETTLE_MARGIN: f64 = 0.05;
+const KETTLE_SET_DOWN_STEPS: usize = 6;
 
 /// The light switch's pivot (MuJoCo's joint anchor, axis +z) and its lever's direction at angle 0
 /// (toward the light site). The closed fingers (5.6 cm across) come in beside the lever's +x side
@@ -237,8 +242,26 @@ impl KitchenOracle {
                 match s {
                     2 => self.hold(v, handle + Vector::Z * (GRIP + KETTLE_BAR + 0.003), down, CLOSED, 3),
                     3 => self.reach_to(v, self.stage_start + Vector::Z * 0.08, down, CLOSED, 0.02, 0.04),
-                    4 => self.reach_to(v, drop + Vector::Z * (GRIP + KETTLE_BAR + 0.08), down, CLOSED, 0.02, 0.04),
-                    5 => self.reach_to(v, drop + Vector::Z * (GRIP + KETTLE_BAR + 0.01), down, CLOSED, 0.01, 0.03),
+                    4 => {
+                        // (far enough once the kettle is well inside its completion distance: the back
+                        // burner is at the edge of a downward hand's reach, where the carry stalls)
+                        let m = &self.world.model;
+                        let kettle = m.subtasks.len() - 1;
+                        if self.stage_steps >= 4
+                            && OrderedCredit::goal_distance(m, kettle, |i| v.q[i]) < m.completion_threshold - KETTLE_MARGIN
+                        {
+                            self.advance(v.hand);
+                        }
+                        self.reach_to(v, drop + Vector::Z * (GRIP + KETTLE_BAR + 0.08), down, CLOSED, 0.02, 0.04)
+                    }
+                    5 => {
+                        // Set down where it is, for at most `KETTLE_SET_DOWN_STEPS` steps.
+                        if self.stage_steps >= KETTLE_SET_DOWN_STEPS {
+                            self.advance(v.hand);
+                        }
+                        let to = Vector::new(self.stage_start.x, self.stage_start.y, drop.z + GRIP + KETTLE_BAR + 0.01);
+                        self.reach_to(v, to, down, CLOSED, 0.01, 0.03)
+                    }
                     6 => self.hold(v, self.stage_start, down, OPEN, 3),
                     7 => self.reach_to(v, self.stage_start + Vector::Z * 0.10, down, OPEN, 0.03, 0.05),
                     _ => return None,
