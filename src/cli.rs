@@ -184,10 +184,11 @@ pub struct EpisodeArgs {
 pub struct SkillsPlotArgs {
     /// Run directory written by `sisl skills`.
     pub run_dir: PathBuf,
-    /// Start cells for the prior rollouts (taken from the offline pairs).
+    /// Start cells for the prior rollouts (taken from the offline pairs; the kitchen, whose episodes all
+    /// start at the reset pose: groups of rollouts).
     #[arg(long, default_value_t = 6)]
     pub starts: usize,
-    /// Rollouts per start cell.
+    /// Rollouts per start cell (per group).
     #[arg(long, default_value_t = 3)]
     pub rollouts: usize,
     /// Skills per rollout.

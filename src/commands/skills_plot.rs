@@ -1,4 +1,4 @@
-//! `sisl skills-plot`: pictures of a skill run — prior rollouts of π_l on the maze (Maze2D, AntMaze), held-out window reconstructions, learning curves.
+//! `sisl skills-plot`: pictures of a skill run — prior rollouts of π_l on the maze (Maze2D, AntMaze) or the hand's paths in the kitchen, held-out window reconstructions (mazes), learning curves.
 
 use std::path::{Path, PathBuf};
 
@@ -13,7 +13,7 @@ use sisl_skill_trainer::rollout::{prior_rollout, reconstruct_window};
 use sisl_skill_trainer::{Windows, run::load_dataset};
 
 use crate::cli::SkillsPlotArgs;
-use crate::plot::{self, curves, maze};
+use crate::plot::{self, curves, kitchen_paths, maze};
 
 struct SkillRun {
     config: Config,
@@ -58,15 +58,19 @@ fn offline_tasks(world: &LoadedWorld) -> Vec<sisl_envs::grid::MazeTask> {
 
 pub fn run(args: SkillsPlotArgs) -> anyhow::Result<()> {
     let run = open(&args.run_dir)?;
-    // The pictures are drawn on the maze map (plot::maze::MazeView adds each world's arm).
-    let world = run.world.clone();
-    let view = maze::MazeView::of(&world).ok_or_else(|| {
-        bad_input(format!("{}: skills-plot draws maze worlds only, this run is on {}", args.run_dir.display(), world.name()))
-    })?;
     plot::init_fonts();
     let out = args.run_dir.join("plots");
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
     run.device.seed(args.seed);
+    if let LoadedWorld::Kitchen(kitchen) = &run.world {
+        kitchen_prior_paths(&args, &run, kitchen, &out)?;
+        return learning_curves(&args);
+    }
+    // The pictures are drawn on the maze map (plot::maze::MazeView adds each world's arm).
+    let world = run.world.clone();
+    let view = maze::MazeView::of(&world).ok_or_else(|| {
+        bad_input(format!("{}: skills-plot draws maze and kitchen worlds only, this run is on {}", args.run_dir.display(), world.name()))
+    })?;
     let horizon = run.model.config().horizon;
 
     // 1. π_l driven by skills from the prior, from several start cells.
@@ -149,7 +153,40 @@ pub fn run(args: SkillsPlotArgs) -> anyhow::Result<()> {
     }
     println!("wrote {} ({} held-out windows)", path.display(), starts.len().min(16));
 
-    // 3. Learning curves.
+    learning_curves(&args)
+}
+
+/// The kitchen: the hand's paths under π_l with skills from the prior, `starts × rollouts` episodes
+/// from the reset pose (each its own observation noise), seen from the front and from above.
+/// (No reconstructions: a kitchen observation is noisy and holds no velocities, so the env cannot be
+/// set to a window's first state from it.)
+fn kitchen_prior_paths(
+    args: &SkillsPlotArgs,
+    run: &SkillRun,
+    kitchen: &sisl_envs::kitchen::KitchenWorld,
+    out: &Path,
+) -> anyhow::Result<()> {
+    let horizon = run.model.config().horizon;
+    let arm = sisl_envs::kitchen::ArmKinematics::new(&kitchen.model);
+    let mut env = run.world.make_env();
+    let episodes = args.starts * args.rollouts;
+    let mut paths = Vec::with_capacity(episodes);
+    for e in 0..episodes {
+        env.reset(TaskSet::Offline, e % env.num_tasks(TaskSet::Offline), e as u64).map_err(bad_input)?;
+        let p = prior_rollout(&run.model, env.as_mut(), args.skills, &run.device);
+        paths.push(kitchen_paths::hand_path(&arm, &p));
+    }
+    let path = out.join("prior_rollouts.png");
+    let title =
+        format!("the hand under π_l with z ~ p(z|s): {episodes} episodes of {} skills of {horizon} steps from the reset pose", args.skills);
+    kitchen_paths::draw_hand_paths(&path, kitchen, &title, &paths)?;
+    println!("wrote {}", path.display());
+    Ok(())
+}
+
+/// The skill pre-training's learning curves.
+fn learning_curves(args: &SkillsPlotArgs) -> anyhow::Result<()> {
+    let out = args.run_dir.join("plots");
     let (header, rows) = metrics::read(&args.run_dir.join("metrics.csv")).map_err(bad_input)?;
     let path = out.join("metrics.png");
     curves::metrics_png(

@@ -1,8 +1,9 @@
-//! Plotting with plotters into PNG files: the bundled font, a maze world's map as a chart background, the ant's bodies, a kitchen episode's frames, line charts of metrics, a run's learning curves and its test episodes on the maze.
+//! Plotting with plotters into PNG files: the bundled font, a maze world's map as a chart background, the ant's bodies, a kitchen episode's frames and hand paths, line charts of metrics, a run's learning curves and its test episodes on the maze.
 
 pub mod bodies;
 pub mod curves;
 pub mod kitchen;
+pub mod kitchen_paths;
 pub mod maze;
 pub mod run_curves;
 pub mod test_paths;
