@@ -59,9 +59,8 @@ pub struct KitchenOracle {
     stage_start: Vector,
     /// Going back toward the reset posture after a finished subtask.
     homing: bool,
-    /// The hand's position at the last step, and how far it moved in that step (m).
-    last_hand: Option<Vector>,
-    hand_speed: f64,
+    /// Steps in a row the hand has been within the current script's start.
+    at_start: usize,
 }
 
 impl KitchenOracle {
@@ -103,8 +102,7 @@ impl KitchenOracle {
             stage_steps: 0,
             stage_start: Vector::ZERO,
             homing: false,
-            last_hand: None,
-            hand_speed: 0.0,
+            at_start: 0,
             planned: vec![],
             world,
         };
@@ -142,7 +140,7 @@ impl KitchenOracle {
     /// Moves to the next stage.
     fn advance(&mut self, hand: Vector) {
         self.stage += 1;
-        self.stage_steps = 0;
+        (self.stage_steps, self.at_start) = (0, 0);
         self.stage_start = hand;
     }
 
@@ -186,7 +184,7 @@ impl Expert for KitchenOracle {
         self.task = Some(self.world.task(set, task)?);
         self.q = std::array::from_fn(|i| self.world.model.init_qpos[i]);
         (self.current, self.stage, self.stage_steps, self.homing) = (0, 0, 0, false);
-        (self.last_hand, self.hand_speed) = (None, 0.0);
+        self.at_start = 0;
         Ok(())
     }
 
@@ -201,8 +199,6 @@ impl Expert for KitchenOracle {
         let task = self.task.expect("Expert::begin must be called after each reset");
         let q7: [f64; ARM] = std::array::from_fn(|i| self.q[i]);
         let hand = self.arm.end_effector(&q7).translation;
-        self.hand_speed = self.last_hand.map_or(0.0, |last| (hand - last).length());
-        self.last_hand = Some(hand);
         let observed: [f64; ROBOT_DOFS] = std::array::from_fn(|i| obs.get(i).copied().unwrap_or(0.0) as f64);
         let mut command = None;
         while self.current < task.subtasks.len() {

@@ -137,9 +137,10 @@ impl KitchenOracle {
                 Script::LightSwitch => 0.012,
                 _ => 0.035,
             };
-            // (and the hand moving less than that per step: one passing through on a fast joint-space
-            // move overshoots it by centimetres, onto the handle's face)
-            let settled = self.hand_speed < tolerance;
+            // (on two steps in a row: a hand passing through on a fast joint-space move overshoots
+            // by centimetres, onto the handle's face, where a knob's finger sticks on the bar's front)
+            self.at_start = if (v.hand - to).length() < tolerance { self.at_start + 1 } else { 0 };
+            let settled = self.at_start >= 2;
             let mut c = self.reach_to(v, to, rotation, finger, if settled { tolerance } else { 0.0 }, 0.05);
             c.planned = Some((self.planned[subtask][0], 0.1));
             return Some(c);
