@@ -30,6 +30,9 @@ const HOME_DIRECT_STEPS: usize = 30;
 /// A stage that has not finished after this many steps restarts its subtask.
 const STALL_STEPS: usize = 40;
 const LIGHT_STALL_STEPS: usize = 15;
+/// A knob's way in from its start (5.5 cm), and the way back after letting go of a handle.
+const KNOB_IN_STALL_STEPS: usize = 16;
+const LET_GO_STALL_STEPS: usize = 12;
 
 /// The largest joint difference between two arm configurations (rad).
 fn joint_gap(a: &[f64; ARM], b: &[f64; ARM]) -> f64 {
@@ -245,12 +248,18 @@ impl Expert for KitchenOracle {
             }
         }
         self.stage_steps += 1;
-        // A stalled stage (the light switch's turn jams within a few steps when it jams at all, so
-        // it gives up sooner): if the subtask is done anyway (inside the completion distance), let go
-        // and move on; otherwise start it again.
+        // A stalled stage (the light switch's turn jams within a few steps when it jams at all, a
+        // knob's way in stops on the bar's face, the way back after letting go against whatever the
+        // arm leans on, so these give up sooner): if the subtask is done anyway (inside the completion
+        // distance), let go and move on; otherwise start it again.
         if let Some(&k) = task.subtasks.get(self.current).filter(|_| !self.homing) {
-            let sweeping = self.script(k) == Script::LightSwitch && self.stage >= 3;
-            if self.stage_steps > if sweeping { LIGHT_STALL_STEPS } else { STALL_STEPS } {
+            let limit = match (self.script(k), self.stage) {
+                (Script::LightSwitch, 3..) => LIGHT_STALL_STEPS,
+                (Script::Knob { .. }, 1) => KNOB_IN_STALL_STEPS,
+                (Script::Knob { .. } | Script::Slide | Script::Door { .. }, 5) | (Script::Kettle, 7) => LET_GO_STALL_STEPS,
+                _ => STALL_STEPS,
+            };
+            if self.stage_steps > limit {
                 if self.done_with_margin(k) {
                     self.homing = true;
                     self.stage_start = hand;
