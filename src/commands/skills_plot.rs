@@ -64,7 +64,7 @@ pub fn run(args: SkillsPlotArgs) -> anyhow::Result<()> {
     run.device.seed(args.seed);
     if let LoadedWorld::Kitchen(kitchen) = &run.world {
         kitchen_prior_paths(&args, &run, kitchen, &out)?;
-        return learning_curves(&args);
+        return learning_curves(&args, &out);
     }
     // The pictures are drawn on the maze map (plot::maze::MazeView adds each world's arm).
     let world = run.world.clone();
@@ -153,7 +153,7 @@ pub fn run(args: SkillsPlotArgs) -> anyhow::Result<()> {
     }
     println!("wrote {} ({} held-out windows)", path.display(), starts.len().min(16));
 
-    learning_curves(&args)
+    learning_curves(&args, &out)
 }
 
 /// The kitchen: the hand's paths under π_l with skills from the prior, `starts × rollouts` episodes
@@ -185,8 +185,7 @@ fn kitchen_prior_paths(
 }
 
 /// The skill pre-training's learning curves.
-fn learning_curves(args: &SkillsPlotArgs) -> anyhow::Result<()> {
-    let out = args.run_dir.join("plots");
+fn learning_curves(args: &SkillsPlotArgs, out: &Path) -> anyhow::Result<()> {
     let (header, rows) = metrics::read(&args.run_dir.join("metrics.csv")).map_err(bad_input)?;
     let path = out.join("metrics.png");
     curves::metrics_png(

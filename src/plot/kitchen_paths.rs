@@ -5,18 +5,8 @@ use std::path::Path;
 use plotters::prelude::*;
 
 use sisl_envs::kitchen::kinematics::ARM;
+use sisl_envs::kitchen::model::HANDLE_SITES;
 use sisl_envs::kitchen::{ArmKinematics, KitchenSim, KitchenWorld};
-
-/// The handle each subtask's object is worked by (MuJoCo's site names).
-const HANDLES: [(&str, &str); 7] = [
-    ("knob2_site", "bottom burner"),
-    ("knob4_site", "top burner"),
-    ("light_site", "light switch"),
-    ("slide_site", "slide cabinet"),
-    ("hinge_site2", "hinge cabinet"),
-    ("microhandle_site", "microwave"),
-    ("kettle_site", "kettle"),
-];
 
 /// The hand's position (the end-effector site) at each observation of `path` (its first 7 entries the arm's joint angles).
 pub fn hand_path(arm: &ArmKinematics, path: &[Vec<f32>]) -> Vec<[f64; 3]> {
@@ -34,7 +24,7 @@ pub fn hand_path(arm: &ArmKinematics, path: &[Vec<f32>]) -> Vec<[f64; 3]> {
 /// one colour per path, its start as a dot, the handles at the reset state as labelled crosses.
 pub fn draw_hand_paths(file: &Path, world: &KitchenWorld, title: &str, paths: &[Vec<[f64; 3]>]) -> anyhow::Result<()> {
     let sim = KitchenSim::new(&world.model, 1);
-    let handles: Vec<([f64; 3], &str)> = HANDLES.iter().filter_map(|(site, name)| Some((sim.site_position(site)?, *name))).collect();
+    let handles: Vec<([f64; 3], &str)> = HANDLE_SITES.iter().filter_map(|(name, site)| Some((sim.site_position(site)?, *name))).collect();
     let root = BitMapBackend::new(file, (1400, 720)).into_drawing_area();
     root.fill(&WHITE).map_err(super::err)?;
     let root = root.titled(title, ("sans-serif", 20)).map_err(super::err)?;

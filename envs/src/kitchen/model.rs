@@ -90,6 +90,16 @@ pub struct KitchenModel {
 pub const ROBOT_DOFS: usize = 9;
 /// Object coordinates in the observation (9–29): 14 hinge/slide DoFs and the kettle's 7.
 pub const OBJECT_DOFS: usize = 21;
+/// The handle (MuJoCo's site) each subtask's object is worked by, by subtask name.
+pub const HANDLE_SITES: [(&str, &str); 7] = [
+    ("bottom burner", "knob2_site"),
+    ("top burner", "knob4_site"),
+    ("light switch", "light_site"),
+    ("slide cabinet", "slide_site"),
+    ("hinge cabinet", "hinge_site2"),
+    ("microwave", "microhandle_site"),
+    ("kettle", "kettle_site"),
+];
 
 impl KitchenModel {
     /// Reads and checks a model file.

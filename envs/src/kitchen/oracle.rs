@@ -7,11 +7,11 @@ use sisl_core::rng::SislRng;
 
 mod scripts;
 
-use scripts::{Command, GRIP, SITES, Script, View};
+use scripts::{Command, GRIP, View};
 
 use super::env::KitchenWorld;
 use super::kinematics::{ARM, ArmKinematics};
-use super::model::ROBOT_DOFS;
+use super::model::{HANDLE_SITES, ROBOT_DOFS};
 use super::physics::{KitchenSim, NQ, NV};
 use super::reach::{ReachConfig, joint_action, reach_action};
 use super::tasks::{KitchenTask, OrderedCredit};
@@ -27,12 +27,9 @@ const HOME_CLEAR_STEPS: usize = 8;
 /// toward which it goes for at most `HOME_DIRECT_STEPS` steps before it makes for the reset posture.
 const HOME_WITHIN: f64 = 0.3;
 const HOME_DIRECT_STEPS: usize = 30;
-/// A stage that has not finished after this many steps restarts its subtask.
-const STALL_STEPS: usize = 40;
-const LIGHT_STALL_STEPS: usize = 15;
-/// A knob's way in from its start (5.5 cm), and the way back after letting go of a handle.
-const KNOB_IN_STALL_STEPS: usize = 16;
-const LET_GO_STALL_STEPS: usize = 12;
+/// A stalled stage moves on instead of restarting when its subtask is done this far inside the
+/// completion distance.
+const DONE_MARGIN: f64 = 0.02;
 
 /// The largest joint difference between two arm configurations (rad).
 fn joint_gap(a: &[f64; ARM], b: &[f64; ARM]) -> f64 {
@@ -163,15 +160,15 @@ impl KitchenOracle {
         Command { to, rotation, finger, max_step: 0.03, planned: None }
     }
 
-    /// Subtask `k` done in the true state, 0.02 inside the completion distance.
-    fn done_with_margin(&self, k: usize) -> bool {
+    /// Subtask `k` done in the true state, `margin` inside the completion distance.
+    fn done_within(&self, k: usize, margin: f64) -> bool {
         let m = &self.world.model;
-        OrderedCredit::goal_distance(m, k, |i| self.q[i]) < m.completion_threshold - 0.02
+        OrderedCredit::goal_distance(m, k, |i| self.q[i]) < m.completion_threshold - margin
     }
 
     /// The true state with the hand at `hand` and the handles where the planner puts them.
     fn view(&self, hand: Vector) -> View {
-        let sites = SITES.map(|n| self.planner.site_position(n).map_or(Vector::ZERO, |p| Vector::new(p[0], p[1], p[2])));
+        let sites = HANDLE_SITES.map(|(_, n)| self.planner.site_position(n).map_or(Vector::ZERO, |p| Vector::new(p[0], p[1], p[2])));
         View { q: self.q, hand, sites }
     }
 
@@ -252,20 +249,14 @@ impl Expert for KitchenOracle {
         // knob's way in stops on the bar's face, the way back after letting go against whatever the
         // arm leans on, so these give up sooner): if the subtask is done anyway (inside the completion
         // distance), let go and move on; otherwise start it again.
-        if let Some(&k) = task.subtasks.get(self.current).filter(|_| !self.homing) {
-            let limit = match (self.script(k), self.stage) {
-                (Script::LightSwitch, 3..) => LIGHT_STALL_STEPS,
-                (Script::Knob { .. }, 1) => KNOB_IN_STALL_STEPS,
-                (Script::Knob { .. } | Script::Slide | Script::Door { .. }, 5) | (Script::Kettle, 7) => LET_GO_STALL_STEPS,
-                _ => STALL_STEPS,
-            };
-            if self.stage_steps > limit {
-                if self.done_with_margin(k) {
-                    self.homing = true;
-                    self.stage_start = hand;
-                }
-                (self.stage, self.stage_steps) = (0, 0);
+        if let Some(&k) =
+            task.subtasks.get(self.current).filter(|&&k| !self.homing && self.stage_steps > self.script(k).stall_steps(self.stage))
+        {
+            if self.done_within(k, DONE_MARGIN) {
+                self.homing = true;
+                self.stage_start = hand;
             }
+            (self.stage, self.stage_steps) = (0, 0);
         }
         let c = command.unwrap_or(Command { to: hand, rotation: self.rotation_now(), finger: OPEN, max_step: 0.03, planned: None });
         let cfg = ReachConfig { max_step: c.max_step, ..self.reach };

@@ -33,7 +33,7 @@ pub(super) fn episode(w: &Arc<KitchenWorld>, set: TaskSet, task: usize, seed: u6
         if sigma > 0.0 {
             noise.apply(&mut a, &[-1.0; 9], &[1.0; 9], &mut rng);
         }
-        let before = record.is_some().then(|| env.simulator_state().unwrap());
+        let before = record.is_some().then_some((q, v));
         let s = env.step(&a);
         if let (Some(file), Some((q, v))) = (record.as_mut(), before) {
             use std::io::Write;

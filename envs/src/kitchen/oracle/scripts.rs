@@ -4,8 +4,8 @@ use rapier3d_f64::prelude::*;
 
 use super::{CLOSED, KitchenOracle, OPEN};
 use crate::kitchen::kinematics::ARM;
+use crate::kitchen::model::HANDLE_SITES;
 use crate::kitchen::physics::{GRIP_DEPTH, NQ};
-use crate::kitchen::tasks::OrderedCredit;
 
 /// The fingertips lie this far beyond the end-effector site along the approach: they press on a held bar.
 pub(super) const GRIP: f64 = GRIP_DEPTH;
@@ -66,6 +66,27 @@ pub(super) enum Script {
     Kettle,
 }
 
+/// A stage that has not finished after this many steps restarts its subtask (`Script::stall_steps`),
+/// sooner for the light switch's turn, a knob's way in from its start (5.5 cm) and the way back after
+/// letting go of a handle.
+const STALL_STEPS: usize = 40;
+const LIGHT_STALL_STEPS: usize = 15;
+const KNOB_IN_STALL_STEPS: usize = 16;
+const LET_GO_STALL_STEPS: usize = 12;
+
+impl Script {
+    /// How many steps `stage` of this script may take before it counts as stalled.
+    pub(super) fn stall_steps(self, stage: usize) -> usize {
+        match (self, stage) {
+            (Script::LightSwitch, 3..) => LIGHT_STALL_STEPS,
+            (Script::Knob { .. }, 1) => KNOB_IN_STALL_STEPS,
+            // (the stages after letting go: `command` below numbers them)
+            (Script::Knob { .. } | Script::Slide | Script::Door { .. }, 5) | (Script::Kettle, 7) => LET_GO_STALL_STEPS,
+            _ => STALL_STEPS,
+        }
+    }
+}
+
 /// Where the hand goes this step.
 #[derive(Debug, Clone, Copy)]
 pub(super) struct Command {
@@ -78,20 +99,16 @@ pub(super) struct Command {
     pub(super) planned: Option<([f64; ARM], f64)>,
 }
 
-/// The handles the scripts aim at.
-pub(super) const SITES: [&str; 7] =
-    ["knob2_site", "knob4_site", "light_site", "slide_site", "hinge_site2", "microhandle_site", "kettle_site"];
-
-/// The true state the oracle plans on, with the handles' positions there.
+/// The true state the oracle plans on, with the handles' positions there (in `HANDLE_SITES`' order).
 pub(super) struct View {
     pub(super) q: [f64; NQ],
     pub(super) hand: Vector,
-    pub(super) sites: [Vector; SITES.len()],
+    pub(super) sites: [Vector; HANDLE_SITES.len()],
 }
 
 impl View {
     fn site(&self, name: &str) -> Vector {
-        SITES.iter().position(|s| *s == name).map_or(Vector::ZERO, |i| self.sites[i])
+        HANDLE_SITES.iter().position(|(_, s)| *s == name).map_or(Vector::ZERO, |i| self.sites[i])
     }
 }
 
@@ -246,11 +263,7 @@ impl KitchenOracle {
                     4 => {
                         // (far enough once the kettle is well inside its completion distance: the back
                         // burner is at the edge of a downward hand's reach, where the carry stalls)
-                        let m = &self.world.model;
-                        let kettle = m.subtasks.len() - 1;
-                        if self.stage_steps >= 4
-                            && OrderedCredit::goal_distance(m, kettle, |i| v.q[i]) < m.completion_threshold - KETTLE_MARGIN
-                        {
+                        if self.stage_steps >= 4 && self.done_within(subtask, KETTLE_MARGIN) {
                             self.advance(v.hand);
                         }
                         self.reach_to(v, drop + Vector::Z * (GRIP + KETTLE_BAR + 0.08), down, CLOSED, 0.02, 0.04)
