@@ -27,6 +27,8 @@ const HOME_CLEAR_STEPS: usize = 8;
 /// toward which it goes for at most `HOME_DIRECT_STEPS` steps before it makes for the reset posture.
 const HOME_WITHIN: f64 = 0.3;
 const HOME_DIRECT_STEPS: usize = 30;
+/// A Cartesian way between two scripts (`KitchenOracle::way_in`) gives up on its point after this many steps.
+const VIA_STEPS: usize = 40;
 /// A stalled stage moves on instead of restarting when its subtask is done this far inside the
 /// completion distance.
 const DONE_MARGIN: f64 = 0.02;
@@ -61,6 +63,8 @@ pub struct KitchenOracle {
     homing: bool,
     /// Steps in a row the hand has been within the current script's start.
     at_start: usize,
+    /// The current script's start is reached in Cartesian space (not along its planned joint path).
+    cartesian_start: bool,
 }
 
 impl KitchenOracle {
@@ -103,6 +107,7 @@ impl KitchenOracle {
             stage_start: Vector::ZERO,
             homing: false,
             at_start: 0,
+            cartesian_start: false,
             planned: vec![],
             world,
         };
@@ -185,6 +190,7 @@ impl Expert for KitchenOracle {
         self.q = std::array::from_fn(|i| self.world.model.init_qpos[i]);
         (self.current, self.stage, self.stage_steps, self.homing) = (0, 0, 0, false);
         self.at_start = 0;
+        self.cartesian_start = false;
         Ok(())
     }
 
@@ -211,6 +217,21 @@ impl Expert for KitchenOracle {
                 if self.stage_steps < HOME_CLEAR_STEPS && (hand - clear).length() > 0.03 {
                     command = Some(Command { to: clear, rotation: self.rotation_now(), finger: OPEN, max_step: 0.05, planned: None });
                     break;
+                }
+                // (after the hinge door, the slide's start by way of a point in front of it, in
+                // Cartesian space: a joint-space way sweeps the fingers into the open door)
+                let next = task.subtasks.get(self.current + 1).map(|&k| self.script(k));
+                if let Some((via, rotation)) = next.and_then(|n| self.way_in(self.script(task.subtasks[self.current]), n, &self.view(hand)))
+                {
+                    if (hand - via).length() > 0.03 && self.stage_steps < VIA_STEPS {
+                        command = Some(Command { to: via, rotation, finger: CLOSED, max_step: 0.05, planned: None });
+                        break;
+                    }
+                    self.cartesian_start = true;
+                    self.homing = false;
+                    self.current += 1;
+                    (self.stage, self.stage_steps, self.stage_start) = (0, 0, hand);
+                    continue;
                 }
                 // (by way of the reset posture if that does not get there in time: a joint-space path
                 // can run into what the subtask just opened)

@@ -66,6 +66,15 @@ pub(super) enum Script {
     Kettle,
 }
 
+/// The slide door's push: the fingertips start `SLIDE_BESIDE` left of its handle, the hand turned a
+/// quarter turn about its approach (the palm upright, narrow along x) and `SLIDE_YAW` about z (the wrist to
+/// the right of the fingers: the open hinge door's handle stands 5 cm left of a wrist straight behind
+/// them). After the hinge door the hand comes by way of `SLIDE_VIA` (x, y from the slide's handle: 2 cm
+/// left of it, 39 cm in front).
+const SLIDE_BESIDE: f64 = 0.045;
+const SLIDE_YAW: f64 = 0.3;
+const SLIDE_VIA: [f64; 2] = [-0.02, -0.387];
+
 /// A stage that has not finished after this many steps restarts its subtask (`Script::stall_steps`),
 /// sooner for the light switch's turn, a knob's way in from its start (5.5 cm) and the way back after
 /// letting go of a handle.
@@ -113,6 +122,24 @@ impl View {
 }
 
 impl KitchenOracle {
+    /// The hand's orientation for the slide door's push: a quarter turn about the level hand's approach
+    /// (the palm upright, narrow along x), turned `SLIDE_YAW` about z.
+    pub(super) fn slide_rotation(&self) -> Rotation {
+        Rotation::from_axis_angle(Vector::Z, SLIDE_YAW) * Rotation::from_axis_angle(Vector::Y, std::f64::consts::FRAC_PI_2) * self.level
+    }
+
+    /// Where the hand goes, and how it is turned, on a Cartesian way from the end of script `from` to the
+    /// start of `to`, where a joint-space way would sweep the arm through what `from` opened: after the
+    /// hinge door, in front of the slide door's handle and right of the open door's handle.
+    pub(super) fn way_in(&self, from: Script, to: Script, v: &View) -> Option<(Vector, Rotation)> {
+        match (from, to) {
+            (Script::Door { planned_in: false, .. }, Script::Slide) => {
+                Some((v.site("slide_site") + Vector::new(SLIDE_VIA[0], SLIDE_VIA[1], 0.0), self.slide_rotation()))
+            }
+            _ => None,
+        }
+    }
+
     pub(super) fn script(&self, subtask: usize) -> Script {
         match self.world.model.subtasks[subtask].name.as_str() {
             "bottom burner" => Script::Knob { site: "knob2_site", dof: 11, until: -0.8, aim: [0.01, 0.0] },
@@ -123,7 +150,8 @@ impl KitchenOracle {
                 site: "hinge_site2",
                 hinge: [-0.224, 0.71, 2.6],
                 dof: 21,
-                until: 1.35,
+                // (credited from 1.15; opened wider, its handle stands where the slide door's push needs the wrist)
+                until: 1.2,
                 bar: 0.022,
                 planned_in: false,
                 front: 0.18,
@@ -159,7 +187,11 @@ impl KitchenOracle {
             self.at_start = if (v.hand - to).length() < tolerance { self.at_start + 1 } else { 0 };
             let settled = self.at_start >= 2;
             let mut c = self.reach_to(v, to, rotation, finger, if settled { tolerance } else { 0.0 }, 0.05);
-            c.planned = Some((self.planned[subtask][0], 0.1));
+            // (or in Cartesian space after a way in: `KitchenOracle::way_in`)
+            c.planned = (!self.cartesian_start).then_some((self.planned[subtask][0], 0.1));
+            if self.stage != 0 {
+                self.cartesian_start = false;
+            }
             return Some(c);
         }
         if self.stage == 1 {
@@ -180,7 +212,8 @@ impl KitchenOracle {
             }
             let within = if matches!(script, Script::Door { planned_in: true, .. }) { 0.03 } else { 0.5 };
             // (the light switch straight in: a joint-space detour would sweep the fingers into the lever's tip)
-            c.planned = (script != Script::LightSwitch).then_some((self.planned[subtask][1], within));
+            // (nor the slide door's, the wrist beside the open hinge door's handle)
+            c.planned = (!matches!(script, Script::LightSwitch | Script::Slide)).then_some((self.planned[subtask][1], within));
             return Some(c);
         }
         Some(match (script, self.stage) {
@@ -227,7 +260,13 @@ impl KitchenOracle {
                             self.stage = 4;
                             self.advance(v.hand);
                         }
-                        Command { to: handle + Vector::new(0.15, 0.0, 0.0), rotation: level, finger: CLOSED, max_step: 0.03, planned: None }
+                        Command {
+                            to: handle + Vector::new(0.15, 0.0, 0.0),
+                            rotation: self.slide_rotation(),
+                            finger: CLOSED,
+                            max_step: 0.03,
+                            planned: None,
+                        }
                     }
                     _ => return None,
                 }
@@ -293,7 +332,10 @@ impl KitchenOracle {
             // In front of the lever and to its right, then straight in (clear of its tip and of knob 4's
             // bar), then sideways onto it.
             Script::LightSwitch => (light_start(v.q[17]) + Vector::new(LIGHT_SIDEWAYS, -0.10, 0.0), self.level, CLOSED),
-            Script::Slide => (v.site("slide_site") + Vector::new(-0.06, -0.12, 0.0), self.level, CLOSED),
+            Script::Slide => {
+                let r = self.slide_rotation();
+                (v.site("slide_site") + Vector::new(-SLIDE_BESIDE, 0.0, 0.0) - r * Vector::Z * 0.12, r, CLOSED)
+            }
             Script::Door { site, front, .. } => (v.site(site) + back * front, self.level, OPEN),
             Script::Kettle => (v.site("kettle_site") + Vector::Z * (GRIP + 0.12), self.down, OPEN),
         }
@@ -315,7 +357,7 @@ impl KitchenOracle {
         match script {
             Script::Knob { site, aim, .. } => (knob_point(v, site, aim), self.level, OPEN, 0.012),
             Script::LightSwitch => (light_start(v.q[17]) + Vector::X * LIGHT_SIDEWAYS, self.level, CLOSED, 0.012),
-            Script::Slide => (v.site("slide_site") + Vector::new(-0.06, 0.0, 0.0), self.level, CLOSED, 0.015),
+            Script::Slide => (v.site("slide_site") + Vector::new(-SLIDE_BESIDE, 0.0, 0.0), self.slide_rotation(), CLOSED, 0.015),
             // Closed fingertips on the bar's near side.
             Script::Door { site, bar, .. } => (v.site(site) + back * (GRIP + bar + 0.003), self.level, CLOSED, 0.012),
             Script::Kettle => (v.site("kettle_site") + Vector::Z * (GRIP + KETTLE_BAR + 0.003), self.down, CLOSED, 0.012),
