@@ -65,6 +65,8 @@ pub struct KitchenOracle {
     at_start: usize,
     /// The current script's start is reached in Cartesian space (not along its planned joint path).
     cartesian_start: bool,
+    /// The env's own credit, kept from the observations it gives: a motion stops once its subtask is credited.
+    credit: Option<OrderedCredit>,
 }
 
 impl KitchenOracle {
@@ -108,6 +110,7 @@ impl KitchenOracle {
             homing: false,
             at_start: 0,
             cartesian_start: false,
+            credit: None,
             planned: vec![],
             world,
         };
@@ -171,6 +174,11 @@ impl KitchenOracle {
         OrderedCredit::goal_distance(m, k, |i| self.q[i]) < m.completion_threshold - margin
     }
 
+    /// Subtask `k` credited by the env (by the observations given to `act`).
+    fn credited(&self, k: usize) -> bool {
+        self.credit.as_ref().is_some_and(|c| !c.remaining().contains(&k))
+    }
+
     /// The true state with the hand at `hand` and the handles where the planner puts them.
     fn view(&self, hand: Vector) -> View {
         let sites = HANDLE_SITES.map(|(_, n)| self.planner.site_position(n).map_or(Vector::ZERO, |p| Vector::new(p[0], p[1], p[2])));
@@ -186,7 +194,9 @@ impl KitchenOracle {
 
 impl Expert for KitchenOracle {
     fn begin(&mut self, set: TaskSet, task: usize, _obs: &[f32], _rng: &mut SislRng) -> Result<(), EnvError> {
-        self.task = Some(self.world.task(set, task)?);
+        let t = self.world.task(set, task)?;
+        self.credit = Some(OrderedCredit::new(&t));
+        self.task = Some(t);
         self.q = std::array::from_fn(|i| self.world.model.init_qpos[i]);
         (self.current, self.stage, self.stage_steps, self.homing) = (0, 0, 0, false);
         self.at_start = 0;
@@ -203,6 +213,9 @@ impl Expert for KitchenOracle {
 
     fn act(&mut self, obs: &[f32], out: &mut [f32]) {
         let task = self.task.expect("Expert::begin must be called after each reset");
+        if let Some(credit) = self.credit.as_mut() {
+            credit.credit(&self.world.model, obs);
+        }
         let q7: [f64; ARM] = std::array::from_fn(|i| self.q[i]);
         let hand = self.arm.end_effector(&q7).translation;
         let observed: [f64; ROBOT_DOFS] = std::array::from_fn(|i| obs.get(i).copied().unwrap_or(0.0) as f64);

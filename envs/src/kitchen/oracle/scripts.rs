@@ -221,7 +221,7 @@ impl KitchenOracle {
             (Script::Knob { site, dof, until, aim }, 3) => {
                 // Twist about the knob's axis (world −y), leading the knob by 0.5 rad.
                 let turn = (v.q[dof] - 0.5).max(-1.4);
-                if v.q[dof] < until {
+                if v.q[dof] < until || self.credited(subtask) {
                     self.advance(v.hand);
                 }
                 let to = knob_point(v, site, aim);
@@ -242,7 +242,7 @@ impl KitchenOracle {
             (Script::LightSwitch, 3 | 4) => {
                 // The hand as one with the lever round the pivot (its orientation turning too, so that
                 // the fingers need not slide on it), `LIGHT_AHEAD` rad ahead of the lever.
-                if v.q[17] < -0.55 {
+                if v.q[17] < -0.55 || self.credited(subtask) {
                     self.stage = 4;
                     self.advance(v.hand);
                 }
@@ -256,7 +256,7 @@ impl KitchenOracle {
                 let handle = v.site("slide_site");
                 match s {
                     2..=4 => {
-                        if v.q[19] > 0.2 {
+                        if v.q[19] > 0.2 || self.credited(subtask) {
                             self.stage = 4;
                             self.advance(v.hand);
                         }
@@ -281,7 +281,7 @@ impl KitchenOracle {
                 let turn = Rotation::from_axis_angle(Vector::Z, ahead);
                 let to = hinge + turn * (v.hand - hinge);
                 let rotation = if planned_in { level } else { Rotation::from_axis_angle(Vector::Z, v.q[dof] + ahead) * level };
-                if (until > 0.0 && v.q[dof] > until) || (until < 0.0 && v.q[dof] < until) {
+                if (until > 0.0 && v.q[dof] > until) || (until < 0.0 && v.q[dof] < until) || self.credited(subtask) {
                     self.advance(v.hand);
                 }
                 Command { to, rotation, finger: CLOSED, max_step: 0.04, planned: None }
@@ -302,7 +302,7 @@ impl KitchenOracle {
                     4 => {
                         // (far enough once the kettle is well inside its completion distance: the back
                         // burner is at the edge of a downward hand's reach, where the carry stalls)
-                        if self.stage_steps >= 4 && self.done_within(subtask, KETTLE_MARGIN) {
+                        if self.stage_steps >= 4 && (self.done_within(subtask, KETTLE_MARGIN) || self.credited(subtask)) {
                             self.advance(v.hand);
                         }
                         self.reach_to(v, drop + Vector::Z * (GRIP + KETTLE_BAR + 0.08), down, CLOSED, 0.02, 0.04)
