@@ -41,6 +41,10 @@ fn light_start(q: f64) -> Vector {
     tip - Vector::Y * GRIP
 }
 
+/// A knob's twist leads the knob by this much (rad): 0.5 took ~35 steps to turn a knob, 1.0 slips off
+/// the bottom knob.
+const KNOB_LEAD: f64 = 0.8;
+
 /// Where the hand's point goes to twist a knob: 4.5 cm in front of its site (the bar between the
 /// pads), set off by `aim` (x, z).
 fn knob_point(v: &View, site: &str, aim: [f64; 2]) -> Vector {
@@ -218,13 +222,15 @@ impl KitchenOracle {
         }
         Some(match (script, self.stage) {
             (Script::Knob { site, aim, .. }, 2) => self.hold(v, knob_point(v, site, aim), level, CLOSED, 3),
-            (Script::Knob { site, dof, until, aim }, 3) => {
-                // Twist about the knob's axis (world −y), leading the knob by 0.5 rad.
-                let turn = (v.q[dof] - 0.5).max(-1.4);
+            (Script::Knob { site, dof, until, .. }, 3) => {
+                // Twist about the knob's axis (world −y), leading the knob by `KNOB_LEAD`, the hand's
+                // axis on the knob's (`aim` only sets where the open fingers come in: twisted off the
+                // axis, the pads had to carry the bar sideways and joint 7's servo saturated).
+                let turn = (v.q[dof] - KNOB_LEAD).max(-1.4);
                 if v.q[dof] < until || self.credited(subtask) {
                     self.advance(v.hand);
                 }
-                let to = knob_point(v, site, aim);
+                let to = knob_point(v, site, [0.0, 0.0]);
                 Command { to, rotation: Rotation::from_axis_angle(-Vector::Y, turn) * level, finger: CLOSED, max_step: 0.03, planned: None }
             }
             (Script::Knob { .. }, 4) => self.hold(v, self.stage_start, self.rotation_now(), OPEN, 2),
