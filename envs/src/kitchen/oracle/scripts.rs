@@ -45,6 +45,11 @@ fn light_start(q: f64) -> Vector {
 /// the bottom knob.
 const KNOB_LEAD: f64 = 0.8;
 
+/// A knob's start counts within 1.5 cm for this many steps of its stage, then within 2 cm: at 2 cm from
+/// the start a finger lands on the bar's face now and then (86 of 100 offline episodes complete against
+/// 93); at 1.5 cm throughout, the σ = 0.3 expert's did worse (3 against 8).
+const KNOB_PRECISE_STEPS: usize = 8;
+
 /// Where the hand's point goes to twist a knob: 4.5 cm in front of its site (the bar between the
 /// pads), set off by `aim` (x, z).
 fn knob_point(v: &View, site: &str, aim: [f64; 2]) -> Vector {
@@ -180,8 +185,11 @@ impl KitchenOracle {
         if self.stage == 0 {
             // In front of the handle: in joint space to the planned configuration while far.
             let (to, rotation, finger) = self.pre_pose(v, script);
-            // (the light switch's narrow approach needs its start to 1.2 cm, a knob's to 2)
+            // (the light switch's narrow approach needs its start to 1.2 cm)
             let tolerance = match script {
+                // (the bar is as wide as the open pads: a knob's start within 1.5 cm in the stage's first
+                // `KNOB_PRECISE_STEPS` steps, 2 cm after, where the noisier experts' hand may not settle)
+                Script::Knob { .. } if self.stage_steps < KNOB_PRECISE_STEPS => 0.015,
                 Script::Knob { .. } => 0.02,
                 Script::LightSwitch => 0.012,
                 _ => 0.035,
