@@ -32,7 +32,9 @@ def main():
 
     d = np.load(args.file)  # no allow_pickle: the file must hold plain arrays only
     want = {"observations", "actions", "next_observations", "terminals", "timeouts", "metadata"}
-    check(set(d.files) == want, f"arrays are {sorted(d.files)}, expected {sorted(want)}")
+    # (a world whose env reports its simulator's true state stores it as D4RL's infos do)
+    states = {"infos/qpos", "infos/qvel"}
+    check(set(d.files) in (want, want | states), f"arrays are {sorted(d.files)}, expected {sorted(want)} (and maybe {sorted(states)})")
     check("rewards" not in d.files, "rewards must not be stored")
     obs, act, nxt = d["observations"], d["actions"], d["next_observations"]
     term, tout = d["terminals"], d["timeouts"]
@@ -52,6 +54,11 @@ def main():
     check(np.array_equal(nxt[:-1][inside], obs[1:][inside]), "next_observations[t] != observations[t+1] inside an episode")
     check(int(ends.sum()) == meta["episodes"], f"{int(ends.sum())} episode ends, metadata says {meta['episodes']}")
     check(meta["transitions"] == n, f"metadata transitions {meta['transitions']} != {n} rows")
+    if states <= set(d.files):
+        qpos, qvel = d["infos/qpos"], d["infos/qvel"]
+        check(qpos.dtype == np.float64 and qvel.dtype == np.float64, "infos/qpos and infos/qvel must be float64")
+        check(qpos.ndim == 2 and qvel.ndim == 2 and len(qpos) == n and len(qvel) == n, f"infos/qpos {qpos.shape}, infos/qvel {qvel.shape} vs {n} rows")
+        check(np.isfinite(qpos).all() and np.isfinite(qvel).all(), "non-finite simulator states")
 
     if meta["world"] == "maze2d":
         lo, hi = obs[:, :2].min(0), obs[:, :2].max(0)
