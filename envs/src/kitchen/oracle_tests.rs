@@ -105,6 +105,25 @@ fn the_oracle_solves_each_subtask_from_the_reset_pose() {
     assert!(failed.is_empty(), "{failed:?}");
 }
 
+/// The slide door right after the hinge door, from the reset pose, three noise seeds at σ = 0.05: the open
+/// door and its handle stand where the slide's push needs the arm (docs/kitchen.md: the oracle's Cartesian
+/// way in). Both credited, the slide within 80 steps of the hinge door.
+#[test]
+fn the_oracle_opens_the_slide_door_after_the_hinge_door() {
+    let w = world();
+    let index = |name: &str| w.model.subtasks.iter().position(|t| t.name == name).expect("a kitchen subtask");
+    let (hinge, slide) = (index("hinge cabinet"), index("slide cabinet"));
+    let rest: Vec<usize> = (0..w.model.subtasks.len()).filter(|&k| k != hinge && k != slide).collect();
+    let mut custom = (*w).clone();
+    custom.tasks.train = vec![KitchenTask { subtasks: [hinge, slide, rest[0], rest[1]] }];
+    let w = Arc::new(custom);
+    let credits: Vec<Vec<usize>> = (0..3).map(|seed| episode(&w, TaskSet::Train, 0, seed, 0.05)).collect();
+    println!("hinge door, then the slide: credited at {credits:?}");
+    for c in &credits {
+        assert!(c.len() >= 2 && c[1] <= c[0] + 80, "the slide after the hinge door: credited at {c:?}");
+    }
+}
+
 /// Where the oracle's plans put the hand (a diagnostic: `--ignored --nocapture`).
 #[test]
 #[ignore = "a diagnostic print"]
