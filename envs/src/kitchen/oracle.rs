@@ -47,6 +47,8 @@ pub struct KitchenOracle {
     /// with the fingers opening along y (for the kettle's handle).
     level: Rotation,
     down: Rotation,
+    /// For the slide door's push (`scripts::slide_rotation`).
+    slide: Rotation,
     planner: KitchenSim,
     /// For each of the model's subtasks, the arm's planned configurations in front of its handle and
     /// at it.
@@ -100,6 +102,7 @@ impl KitchenOracle {
             reach: ReachConfig { action_scale: world.config.action_scale, step_duration: world.step_duration(), ..ReachConfig::default() },
             level,
             down,
+            slide: scripts::slide_rotation(level),
             planner,
             q,
             task: None,
@@ -143,6 +146,13 @@ impl KitchenOracle {
     /// The subtask index (into the task) being worked on, and its stage.
     pub fn progress(&self) -> (usize, usize) {
         (self.current, self.stage)
+    }
+
+    /// Ends the homing: the next subtask's first stage, from the hand at `hand`.
+    fn start_next(&mut self, hand: Vector) {
+        self.homing = false;
+        self.current += 1;
+        (self.stage, self.stage_steps, self.stage_start) = (0, 0, hand);
     }
 
     /// Moves to the next stage.
@@ -234,16 +244,13 @@ impl Expert for KitchenOracle {
                 // (after the hinge door, the slide's start by way of a point in front of it, in
                 // Cartesian space: a joint-space way sweeps the fingers into the open door)
                 let next = task.subtasks.get(self.current + 1).map(|&k| self.script(k));
-                if let Some((via, rotation)) = next.and_then(|n| self.way_in(self.script(task.subtasks[self.current]), n, &self.view(hand)))
-                {
+                if let Some((via, rotation)) = next.and_then(|n| self.way_in(self.script(task.subtasks[self.current]), n, hand)) {
                     if (hand - via).length() > 0.03 && self.stage_steps < VIA_STEPS {
                         command = Some(Command { to: via, rotation, finger: CLOSED, max_step: 0.05, planned: None });
                         break;
                     }
                     self.cartesian_start = true;
-                    self.homing = false;
-                    self.current += 1;
-                    (self.stage, self.stage_steps, self.stage_start) = (0, 0, hand);
+                    self.start_next(hand);
                     continue;
                 }
                 // (by way of the reset posture if that does not get there in time: a joint-space path
@@ -257,9 +264,7 @@ impl Expert for KitchenOracle {
                     command = Some(Command { to: home, rotation: self.level, finger: OPEN, max_step: 0.05, planned: Some((goal, 0.0)) });
                     break;
                 }
-                self.homing = false;
-                self.current += 1;
-                (self.stage, self.stage_steps, self.stage_start) = (0, 0, hand);
+                self.start_next(hand);
                 continue;
             }
             let script = self.script(task.subtasks[self.current]);

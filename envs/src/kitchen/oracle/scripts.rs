@@ -130,20 +130,21 @@ impl View {
     }
 }
 
-impl KitchenOracle {
-    /// The hand's orientation for the slide door's push: a quarter turn about the level hand's approach
-    /// (the palm upright, narrow along x), turned `SLIDE_YAW` about z.
-    pub(super) fn slide_rotation(&self) -> Rotation {
-        Rotation::from_axis_angle(Vector::Z, SLIDE_YAW) * Rotation::from_axis_angle(Vector::Y, std::f64::consts::FRAC_PI_2) * self.level
-    }
+/// The hand's orientation for the slide door's push: a quarter turn about the `level` hand's approach
+/// (the palm upright, narrow along x), turned `SLIDE_YAW` about z.
+pub(super) fn slide_rotation(level: Rotation) -> Rotation {
+    Rotation::from_axis_angle(Vector::Z, SLIDE_YAW) * Rotation::from_axis_angle(Vector::Y, std::f64::consts::FRAC_PI_2) * level
+}
 
+impl KitchenOracle {
     /// Where the hand goes, and how it is turned, on a Cartesian way from the end of script `from` to the
     /// start of `to`, where a joint-space way would sweep the arm through what `from` opened: after the
     /// hinge door, in front of the slide door's handle and right of the open door's handle.
-    pub(super) fn way_in(&self, from: Script, to: Script, v: &View) -> Option<(Vector, Rotation)> {
+    /// (The handles are read only where there is such a way.)
+    pub(super) fn way_in(&self, from: Script, to: Script, hand: Vector) -> Option<(Vector, Rotation)> {
         match (from, to) {
             (Script::Door { planned_in: false, .. }, Script::Slide) => {
-                Some((v.site("slide_site") + Vector::new(SLIDE_VIA[0], SLIDE_VIA[1], 0.0), self.slide_rotation()))
+                Some((self.view(hand).site("slide_site") + Vector::new(SLIDE_VIA[0], SLIDE_VIA[1], 0.0), self.slide))
             }
             _ => None,
         }
@@ -276,7 +277,7 @@ impl KitchenOracle {
                         }
                         Command {
                             to: handle + Vector::new(0.15, 0.0, 0.0),
-                            rotation: self.slide_rotation(),
+                            rotation: self.slide,
                             finger: CLOSED,
                             max_step: 0.03,
                             planned: None,
@@ -347,8 +348,7 @@ impl KitchenOracle {
             // bar), then sideways onto it.
             Script::LightSwitch => (light_start(v.q[17]) + Vector::new(LIGHT_SIDEWAYS, -0.10, 0.0), self.level, CLOSED),
             Script::Slide => {
-                let r = self.slide_rotation();
-                (v.site("slide_site") + Vector::new(-SLIDE_BESIDE, 0.0, 0.0) - r * Vector::Z * 0.12, r, CLOSED)
+                (v.site("slide_site") + Vector::new(-SLIDE_BESIDE, 0.0, 0.0) - self.slide * Vector::Z * 0.12, self.slide, CLOSED)
             }
             Script::Door { site, front, .. } => (v.site(site) + back * front, self.level, OPEN),
             Script::Kettle => (v.site("kettle_site") + Vector::Z * (GRIP + 0.12), self.down, OPEN),
@@ -371,7 +371,7 @@ impl KitchenOracle {
         match script {
             Script::Knob { site, aim, .. } => (knob_point(v, site, aim), self.level, OPEN, 0.012),
             Script::LightSwitch => (light_start(v.q[17]) + Vector::X * LIGHT_SIDEWAYS, self.level, CLOSED, 0.012),
-            Script::Slide => (v.site("slide_site") + Vector::new(-SLIDE_BESIDE, 0.0, 0.0), self.slide_rotation(), CLOSED, 0.015),
+            Script::Slide => (v.site("slide_site") + Vector::new(-SLIDE_BESIDE, 0.0, 0.0), self.slide, CLOSED, 0.015),
             // Closed fingertips on the bar's near side.
             Script::Door { site, bar, .. } => (v.site(site) + back * (GRIP + bar + 0.003), self.level, CLOSED, 0.012),
             Script::Kettle => (v.site("kettle_site") + Vector::Z * (GRIP + KETTLE_BAR + 0.003), self.down, CLOSED, 0.012),
