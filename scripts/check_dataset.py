@@ -2,7 +2,7 @@
 """Checks a sisl offline dataset with numpy alone (no sisl code): arrays, shapes, dtypes, episode
 structure and metadata. Exit 0 when every check holds, 1 with a message naming the first that fails.
 
-    python scripts/check_dataset.py FILE.npz [--transitions N] [--noise SIGMA | --inject P] [--seed S]
+    python scripts/check_dataset.py FILE.npz [--transitions N] [--noise SIGMA | --inject P | --expert-prefix SIGMA] [--seed S]
 """
 import argparse
 import json
@@ -27,6 +27,7 @@ def main():
     ap.add_argument("--transitions", type=int)
     ap.add_argument("--noise", type=float)
     ap.add_argument("--inject", type=float)
+    ap.add_argument("--expert-prefix", type=float)
     ap.add_argument("--seed", type=int)
     args = ap.parse_args()
 
@@ -73,13 +74,15 @@ def main():
         check(meta["noise"] == {"kind": "gaussian", "sigma": args.noise}, f"noise is {meta['noise']}")
     if args.inject is not None:
         check(meta["noise"] == {"kind": "inject", "probability": args.inject}, f"noise is {meta['noise']}")
+    if args.expert_prefix is not None:
+        check(meta["noise"] == {"kind": "expert_prefix", "sigma": args.expert_prefix}, f"noise is {meta['noise']}")
     if args.seed is not None:
         check(meta["seed"] == args.seed, f"seed is {meta['seed']}")
 
     o = meta["oracle"]
     print(f"check_dataset: ok: {args.file}: {n} transitions, {meta['episodes']} episodes, "
           f"{int(term.sum())} reached the goal, oracle success {100 * o['success_rate']:.1f}%, "
-          f"mean episode length {o['mean_episode_length']:.1f}")
+          f"mean return {o.get('mean_return', float('nan')):.2f}, mean episode length {o['mean_episode_length']:.1f}")
 
 
 if __name__ == "__main__":

@@ -112,7 +112,7 @@ pub struct ExperimentArgs {
     /// Algorithms, comma-separated, of sac, sac-rnd, pearl, pearl-rnd, spirl, simpl, sisl (e.g. simpl,sisl).
     #[arg(long, value_delimiter = ',', required = true)]
     pub algos: Vec<String>,
-    /// Datasets, comma-separated: `expert` or a noise σ (e.g. expert,0.5,1.0,1.5).
+    /// Datasets, comma-separated: presets of the config (expert, 0.5, medium, inject-0.25, expert-10, …) or noise σs.
     #[arg(long, value_delimiter = ',', required = true)]
     pub datasets: Vec<String>,
     /// Seeds, comma-separated.
@@ -245,15 +245,19 @@ pub struct SkillsWatchArgs {
 pub struct DatasetArgs {
     /// World config, e.g. configs/maze2d.toml.
     pub config: PathBuf,
-    /// A dataset preset of the config (expert, 0.5, 1.0, 1.5, inject-0.25, ...); flags below override it.
+    /// A dataset preset of the config (expert, 0.5, 1.0, 1.5, inject-0.25, medium, ...); flags below override it.
     #[arg(long)]
     pub preset: Option<String>,
     /// Gaussian action noise σ: a ← clip(a + N(0, σ²), −1, 1).
-    #[arg(long, value_name = "SIGMA", allow_negative_numbers = true, conflicts_with = "inject")]
+    #[arg(long, value_name = "SIGMA", allow_negative_numbers = true, conflicts_with_all = ["inject", "expert_prefix"])]
     pub noise: Option<f64>,
     /// Random-action injection: each action is replaced by a uniform one with probability P.
-    #[arg(long, value_name = "P", allow_negative_numbers = true)]
+    #[arg(long, value_name = "P", allow_negative_numbers = true, conflicts_with = "expert_prefix")]
     pub inject: Option<f64>,
+    /// Data of diverse quality: the expert with noise σ for the first h steps of each episode, h uniform
+    /// in 0..=the episode limit, uniform random actions after.
+    #[arg(long, value_name = "SIGMA", allow_negative_numbers = true)]
+    pub expert_prefix: Option<f64>,
     /// Number of transitions, split evenly over the offline pairs.
     #[arg(long, value_name = "N")]
     pub transitions: Option<usize>,

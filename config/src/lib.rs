@@ -158,7 +158,9 @@ impl Config {
         if let Some((name, _)) = sections.iter().find(|(name, given)| *given && *name != file.world) {
             return Err(ConfigError(format!("config {shown}: section [{name}] does not apply to world '{}'", file.world)));
         }
-        file.dataset.validate().map_err(|e| ConfigError(format!("config {shown}: {e}")))?;
+        let mut dataset = file.dataset;
+        dataset.read_presets_file(base_dir).map_err(|e| ConfigError(format!("config {shown}: {e}")))?;
+        dataset.validate().map_err(|e| ConfigError(format!("config {shown}: {e}")))?;
         let checks =
             [file.skills.validate(), file.run.validate(), file.high_level.validate(), file.meta_test.validate(), file.sisl.validate()];
         if let Some(Err(e)) = checks.into_iter().find(Result::is_err) {
@@ -168,7 +170,7 @@ impl Config {
             path: path.into(),
             base_dir: base_dir.into(),
             world,
-            dataset: file.dataset,
+            dataset,
             skills: file.skills,
             run: file.run,
             high_level: file.high_level,

@@ -1,5 +1,9 @@
 //! `--set key=value` overrides: applied to the TOML tree before validation, so they meet the same checks and land in the run directory's resolved config.
 
+/// Keys that are alternatives: a config holds one of each group, and setting one replaces the
+/// others (`--set dataset.inject=0.5` on a config with `noise = 0.3` makes injection data).
+const ALTERNATIVES: &[&[&str]] = &[&["noise", "inject", "expert_prefix"]];
+
 /// Applies every `dotted.key=value` to the TOML `text` and returns the resolved text. A value
 /// that parses as TOML (number, bool, array, quoted string) is taken as such, anything else as a
 /// bare string. `ablation=a,b` is short for `sisl.ablations=["a","b"]` (the paper's ablations).
@@ -25,7 +29,16 @@ pub fn apply(text: &str, overrides: &[String]) -> Result<String, String> {
             let entry = table.entry(seg.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
             table = entry.as_table_mut().ok_or_else(|| format!("--set {o}: `{seg}` is not a section"))?;
         }
-        table.insert(path[path.len() - 1].to_string(), value);
+        let last = path[path.len() - 1];
+        if path.len() == 2
+            && path[0] == "dataset"
+            && let Some(group) = ALTERNATIVES.iter().find(|g| g.contains(&last))
+        {
+            for other in group.iter().filter(|k| **k != last) {
+                table.remove(*other);
+            }
+        }
+        table.insert(last.to_string(), value);
     }
     toml::to_string(&root).map_err(|e| format!("cannot write the resolved config: {e}"))
 }
@@ -49,6 +62,19 @@ mod tests {
         assert_eq!(t["run"]["algo"].as_str(), Some("simpl"));
         assert!(apply("a = 1\n", &["a.b=2".into()]).unwrap_err().contains("not a section"));
         assert!(apply("a = 1\n", &["nonsense".into()]).unwrap_err().contains("key=value"));
+    }
+
+    #[test]
+    fn a_noise_model_replaces_the_configs_other_one() {
+        let base = "world = \"kitchen\"\n[dataset]\nnoise = 0.3\ntransitions = 10\n";
+        let out = apply(base, &["dataset.inject=0.5".into()]).unwrap();
+        let t: toml::Table = toml::from_str(&out).unwrap();
+        assert_eq!(t["dataset"].get("noise"), None);
+        assert_eq!(t["dataset"]["inject"].as_float(), Some(0.5));
+        assert_eq!(t["dataset"]["transitions"].as_integer(), Some(10));
+        let out = apply(&out, &["dataset.expert_prefix=0.05".into()]).unwrap();
+        let t: toml::Table = toml::from_str(&out).unwrap();
+        assert_eq!((t["dataset"].get("inject"), t["dataset"]["expert_prefix"].as_float()), (None, Some(0.05)));
     }
 
     #[test]

@@ -17,5 +17,5 @@ pub mod world;
 
 pub use env::{Env, EnvSpec, Step, TaskLists, TaskSet};
 pub use error::EnvError;
-pub use noise::NoiseModel;
+pub use noise::{EpisodeNoise, NoiseModel};
 pub use world::{LoadedWorld, WORLDS, WorldConfig};

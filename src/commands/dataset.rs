@@ -22,17 +22,21 @@ fn resolve(args: &DatasetArgs, config: &Config) -> anyhow::Result<GenerateOption
             bad_input(format!("unknown preset '{name}' in {} (known: {})", config.path.display(), known.join(", ")))
         })?),
     };
-    let noise = match (args.noise, args.inject, &args.preset, preset) {
-        (Some(sigma), _, _, _) => {
+    let noise = match (args.noise, args.inject, args.expert_prefix, &args.preset, preset) {
+        (Some(sigma), _, _, _, _) => {
             NoiseModel::gaussian(sigma).map_err(|_| bad_input(format!("--noise must be a number >= 0, got {sigma}")))?
         }
-        (None, Some(p), _, _) => {
+        (None, Some(p), _, _, _) => {
             NoiseModel::inject(p).map_err(|_| bad_input(format!("--inject must be a probability in [0, 1], got {p}")))?
         }
-        (None, None, Some(name), Some(preset)) => preset.noise_model(name).map_err(bad_input)?,
-        _ => return Err(bad_input("choose the noise: --preset NAME, --noise SIGMA or --inject P")),
+        (None, None, Some(sigma), _, _) => {
+            NoiseModel::expert_prefix(sigma).map_err(|_| bad_input(format!("--expert-prefix must be a number >= 0, got {sigma}")))?
+        }
+        (None, None, None, Some(name), Some(preset)) => preset.noise_model(name).map_err(bad_input)?,
+        _ => return Err(bad_input("choose the noise: --preset NAME, --noise SIGMA, --inject P or --expert-prefix SIGMA")),
     };
-    let transitions = args.transitions.or(preset.and_then(|p| p.transitions)).unwrap_or(config.dataset.transitions);
+    let transitions =
+        args.transitions.or(preset.and_then(|p| p.transitions_of(config.dataset.transitions))).unwrap_or(config.dataset.transitions);
     if transitions == 0 {
         return Err(bad_input("--transitions must be at least 1"));
     }
@@ -84,13 +88,14 @@ pub fn run(args: DatasetArgs) -> anyhow::Result<()> {
     let collected = started.elapsed();
     dataset.write_into(out, &args.out).context("writing the dataset")?;
     println!(
-        "wrote {}: {} transitions, {} episodes ({} cut by the budget), oracle success {:.1}% over {} finished episodes, mean length {:.1} steps; collected in {:.2} s, total {:.2} s",
+        "wrote {}: {} transitions, {} episodes ({} cut by the budget), oracle success {:.1}% over {} finished episodes, mean return {:.2}, mean length {:.1} steps; collected in {:.2} s, total {:.2} s",
         args.out.display(),
         dataset.len(),
         stats.episodes,
         stats.budget_cut,
         100.0 * stats.success_rate,
         stats.successes + stats.timeouts,
+        stats.mean_return,
         stats.mean_episode_length,
         collected.as_secs_f64(),
         started.elapsed().as_secs_f64()

@@ -236,7 +236,8 @@ fn write_table(
         let label = match dataset.as_str() {
             "expert" => format!("{name} (expert)"),
             NO_DATA => format!("{name} (no offline data)"),
-            sigma => format!("{name} (σ = {sigma})"),
+            sigma if sigma.parse::<f64>().is_ok() => format!("{name} (σ = {sigma})"),
+            other => format!("{name} ({other})"),
         };
         let _ = writeln!(table, "| {label} | {} |{paper}", cells.join(" | "));
     }

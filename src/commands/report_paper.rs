@@ -1,6 +1,7 @@
-//! The paper's Table 1 for `sisl report`: its final test returns per world, dataset and method, and how it names the worlds.
+//! The paper's Table 1 and its appendix's Kitchen dataset studies for `sisl report`: final test returns per world, dataset and method, and how it names the worlds.
 
-/// The paper's final test returns (Table 1): (world, dataset, SPiRL, SiMPL, SISL).
+/// The paper's final test returns (Table 1, then the appendix's Kitchen tables E.2–E.4 under the
+/// names of `configs/kitchen.toml`'s presets): (world, dataset, SPiRL, SiMPL, SISL).
 const PAPER: &[(&str, &str, f64, f64, f64)] = &[
     ("maze2d", "expert", 0.77, 0.80, 0.87),
     ("maze2d", "0.5", 0.89, 0.87, 0.89),
@@ -14,6 +15,16 @@ const PAPER: &[(&str, &str, f64, f64, f64)] = &[
     ("kitchen", "0.1", 3.37, 3.76, 3.91),
     ("kitchen", "0.2", 2.06, 2.18, 3.73),
     ("kitchen", "0.3", 0.83, 0.81, 3.48),
+    // App. E.2: smaller expert datasets.
+    ("kitchen", "expert-50", 3.11, 3.29, 3.65),
+    ("kitchen", "expert-25", 2.91, 2.99, 3.60),
+    ("kitchen", "expert-10", 2.37, 2.56, 3.28),
+    // App. E.3: random-action injection; E.4: diverse quality (its Random row is Injection 100 %).
+    ("kitchen", "inject-0.25", 0.80, 0.77, 3.42),
+    ("kitchen", "inject-0.5", 0.14, 0.04, 3.26),
+    ("kitchen", "inject-1.0", 0.07, 0.02, 1.68),
+    ("kitchen", "medium", 2.62, 3.17, 3.77),
+    ("kitchen", "random", 0.07, 0.02, 1.68),
 ];
 /// Table 1's numbers of the methods without offline data, one for every dataset of a world.
 const PAPER_NO_DATA: &[(&str, &str, f64)] = &[
@@ -66,6 +77,9 @@ mod tests {
         assert_eq!(paper("kitchen", "spirl", "expert"), Some(3.11));
         assert_eq!(paper("kitchen", "pearl-rnd", "0.2"), Some(0.42), "one number for every dataset of the world");
         assert_eq!(paper("kitchen", "sisl", "1.5"), None);
+        assert_eq!(paper("kitchen", "simpl", "medium"), Some(3.17), "App. E.4");
+        assert_eq!(paper("kitchen", "spirl", "expert-10"), Some(2.37), "App. E.2");
+        assert_eq!(paper("kitchen", "sisl", "inject-0.5"), Some(3.26), "App. E.3");
         assert_eq!(world_label("kitchen"), "Kitchen");
     }
 }

@@ -45,6 +45,8 @@ fn bad_flags_are_rejected() {
     rejects(&cfg, &["--noise", "0.5", "--threads", "0"], "--threads must be at least 1");
     rejects(&cfg, &["--noise", "abc"], "invalid value 'abc'");
     rejects(&cfg, &["--noise", "0.5", "--inject", "0.5"], "cannot be used with");
+    rejects(&cfg, &["--expert-prefix", "-1"], "--expert-prefix must be a number >= 0");
+    rejects(&cfg, &["--inject", "0.5", "--expert-prefix", "0.1"], "cannot be used with");
     rejects(&cfg, &[], "choose the noise");
     rejects(&cfg, &["--preset", "nope"], "unknown preset 'nope'");
 }
@@ -60,8 +62,26 @@ fn bad_configs_are_rejected() {
     rejects(&wrong_type, &["--noise", "0.5"], "line");
     let (_d, bad_value) = edited_config(|t| t.replace("dt = 0.01", "dt = -0.01"));
     rejects(&bad_value, &["--noise", "0.5"], "maze2d.dt");
-    let (_d, bad_preset) = edited_config(|t| t.replace("noise = 1.5", "noise = -1.5"));
+    // The presets, in the world's presets file.
+    let presets = |edit: &dyn Fn(String) -> String| {
+        let (dir, cfg) = edited_config(|t| t);
+        let file = dir.path().join("maze2d/datasets.toml");
+        std::fs::write(&file, edit(std::fs::read_to_string(&file).unwrap())).unwrap();
+        (dir, cfg)
+    };
+    let (_d, bad_preset) = presets(&|t| t.replace("noise = 1.5", "noise = -1.5"));
     rejects(&bad_preset, &["--noise", "0.5"], "dataset.presets.1.5");
+    let (_d, two_models) = presets(&|t| t.replace("noise = 1.5", "noise = 1.5\nexpert_prefix = 0.1"));
+    rejects(&two_models, &["--noise", "0.5"], "dataset.presets.1.5: needs exactly one of");
+    let (_d, bad_fraction) = presets(&|t| t.replace("noise = 1.5", "noise = 1.5\nfraction = 1.5"));
+    rejects(&bad_fraction, &["--noise", "0.5"], "dataset.presets.1.5.fraction: must be in (0, 1]");
+    let (_d, unknown_key) = presets(&|t| t.replace("noise = 1.5", "noise = 1.5\nsigma = 1.5"));
+    rejects(&unknown_key, &["--noise", "0.5"], "unknown field `sigma`");
+    let (dir, no_file) = edited_config(|t| t);
+    std::fs::remove_file(dir.path().join("maze2d/datasets.toml")).unwrap();
+    rejects(&no_file, &["--noise", "0.5"], "dataset.presets_file: cannot read");
+    let (_d, both) = edited_config(|t| t.replace("[dataset]\n", "[dataset.presets.mine]\nnoise = 0.2\n[dataset]\n"));
+    rejects(&both, &["--noise", "0.5"], "inline or by file, not both");
     let (dir, missing_layout) = edited_config(|t| t);
     std::fs::remove_file(dir.path().join("maze2d/layout-20x20.txt")).unwrap();
     rejects(&missing_layout, &["--noise", "0.5"], "cannot read");

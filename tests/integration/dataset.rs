@@ -74,6 +74,36 @@ fn full_random_injection_is_uniform_noise() {
 }
 
 #[test]
+fn an_expert_prefix_is_data_of_lower_quality_than_its_expert() {
+    let dir = tempfile::tempdir().unwrap();
+    // 5,000 rows per pair, so most episodes that turn random (up to 2,000 steps) still end inside the budget.
+    let expert = generate(&dir.path().join("e.npz"), &["--noise", "0.1", "--transitions", "200000"]);
+    let prefix = generate(&dir.path().join("p.npz"), &["--expert-prefix", "0.1", "--transitions", "200000"]);
+    assert_eq!(prefix.metadata["noise"], serde_json::json!({"kind": "expert_prefix", "sigma": 0.1}));
+    let (e, p) = (&expert.metadata["oracle"], &prefix.metadata["oracle"]);
+    let rate = |o: &serde_json::Value, k: &str| o[k].as_f64().unwrap();
+    // Maze2D pays 1 at the goal: the mean return is the success rate. An expert handing over to random
+    // actions at a step uniform in 0..=2000 reaches the goal (~300 steps) mostly when the hand-over comes
+    // after it: ~85 % of the episodes.
+    assert!((rate(e, "mean_return") - rate(e, "success_rate")).abs() < 1e-9, "{e}");
+    assert!(rate(e, "success_rate") > 0.95, "{e}");
+    assert!(rate(p, "success_rate") > 0.5 && rate(p, "success_rate") < rate(e, "success_rate") - 0.05, "{p} vs {e}");
+    assert!(rate(p, "mean_episode_length") > rate(e, "mean_episode_length") + 50.0, "{p} vs {e}");
+    // Random actions jump from step to step (E|u − u'| = 2/3 for U(−1, 1)); the noisy expert's barely move.
+    let jump = |d: &OfflineDataset| {
+        let (mut sum, mut n) = (0.0, 0);
+        for ep in d.episodes() {
+            for t in ep.start + 1..ep.end {
+                sum += (0..2).map(|k| (d.actions[t * 2 + k] - d.actions[(t - 1) * 2 + k]).abs() as f64).sum::<f64>() / 2.0;
+                n += 1;
+            }
+        }
+        sum / n as f64
+    };
+    assert!(jump(&prefix) > jump(&expert) + 0.1, "{} vs {}", jump(&prefix), jump(&expert));
+}
+
+#[test]
 fn a_killed_run_leaves_nothing_behind() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("big.npz");

@@ -55,7 +55,7 @@ fn bad_grid_flags_get_one_line_and_exit_2() {
     let out = tmp.path().join("exp");
     for (flags, want) in [
         (["--algos", "dreamer", "--datasets", "1.5"], "unknown algorithm 'dreamer'"),
-        (["--algos", "simpl", "--datasets", "noisy"], "`noisy` is not `expert` or a noise σ"),
+        (["--algos", "simpl", "--datasets", "noisy"], "`noisy` is neither a dataset preset of"),
     ] {
         let mut args = vec!["experiment", cfg.to_str().unwrap(), "--out", out.to_str().unwrap()];
         args.extend(flags);

@@ -34,6 +34,9 @@ pub struct CollectionStats {
     pub mean_episode_length: f64,
     /// successes / (successes + timeouts)
     pub success_rate: f64,
+    /// Mean return of the episodes that ended by success or time limit (the env's reward, which the
+    /// dataset does not store: a summary of its quality, as the appendix's "medium" is described).
+    pub mean_return: f64,
 }
 
 #[derive(Default)]
@@ -45,6 +48,7 @@ struct PairRows {
     timeouts: Vec<bool>,
     stats: CollectionStats,
     complete_steps: usize,
+    complete_return: f64,
     /// The true state at each row's observation, where the env reports it.
     states: Option<SimulatorStates>,
 }
@@ -73,7 +77,8 @@ fn collect_pair(
     while rows.terminals.len() < budget {
         env.reset(TaskSet::Offline, pair, rng.next_u64())?;
         expert.begin(TaskSet::Offline, pair, env.observation(), &mut rng)?;
-        let start = rows.terminals.len();
+        let mut noise = opts.noise.episode(spec.max_steps, &mut rng);
+        let (start, mut episode_return) = (rows.terminals.len(), 0.0);
         loop {
             let obs = env.observation();
             rows.observations.extend_from_slice(obs);
@@ -84,8 +89,9 @@ fn collect_pair(
                 st.qvel.extend_from_slice(&qvel);
             }
             expert.act(obs, &mut action);
-            opts.noise.apply(&mut action, &spec.act_low, &spec.act_high, &mut rng);
+            noise.apply(&mut action, &spec.act_low, &spec.act_high, &mut rng);
             let step = env.step(&action);
+            episode_return += f64::from(step.reward);
             rows.actions.extend_from_slice(&action);
             rows.next_observations.extend_from_slice(env.observation());
             let cut = !step.done() && rows.terminals.len() + 1 == budget;
@@ -98,6 +104,7 @@ fn collect_pair(
                     s.successes += usize::from(step.terminated);
                     s.timeouts += usize::from(step.truncated);
                     rows.complete_steps += env.elapsed_steps();
+                    rows.complete_return += episode_return;
                 } else {
                     s.budget_cut += 1;
                 }
@@ -155,7 +162,7 @@ pub fn generate(
         states: None,
     };
     let mut stats = CollectionStats::default();
-    let mut complete_steps = 0;
+    let (mut complete_steps, mut complete_return) = (0, 0.0);
     for r in results {
         let r = r?;
         ds.observations.extend(r.observations);
@@ -173,11 +180,13 @@ pub fn generate(
         stats.timeouts += r.stats.timeouts;
         stats.budget_cut += r.stats.budget_cut;
         complete_steps += r.complete_steps;
+        complete_return += r.complete_return;
     }
     let complete = stats.successes + stats.timeouts;
     if complete > 0 {
         stats.mean_episode_length = complete_steps as f64 / complete as f64;
         stats.success_rate = stats.successes as f64 / complete as f64;
+        stats.mean_return = complete_return / complete as f64;
     }
     ds.metadata = serde_json::json!({
         "format": "sisl-offline-dataset/1",
