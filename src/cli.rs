@@ -109,11 +109,16 @@ pub struct RoleArgs {
 pub struct ExperimentArgs {
     /// Run config, e.g. configs/maze2d-small.toml.
     pub config: PathBuf,
+    /// A named grid of the config's `studies_file` (temperature, kld_imp, k_iter, components,
+    /// dataset_size, injection, diverse, …): its algorithms, datasets, sweeps and overrides, which the
+    /// flags below extend or replace.
+    #[arg(long, value_name = "NAME")]
+    pub study: Option<String>,
     /// Algorithms, comma-separated, of sac, sac-rnd, pearl, pearl-rnd, spirl, simpl, sisl (e.g. simpl,sisl).
-    #[arg(long, value_delimiter = ',', required = true)]
+    #[arg(long, value_delimiter = ',', required_unless_present = "study")]
     pub algos: Vec<String>,
     /// Datasets, comma-separated: presets of the config (expert, 0.5, medium, inject-0.25, expert-10, …) or noise σs.
-    #[arg(long, value_delimiter = ',', required = true)]
+    #[arg(long, value_delimiter = ',', required_unless_present = "study")]
     pub datasets: Vec<String>,
     /// Seeds, comma-separated.
     #[arg(long, value_delimiter = ',', default_value = "0,1,2")]
@@ -127,6 +132,10 @@ pub struct ExperimentArgs {
     /// Override a config value in every run (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
+    /// Sweep a config key over values (repeatable: a grid over every combination), each cell run as
+    /// `DATASET/ALGO@KEY=V/seedS`; `ablation` takes `none` and `+`-joined lists.
+    #[arg(long = "sweep", value_name = "KEY=V1,V2,…")]
+    pub sweep: Vec<String>,
     /// Where datasets and pre-trained skills are cached by their parameters.
     #[arg(long, value_name = "DIR", default_value = "runs/cache")]
     pub cache: PathBuf,

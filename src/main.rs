@@ -6,7 +6,9 @@ mod grid;
 mod launch;
 mod plot;
 mod stats;
+mod study;
 mod supervise;
+mod sweep;
 
 use std::process::ExitCode;
 

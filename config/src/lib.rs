@@ -52,6 +52,9 @@ struct ConfigFile {
     kitchen: Option<KitchenConfig>,
     /// Dataset budget, seed and presets.
     dataset: DatasetConfig,
+    /// The paper's studies as named `sisl experiment --study` grids: a file relative to the data directory.
+    #[serde(default)]
+    studies_file: Option<PathBuf>,
     /// Skill-model sizes and training (defaults: the paper's).
     #[serde(default)]
     skills: SkillTrainConfig,
@@ -83,6 +86,8 @@ pub struct Config {
     pub high_level: HighLevelConfig,
     pub meta_test: MetaTestConfig,
     pub sisl: SislConfig,
+    /// The named experiment grids' file (`studies_file`), resolved against `base_dir`.
+    pub studies_file: Option<PathBuf>,
     /// The file's text, recorded in run directories.
     pub text: String,
 }
@@ -176,6 +181,7 @@ impl Config {
             high_level: file.high_level,
             meta_test: file.meta_test,
             sisl: file.sisl,
+            studies_file: file.studies_file.map(|f| base_dir.join(f)),
             text,
         })
     }

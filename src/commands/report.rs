@@ -14,6 +14,7 @@ use super::report_paper::{paper, world_label};
 use crate::grid::NO_DATA;
 use crate::plot::curves::metrics_png;
 use crate::stats::mean_std;
+use crate::sweep::{compare_cells, split_column};
 
 /// One finished run of the grid.
 #[derive(Clone)]
@@ -121,8 +122,15 @@ pub fn write_report(dir: &Path) -> anyhow::Result<()> {
     });
     let mut algos: Vec<String> =
         grid.values().flat_map(|a| a.keys().cloned()).collect::<std::collections::BTreeSet<_>>().into_iter().collect();
-    // Table 1's column order (unknown names go last).
-    algos.sort_by_key(|a| Algo::ALL.iter().position(|t| t.name() == a).unwrap_or(Algo::ALL.len()));
+    // Table 1's column order (unknown names go last), a sweep's cells by their values.
+    let order = |a: &String| {
+        let (algo, cell) = split_column(a);
+        (Algo::ALL.iter().position(|t| t.name() == algo).unwrap_or(Algo::ALL.len()), cell.to_string())
+    };
+    algos.sort_by(|a, b| {
+        let ((pa, ca), (pb, cb)) = (order(a), order(b));
+        pa.cmp(&pb).then_with(|| compare_cells(&ca, &cb))
+    });
     let mut table = String::from("# Final test return (mean ± std over seeds, n runs)\n\n");
     write_table(&mut table, &datasets, &algos, &grid, |r| Some(r.final_return), true);
     table.push_str("\nThe paper's numbers come from its own MuJoCo worlds and budgets; ours from the config in each run directory.\n");
