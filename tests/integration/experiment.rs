@@ -1,28 +1,25 @@
 //! `sisl experiment` and `sisl report` on the smoke preset: the grid's run directories, the table, the curves, a resumed grid keeping finished runs, bad grid flags.
 
+use std::path::Path;
+use std::process::Output;
+
 use crate::support::{config, run, stderr};
+
+/// `sisl experiment` on the Maze2D smoke preset into `tmp/exp`, caching under `tmp/cache`, seed 0.
+fn experiment(tmp: &Path, flags: &[&str]) -> Output {
+    let (cfg, out, cache) = (config("maze2d-smoke.toml"), tmp.join("exp"), tmp.join("cache"));
+    let mut args = vec!["experiment", cfg.to_str().unwrap(), "--seeds", "0", "--out", out.to_str().unwrap()];
+    args.extend_from_slice(&["--cache", cache.to_str().unwrap()]);
+    args.extend_from_slice(flags);
+    run(&args)
+}
 
 #[test]
 fn a_grid_runs_every_cell_reports_a_table_and_resumes() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("exp");
-    let cache = tmp.path().join("cache");
-    let cfg = config("maze2d-smoke.toml");
-    let args = [
-        "experiment",
-        cfg.to_str().unwrap(),
-        "--algos",
-        "sisl,simpl,spirl,sac",
-        "--datasets",
-        "1.5",
-        "--seeds",
-        "0",
-        "--out",
-        out.to_str().unwrap(),
-        "--cache",
-        cache.to_str().unwrap(),
-    ];
-    let o = run(&args);
+    let flags = ["--algos", "sisl,simpl,spirl,sac", "--datasets", "1.5"];
+    let o = experiment(tmp.path(), &flags);
     assert!(o.status.success(), "{}", stderr(&o));
     for algo in ["spirl", "simpl", "sisl"] {
         assert!(out.join("1.5").join(algo).join("seed0/summary.json").exists(), "{algo} run missing");
@@ -39,7 +36,7 @@ fn a_grid_runs_every_cell_reports_a_table_and_resumes() {
         assert!(out.join("plots").join(png).exists(), "{png} missing");
     }
     // A rerun keeps finished runs instead of redoing them.
-    let o = run(&args);
+    let o = experiment(tmp.path(), &flags);
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(stderr(&o).matches("done before, kept").count(), 4, "{}", stderr(&o));
     // `sisl report` alone rewrites the same table.
@@ -52,25 +49,8 @@ fn a_grid_runs_every_cell_reports_a_table_and_resumes() {
 fn a_sweep_runs_one_column_per_value_and_reports_them_in_order() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("exp");
-    let cfg = config("maze2d-smoke.toml");
-    let cache = tmp.path().join("cache");
-    let args = [
-        "experiment",
-        cfg.to_str().unwrap(),
-        "--algos",
-        "simpl",
-        "--datasets",
-        "1.5",
-        "--seeds",
-        "0",
-        "--sweep",
-        "run.iterations=3,2",
-        "--out",
-        out.to_str().unwrap(),
-        "--cache",
-        cache.to_str().unwrap(),
-    ];
-    let o = run(&args);
+    let flags = ["--algos", "simpl", "--datasets", "1.5", "--sweep", "run.iterations=3,2"];
+    let o = experiment(tmp.path(), &flags);
     assert!(o.status.success(), "{}", stderr(&o));
     for n in [2, 3] {
         let dir = out.join(format!("1.5/simpl@run.iterations={n}/seed0"));
@@ -81,7 +61,7 @@ fn a_sweep_runs_one_column_per_value_and_reports_them_in_order() {
     }
     let table = std::fs::read_to_string(out.join("table.md")).unwrap();
     assert!(table.contains("| dataset | simpl@run.iterations=2 | simpl@run.iterations=3 | paper:"), "{table}");
-    let o = run(&args);
+    let o = experiment(tmp.path(), &flags);
     assert_eq!(stderr(&o).matches("done before, kept").count(), 2, "{}", stderr(&o));
 }
 
@@ -89,34 +69,18 @@ fn a_sweep_runs_one_column_per_value_and_reports_them_in_order() {
 fn a_named_study_is_the_papers_grid_which_flags_narrow() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("exp");
-    let cfg = config("maze2d-smoke.toml");
-    let cache = tmp.path().join("cache");
     // The temperature study (SISL × four datasets × T ∈ {0.1, 0.5, 1.0, 2.0}) narrowed to one cell.
-    let o = run(&[
-        "experiment",
-        cfg.to_str().unwrap(),
-        "--study",
-        "temperature",
-        "--datasets",
-        "1.5",
-        "--sweep",
-        "sisl.temperature=0.25",
-        "--set",
-        "run.iterations=2",
-        "--seeds",
-        "0",
-        "--out",
-        out.to_str().unwrap(),
-        "--cache",
-        cache.to_str().unwrap(),
-    ]);
+    let o = experiment(
+        tmp.path(),
+        &["--study", "temperature", "--datasets", "1.5", "--sweep", "sisl.temperature=0.25", "--set", "run.iterations=2"],
+    );
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(stderr(&o).contains("study temperature: Fig. 9b"), "{}", stderr(&o));
     let dir = out.join("1.5/sisl@sisl.temperature=0.25/seed0");
     let cfg: toml::Table = std::fs::read_to_string(dir.join("config.toml")).unwrap().parse().unwrap();
     assert_eq!(cfg["sisl"]["temperature"].as_float(), Some(0.25));
     assert_eq!(std::fs::read_dir(out.join("1.5")).unwrap().count(), 1, "the flag's sweep replaced the study's");
-    let o = run(&["experiment", config("maze2d-smoke.toml").to_str().unwrap(), "--study", "nope", "--out", out.to_str().unwrap()]);
+    let o = experiment(tmp.path(), &["--study", "nope"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("--study nope: no such study in") && stderr(&o).contains("temperature"), "{}", stderr(&o));
 }
@@ -124,7 +88,6 @@ fn a_named_study_is_the_papers_grid_which_flags_narrow() {
 #[test]
 fn bad_grid_flags_get_one_line_and_exit_2() {
     let tmp = tempfile::tempdir().unwrap();
-    let cfg = config("maze2d-smoke.toml");
     let out = tmp.path().join("exp");
     for (flags, want) in [
         (&["--algos", "dreamer", "--datasets", "1.5"][..], "unknown algorithm 'dreamer'"),
@@ -133,9 +96,7 @@ fn bad_grid_flags_get_one_line_and_exit_2() {
         (&["--algos", "simpl", "--datasets", "1.5", "--sweep", "run.iterashuns=2"], "unknown field `iterashuns`"),
         (&["--algos", "simpl", "--datasets", "1.5", "--sweep", "run.iterations"], "--sweep run.iterations: expected KEY=V1,V2"),
     ] {
-        let mut args = vec!["experiment", cfg.to_str().unwrap(), "--out", out.to_str().unwrap()];
-        args.extend(flags);
-        let o = run(&args);
+        let o = experiment(tmp.path(), flags);
         assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
         assert!(stderr(&o).contains(want), "{}", stderr(&o));
         assert!(!out.exists(), "nothing is made before the whole grid is checked");

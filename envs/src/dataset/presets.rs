@@ -122,10 +122,10 @@ impl DatasetConfig {
 
 /// The one noise model that `key`'s section names.
 fn noise_model(key: &str, noise: Option<f64>, inject: Option<f64>, expert_prefix: Option<f64>) -> Result<NoiseModel, EnvError> {
-    let model = match (noise, inject, expert_prefix) {
-        (Some(s), None, None) => NoiseModel::gaussian(s),
-        (None, Some(p), None) => NoiseModel::inject(p),
-        (None, None, Some(s)) => NoiseModel::expert_prefix(s),
+    let (model, field) = match (noise, inject, expert_prefix) {
+        (Some(s), None, None) => (NoiseModel::gaussian(s), "noise"),
+        (None, Some(p), None) => (NoiseModel::inject(p), "inject"),
+        (None, None, Some(s)) => (NoiseModel::expert_prefix(s), "expert_prefix"),
         _ => {
             return Err(EnvError::setting(
                 key,
@@ -133,5 +133,8 @@ fn noise_model(key: &str, noise: Option<f64>, inject: Option<f64>, expert_prefix
             ));
         }
     };
-    model.map_err(|e| EnvError::setting(key, e.to_string()))
+    model.map_err(|e| match e {
+        EnvError::InvalidSetting { message, .. } => EnvError::setting(format!("{key}.{field}"), message),
+        other => other,
+    })
 }
