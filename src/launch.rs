@@ -6,6 +6,7 @@ use anyhow::Context;
 use sisl_config::Algo;
 use sisl_config::cli::Interrupted;
 use sisl_config::run_dir::{Pass, RunDir};
+use sisl_core::cpu::{Who, cpu_seconds};
 use sisl_protocol::{RunId, ServiceNames, clean_dead_nodes, services_with_prefix};
 
 use crate::plot;
@@ -94,7 +95,9 @@ pub fn launch(run_dir: &Path, info: &RunInfo, learner_extra: &[&str], log_name: 
     let roles = roles(run_dir, info, learner_extra, trace.is_some())?;
     let names: Vec<String> = roles.iter().filter(|r| r.name != "skill-trainer").map(|r| r.name.clone()).collect();
     let clock = roles.iter().position(|r| r.name == "learner").expect("every run has a learner");
+    let (started, cpu_before) = (std::time::Instant::now(), cpu_seconds(Who::Children));
     let outcome = supervise(roles, clock, Some(&run_dir.join(log_name)));
+    record_resources(run_dir, log_name, started.elapsed().as_secs_f64(), cpu_seconds(Who::Children) - cpu_before)?;
     if let Some(out) = trace {
         let parts: Vec<(String, PathBuf)> = names.iter().map(|n| (n.clone(), trace_part(run_dir, n))).collect();
         let events = sisl_config::trace::merge(&parts, out).with_context(|| format!("writing the trace {}", out.display()))?;
@@ -110,6 +113,19 @@ pub fn launch(run_dir: &Path, info: &RunInfo, learner_extra: &[&str], log_name: 
         }
     }
     outcome
+}
+
+/// Appends the launch's wall and its roles' CPU seconds to the run's `resources.csv`.
+fn record_resources(run_dir: &Path, log_name: &str, wall_s: f64, cpu_s: f64) -> anyhow::Result<()> {
+    use std::io::Write;
+    let path = RunDir::new(run_dir).resources();
+    let fresh = !path.exists();
+    let mut f = std::fs::OpenOptions::new().create(true).append(true).open(&path).with_context(|| format!("writing {}", path.display()))?;
+    if fresh {
+        writeln!(f, "launch,wall_s,cpu_s")?;
+    }
+    writeln!(f, "{},{wall_s:.3},{cpu_s:.3}", log_name.trim_end_matches(".log"))?;
+    Ok(())
 }
 
 /// A failed run that left a learner checkpoint says how to continue it.

@@ -59,6 +59,12 @@ impl RunDir {
         self.0.join(pass.name("summary", "json"))
     }
 
+    /// `resources.csv`: one row per launch of the roles (`run`, `resume`, `meta-test`): its wall
+    /// seconds and the CPU seconds of all its role processes (learner, actors, skill-trainer).
+    pub fn resources(&self) -> PathBuf {
+        self.0.join("resources.csv")
+    }
+
     /// `metrics.csv` (or `metrics-meta-test.csv`): one row per iteration and phase.
     pub fn metrics(&self, pass: Pass) -> PathBuf {
         self.0.join(pass.name("metrics", "csv"))

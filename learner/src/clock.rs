@@ -207,6 +207,7 @@ impl Clock {
             beta: it.beta,
             rejected: self.io.counts().rejected,
             wall_s: self.started.elapsed().as_secs_f64(),
+            cpu_s: sisl_core::cpu::cpu_seconds(sisl_core::cpu::Who::Process),
             imp_return: mean_return(&imp_results),
             skill_version: self.skill_version,
         };

@@ -32,6 +32,9 @@ pub struct ImprovementMetrics {
     /// Share of π_imp's RL rows drawn from `B_on`'s online trajectories.
     pub online_share: f64,
     pub reward_mse: f64,
+    /// R̂'s MSE on the iteration's new π_imp transitions before it trains on them (held out; App.
+    /// F.5's measure), NaN before R̂ first trained or without new transitions.
+    pub reward_heldout_mse: f64,
     /// Mean over tasks with online trajectories of their mean return in `B_on^i` (Ḡ_on), NaN
     /// when none holds any (the offline start has no observed return).
     pub online_return: f64,
@@ -63,6 +66,7 @@ impl ImprovementMetrics {
             imp_updates: n,
             online_share: nan,
             reward_mse: nan,
+            reward_heldout_mse: nan,
             online_return: nan,
             online_length: nan,
             online_fraction: nan,
@@ -81,6 +85,8 @@ pub struct Improvement {
     reward_optim: ModuleOptimizer,
     /// R̂ updates taken so far (0: not pre-trained yet).
     pub reward_steps: u64,
+    /// R̂'s squared error summed over the π_imp rows stored since the last update, and their count.
+    heldout: (f64, usize),
     shape: FlatShape,
     config: Config,
     device: Device,
@@ -105,15 +111,32 @@ impl Improvement {
             reward: c.reward_model.init(sd, ad, tasks, device),
             reward_optim: AdamConfig::new().init(),
             reward_steps: 0,
+            heldout: (0.0, 0),
             shape: FlatShape { state: sd, action: ad, tasks },
             config: config.clone(),
             device: device.clone(),
         }
     }
 
-    /// Stores the low-level rows `[s, a, r, done, s']` of a π_imp episode of `task`.
+    /// Stores the low-level rows `[s, a, r, done, s']` of a π_imp episode of `task`, scoring R̂ on
+    /// them first (they are new to it).
     pub fn store_improvement_rows(&mut self, task: usize, rows: &[f32]) -> usize {
         let w = 2 * self.shape.state + self.shape.action + 2;
+        if self.reward_steps > 0 && self.config.sisl.relabels() && !rows.is_empty() {
+            let (sd, ad, tasks) = (self.shape.state, self.shape.action, self.shape.tasks);
+            let n = rows.len() / w;
+            let (mut x, mut y) = (Vec::with_capacity(n * (sd + ad + tasks)), Vec::with_capacity(n));
+            for r in rows.chunks_exact(w) {
+                x.extend_from_slice(&r[..sd + ad]);
+                x.extend((0..tasks).map(|k| if k == task { 1.0 } else { 0.0 }));
+                y.push(r[sd + ad]);
+            }
+            let x = Tensor::<2>::from_data(TensorData::new(x, [n, sd + ad + tasks]), &self.device);
+            let y = Tensor::<2>::from_data(TensorData::new(y, [n, 1]), &self.device);
+            let mse = self.reward.loss(x, y).into_scalar::<f32>() as f64;
+            self.heldout.0 += mse * n as f64;
+            self.heldout.1 += n;
+        }
         for r in rows.chunks_exact(w) {
             self.imp[task].push(r);
         }
@@ -165,6 +188,8 @@ impl Improvement {
         }
         m.online_share = if rows == 0 { f64::NAN } else { from_online as f64 / rows as f64 };
         (m.reward_mse, m.reward_updates) = self.update_reward_model(steps.reward, rng);
+        let (sum, n) = std::mem::take(&mut self.heldout);
+        m.reward_heldout_mse = if n == 0 { f64::NAN } else { sum / n as f64 };
         let mean = |v: Vec<f64>| if v.is_empty() { f64::NAN } else { v.iter().sum::<f64>() / v.len() as f64 };
         m.online_return = mean(self.online.iter().filter_map(OnlineBuffer::mean_return).collect());
         m.online_length = mean(self.online.iter().filter_map(OnlineBuffer::mean_online_length).collect());

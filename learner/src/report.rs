@@ -20,6 +20,8 @@ pub struct RowInputs<'a> {
     pub beta: f64,
     pub rejected: u64,
     pub wall_s: f64,
+    /// The learner's own CPU seconds (user + system) since it started, like `wall_s`.
+    pub cpu_s: f64,
     /// The mean return of π_imp's episodes (NaN without).
     pub imp_return: f64,
     pub skill_version: u64,
@@ -50,6 +52,7 @@ pub fn row_cells(r: &RowInputs) -> Vec<(&'static str, f64)> {
         ("policy_lag", r.policy_lag),
         ("rejected", r.rejected as f64),
         ("wall_s", r.wall_s),
+        ("cpu_s", r.cpu_s),
         // A flat policy's numbers (SISL's π_imp; SAC's and PEARL's too), R̂ and the online buffers
         // (SISL): NaN where a run has none.
         ("return_imp", if imp.is_some() { r.imp_return } else { nan }),
@@ -62,6 +65,7 @@ pub fn row_cells(r: &RowInputs) -> Vec<(&'static str, f64)> {
         ("rnd_loss", flat(|f| f.rnd_loss)),
         ("intrinsic_reward", flat(|f| f.intrinsic)),
         ("reward_mse", imp.map_or(nan, |x| x.reward_mse)),
+        ("reward_heldout_mse", imp.map_or(nan, |x| x.reward_heldout_mse)),
         ("reward_updates", imp.map_or(nan, |x| x.reward_updates as f64)),
         ("refine_steps", imp.map_or(nan, |x| x.refine_steps as f64)),
         ("online_return", imp.map_or(nan, |x| x.online_return)),
@@ -89,6 +93,7 @@ pub fn columns() -> Vec<&'static str> {
         beta: 0.0,
         rejected: 0,
         wall_s: 0.0,
+        cpu_s: 0.0,
         imp_return: 0.0,
         skill_version: 0,
     };

@@ -6,6 +6,7 @@ mod experiment;
 mod meta_test;
 mod report;
 mod report_compare;
+mod report_compute;
 mod report_paper;
 mod resume;
 mod role;

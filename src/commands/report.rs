@@ -1,4 +1,4 @@
-//! `sisl report DIR`: reads an experiment directory (`DATASET/ALGO/seedS/` runs) and writes `table.md` (final test return mean ± std over seeds, laid out like the paper's Table 1, the paper's numbers for the runs' world beside), learning curves per dataset and SISL's β per dataset.
+//! `sisl report DIR`: reads an experiment directory (`DATASET/ALGO/seedS/` runs) and writes `table.md` (final test return mean ± std over seeds, laid out like the paper's Table 1, the paper's numbers for the runs' world beside), learning curves per dataset, SISL's β per dataset and the compute per phase.
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -10,7 +10,8 @@ use sisl_config::metrics_csv::read_labeled;
 use sisl_config::run_dir::{Pass, RunDir};
 
 use super::report_compare::{Pair, write_comparison};
-use super::report_paper::{paper, world_label};
+use super::report_compute::{Compute, read_compute, write_compute};
+use super::report_paper::{paper, paper_reward_mse, world_label};
 use crate::grid::NO_DATA;
 use crate::plot::curves::metrics_png;
 use crate::stats::mean_std;
@@ -35,6 +36,10 @@ struct RunResult {
     train: Vec<(f64, f64)>,
     /// β per iteration (SISL), from `skills-online.csv`.
     beta: Vec<(f64, f64)>,
+    /// Wall and CPU seconds per phase.
+    compute: Compute,
+    /// R̂'s mean held-out MSE over meta-training (SISL; NaN without).
+    reward_heldout: f64,
 }
 
 fn read_run(dir: &Path) -> anyhow::Result<Option<RunResult>> {
@@ -66,7 +71,10 @@ fn read_run(dir: &Path) -> anyhow::Result<Option<RunResult>> {
         .and_then(|t| t.parse::<toml::Table>().ok())
         .and_then(|t| t.get("world").and_then(|w| w.as_str()).map(str::to_string))
         .unwrap_or_else(|| "maze2d".into());
-    Ok(Some(RunResult { seed, world, final_return, eval_return, eval_mean_return, test, train, beta }))
+    let compute = read_compute(dir, &metrics);
+    let heldout: Vec<f64> = metrics.series("train", "reward_heldout_mse").into_iter().filter(|v| v.is_finite()).collect();
+    let reward_heldout = if heldout.is_empty() { f64::NAN } else { heldout.iter().sum::<f64>() / heldout.len() as f64 };
+    Ok(Some(RunResult { seed, world, final_return, eval_return, eval_mean_return, test, train, beta, compute, reward_heldout }))
 }
 
 /// Mean over runs of series `f`, position by position (as long as the shortest run).
@@ -167,6 +175,12 @@ pub fn write_report(dir: &Path) -> anyhow::Result<()> {
         Some(Pair { label, ours: ours.iter().map(value).collect(), theirs: theirs.iter().map(value).collect() })
     });
     write_runs(&mut table, &datasets, &algos, &grid);
+    let compute = grid
+        .iter()
+        .map(|(d, by)| (d.clone(), by.iter().map(|(a, runs)| (a.clone(), runs.iter().map(|r| r.compute).collect())).collect()))
+        .collect();
+    write_compute(&mut table, &datasets, &algos, &compute);
+    write_reward_model(&mut table, &datasets, &algos, &grid);
     std::fs::write(dir.join("table.md"), &table)?;
 
     let plots = dir.join("plots");
@@ -248,6 +262,48 @@ fn write_table(
             other => format!("{name} ({other})"),
         };
         let _ = writeln!(table, "| {label} | {} |{paper}", cells.join(" | "));
+    }
+}
+
+/// R̂'s held-out MSE per dataset and SISL column (App. F.5), where any run measured it.
+fn write_reward_model(
+    table: &mut String,
+    datasets: &[&String],
+    algos: &[String],
+    grid: &BTreeMap<String, BTreeMap<String, Vec<RunResult>>>,
+) {
+    let sisl: Vec<&String> = algos.iter().filter(|a| split_column(a).0 == "sisl").collect();
+    let values = |d: &String, a: &String| -> Vec<f64> {
+        grid[d].get(a).into_iter().flatten().map(|r| r.reward_heldout).filter(|v| v.is_finite()).collect()
+    };
+    if !datasets.iter().any(|d| sisl.iter().any(|a| !values(d, a).is_empty())) {
+        return;
+    }
+    table.push_str(
+        "
+# Reward model (App. F.5): R̂'s MSE on new π_imp transitions before it trains on them
+
+",
+    );
+    table.push_str(
+        "Per run the mean over meta-training iterations; mean ± std over runs (n).
+
+",
+    );
+    let names: Vec<&str> = sisl.iter().map(|a| a.as_str()).collect();
+    let _ = writeln!(table, "| dataset | {} | paper |", names.join(" | "));
+    let _ = writeln!(table, "|---|{}---|", "---|".repeat(sisl.len()));
+    for d in datasets {
+        let cells: Vec<String> = sisl
+            .iter()
+            .map(|a| {
+                let v = values(d, a);
+                if v.is_empty() { "—".into() } else { format!("{:.4} ± {:.4} ({})", mean_std(&v).0, mean_std(&v).1, v.len()) }
+            })
+            .collect();
+        let world = grid[*d].values().flatten().next().map_or("maze2d", |r| r.world.as_str());
+        let paper = paper_reward_mse(world, d).map_or("—".into(), |v| format!("{v:.3}"));
+        let _ = writeln!(table, "| {d} | {} | {paper} |", cells.join(" | "));
     }
 }
 
@@ -349,6 +405,8 @@ mod tests {
         assert!(eval.contains("| Maze2D (σ = 1.5) | — | 0.30 ± 0.07 (2) | 0.68 / 0.99 |"), "{eval}");
         // Every run on its line, the unevaluated ones with a dash.
         let (_, runs) = rest.split_once("# Every run").unwrap();
+        let (runs, compute) = runs.split_once("# Compute").expect("a compute table after the runs");
+        assert!(compute.contains("| 1.5 | sisl | 3 |"), "{compute}");
         assert!(runs.contains("| 1.5 | sisl | seed1 | 0.00 | 0.350 | — | 0.000 |\n"), "{runs}");
         assert!(runs.contains("| 1.5 | sisl | seed2 | 0.20 | — | — | 0.100 |\n"), "{runs}");
         assert!(!table.contains("at each skill's mean"), "no run has a mean-skill evaluation: {table}");

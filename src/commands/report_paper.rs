@@ -1,4 +1,4 @@
-//! The paper's Table 1 and its appendix's Kitchen dataset studies for `sisl report`: final test returns per world, dataset and method, and how it names the worlds.
+//! The paper's Table 1, its appendix's Kitchen dataset studies and reward-model errors for `sisl report`: final test returns per world, dataset and method, and how it names the worlds.
 
 /// The paper's final test returns (Table 1, then the appendix's Kitchen tables E.2–E.4 under the
 /// names of `configs/kitchen.toml`'s presets): (world, dataset, SPiRL, SiMPL, SISL).
@@ -42,6 +42,15 @@ const PAPER_NO_DATA: &[(&str, &str, f64)] = &[
     ("kitchen", "pearl-rnd", 0.42),
 ];
 
+/// The paper's reward-model MSE per Kitchen dataset (App. F.5, each ± 0.001).
+pub fn paper_reward_mse(world: &str, dataset: &str) -> Option<f64> {
+    match (world, dataset) {
+        ("kitchen", "expert" | "0.1" | "0.3") => Some(0.005),
+        ("kitchen", "0.2") => Some(0.004),
+        _ => None,
+    }
+}
+
 /// How Table 1 names a world.
 pub fn world_label(world: &str) -> &str {
     match world {
@@ -81,5 +90,6 @@ mod tests {
         assert_eq!(paper("kitchen", "spirl", "expert-10"), Some(2.37), "App. E.2");
         assert_eq!(paper("kitchen", "sisl", "inject-0.5"), Some(3.26), "App. E.3");
         assert_eq!(world_label("kitchen"), "Kitchen");
+        assert_eq!((paper_reward_mse("kitchen", "0.2"), paper_reward_mse("maze2d", "1.5")), (Some(0.004), None));
     }
 }

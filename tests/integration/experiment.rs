@@ -35,6 +35,19 @@ fn a_grid_runs_every_cell_reports_a_table_and_resumes() {
     for png in ["meta-test-1.5.png", "meta-train-1.5.png", "beta.png"] {
         assert!(out.join("plots").join(png).exists(), "{png} missing");
     }
+    // The compute table from the runs' own records: every role's CPU over the run, SISL's overhead.
+    let resources = std::fs::read_to_string(out.join("1.5/sisl/seed0/resources.csv")).unwrap();
+    let cpu: f64 =
+        resources.lines().nth(1).and_then(|l| l.strip_prefix("run,")).and_then(|l| l.rsplit(',').next()).unwrap().parse().unwrap();
+    assert!(cpu > 1.0, "the roles' CPU seconds: {resources}");
+    let (_, compute) = table.split_once("# Compute").expect("a compute table");
+    let sisl = compute.lines().find(|l| l.starts_with("| 1.5 | sisl | 1 |")).expect("SISL's compute");
+    assert!(sisl.ends_with(" % |") && !sisl.contains("| — | — |"), "measured phases and an overhead over SiMPL: {sisl}");
+    // R̂ scored on each iteration's new π_imp transitions before training on them (App. F.5).
+    let (_, reward) = table.split_once("# Reward model (App. F.5)").expect("a reward-model table");
+    let row = reward.lines().find(|l| l.starts_with("| 1.5 | ")).expect("a σ = 1.5 row");
+    let mse: f64 = row.split(" | ").nth(1).and_then(|c| c.split(' ').next()).unwrap().parse().unwrap();
+    assert!((0.0..1.0).contains(&mse), "{row}");
     // A rerun keeps finished runs instead of redoing them.
     let o = experiment(tmp.path(), &flags);
     assert!(o.status.success(), "{}", stderr(&o));
