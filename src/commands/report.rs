@@ -231,6 +231,9 @@ fn write_table(
     value: impl Fn(&RunResult) -> Option<f64>,
     paper_column: bool,
 ) {
+    // No paper column where the paper has none of these cells (a sweep's columns, say).
+    let world_of = |d: &String| grid[d].values().flatten().next().map_or("maze2d", |r| r.world.as_str()).to_string();
+    let paper_column = paper_column && datasets.iter().any(|d| algos.iter().any(|a| paper(&world_of(d), a, d).is_some()));
     let paper_head = if paper_column { format!(" paper: {} |", algos.join(" / ")) } else { String::new() };
     let _ = writeln!(table, "| dataset | {} |{paper_head}", algos.join(" | "));
     let _ = writeln!(table, "|---|{}{}", "---|".repeat(algos.len()), if paper_column { "---|" } else { "" });

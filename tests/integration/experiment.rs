@@ -73,7 +73,8 @@ fn a_sweep_runs_one_column_per_value_and_reports_them_in_order() {
         assert_eq!(metrics.lines().filter(|l| l.starts_with("train,")).count() as i64, n, "{metrics}");
     }
     let table = std::fs::read_to_string(out.join("table.md")).unwrap();
-    assert!(table.contains("| dataset | simpl@run.iterations=2 | simpl@run.iterations=3 | paper:"), "{table}");
+    // The paper has no numbers for a sweep's cells: no paper column.
+    assert!(table.contains("| dataset | simpl@run.iterations=2 | simpl@run.iterations=3 |\n"), "{table}");
     let o = experiment(tmp.path(), &flags);
     assert_eq!(stderr(&o).matches("done before, kept").count(), 2, "{}", stderr(&o));
 }
