@@ -15,8 +15,8 @@ pub struct Cell {
 pub fn cells(sweeps: &[String]) -> Result<Vec<Cell>, String> {
     let mut axes: Vec<(String, Vec<String>)> = vec![];
     for s in sweeps {
-        let (key, values) = s.split_once('=').ok_or_else(|| format!("--sweep {s}: expected KEY=V1,V2,…"))?;
-        let key = key.trim();
+        let (_, values) = s.split_once('=').ok_or_else(|| format!("--sweep {s}: expected KEY=V1,V2,…"))?;
+        let key = key_of(s);
         if key.is_empty() || key.split('.').any(str::is_empty) {
             return Err(format!("--sweep {s}: an empty key"));
         }
@@ -50,6 +50,11 @@ pub fn cells(sweeps: &[String]) -> Result<Vec<Cell>, String> {
             .collect();
     }
     Ok(out)
+}
+
+/// The key a `KEY=V1,V2,…` sweeps (all of it when there is no `=`).
+pub fn key_of(sweep: &str) -> &str {
+    sweep.split_once('=').map_or(sweep, |(k, _)| k).trim()
 }
 
 fn override_of(key: &str, value: &str) -> String {

@@ -123,16 +123,15 @@ impl Improvement {
     pub fn store_improvement_rows(&mut self, task: usize, rows: &[f32]) -> usize {
         let w = 2 * self.shape.state + self.shape.action + 2;
         if self.reward_steps > 0 && self.config.sisl.relabels() && !rows.is_empty() {
-            let (sd, ad, tasks) = (self.shape.state, self.shape.action, self.shape.tasks);
+            let (sd, ad) = (self.shape.state, self.shape.action);
             let n = rows.len() / w;
-            let (mut x, mut y) = (Vec::with_capacity(n * (sd + ad + tasks)), Vec::with_capacity(n));
-            for r in rows.chunks_exact(w) {
-                x.extend_from_slice(&r[..sd + ad]);
-                x.extend((0..tasks).map(|k| if k == task { 1.0 } else { 0.0 }));
-                y.push(r[sd + ad]);
+            let (mut st, mut a, mut r) = (Vec::with_capacity(n * sd), Vec::with_capacity(n * ad), Vec::with_capacity(n));
+            for row in rows.chunks_exact(w) {
+                st.extend_from_slice(&row[..sd]);
+                a.extend_from_slice(&row[sd..sd + ad]);
+                r.push(row[sd + ad]);
             }
-            let x = Tensor::<2>::from_data(TensorData::new(x, [n, sd + ad + tasks]), &self.device);
-            let y = Tensor::<2>::from_data(TensorData::new(y, [n, 1]), &self.device);
+            let (x, y) = self.reward_batch(&st, &a, r, &vec![task; n]);
             let mse = self.reward.loss(x, y).into_scalar::<f32>() as f64;
             self.heldout.0 += mse * n as f64;
             self.heldout.1 += n;
@@ -233,6 +232,20 @@ impl Improvement {
         (self.sac.update(&batch, bc.as_ref()), from_online, tasks.len() * i.batch_size)
     }
 
+    /// R̂'s input `[s, a, one-hot task]` and target `[r]` for rows of states `s`, actions `a`,
+    /// rewards `r` and their tasks.
+    fn reward_batch(&self, s: &[f32], a: &[f32], r: Vec<f32>, task_of: &[usize]) -> (Tensor<2>, Tensor<2>) {
+        let (sd, ad, tasks, n) = (self.shape.state, self.shape.action, self.shape.tasks, r.len());
+        let mut x = Vec::with_capacity(n * (sd + ad + tasks));
+        for (k, row) in with_task_one_hot(s, sd, task_of, tasks).chunks_exact(sd + tasks).enumerate() {
+            x.extend_from_slice(&row[..sd]);
+            x.extend_from_slice(&a[k * ad..(k + 1) * ad]);
+            x.extend_from_slice(&row[sd..]);
+        }
+        let x = Tensor::<2>::from_data(TensorData::new(x, [n, sd + ad + tasks]), &self.device);
+        (x, Tensor::<2>::from_data(TensorData::new(r, [n, 1]), &self.device))
+    }
+
     /// `updates` MSE steps of R̂ on the rewarded transitions of `B_imp^i ∪ B_on^i` (the first
     /// time there are any, `reward_pretrain_steps` more before them); returns the mean MSE (NaN
     /// without data) and the steps taken. None in the ablations that do not relabel.
@@ -271,16 +284,7 @@ impl Improvement {
                 self.online[t].sample_rewarded_into(rest, rng, &mut s, &mut a, &mut r);
                 task_of.extend(std::iter::repeat_n(t, r.len() - before));
             }
-            let n = r.len();
-            let mut x = Vec::with_capacity(n * (sd + ad + self.shape.tasks));
-            let onehot = with_task_one_hot(&s, sd, &task_of, self.shape.tasks);
-            for (k, row) in onehot.chunks_exact(sd + self.shape.tasks).enumerate() {
-                x.extend_from_slice(&row[..sd]);
-                x.extend_from_slice(&a[k * ad..(k + 1) * ad]);
-                x.extend_from_slice(&row[sd..]);
-            }
-            let x = Tensor::<2>::from_data(TensorData::new(x, [n, sd + ad + self.shape.tasks]), &self.device);
-            let y = Tensor::<2>::from_data(TensorData::new(r, [n, 1]), &self.device);
+            let (x, y) = self.reward_batch(&s, &a, r, &task_of);
             let loss = self.reward.loss(x, y);
             total += loss.clone().detach().into_scalar::<f32>() as f64;
             let mut grads = loss.backward();

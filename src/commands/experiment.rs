@@ -44,9 +44,8 @@ fn with_study(mut args: ExperimentArgs) -> anyhow::Result<ExperimentArgs> {
     if args.datasets.is_empty() {
         args.datasets = study.datasets;
     }
-    let key = |s: &String| s.split_once('=').map_or(s.clone(), |(k, _)| k.trim().to_string());
-    let flagged: Vec<String> = args.sweep.iter().map(key).collect();
-    let mut sweep: Vec<String> = study.sweep.into_iter().filter(|s| !flagged.contains(&key(s))).collect();
+    let flagged: Vec<&str> = args.sweep.iter().map(|s| sweep::key_of(s)).collect();
+    let mut sweep: Vec<String> = study.sweep.into_iter().filter(|s| !flagged.contains(&sweep::key_of(s))).collect();
     sweep.append(&mut args.sweep);
     args.sweep = sweep;
     args.set = study.set.into_iter().chain(args.set).collect();

@@ -8,6 +8,7 @@ mod report;
 mod report_compare;
 mod report_compute;
 mod report_paper;
+mod report_reward;
 mod resume;
 mod role;
 mod run;

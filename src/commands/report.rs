@@ -11,7 +11,8 @@ use sisl_config::run_dir::{Pass, RunDir};
 
 use super::report_compare::{Pair, write_comparison};
 use super::report_compute::{Compute, read_compute, write_compute};
-use super::report_paper::{paper, paper_reward_mse, world_label};
+use super::report_paper::{paper, world_label};
+use super::report_reward::write_reward_model;
 use crate::grid::NO_DATA;
 use crate::plot::curves::metrics_png;
 use crate::stats::mean_std;
@@ -180,7 +181,19 @@ pub fn write_report(dir: &Path) -> anyhow::Result<()> {
         .map(|(d, by)| (d.clone(), by.iter().map(|(a, runs)| (a.clone(), runs.iter().map(|r| r.compute).collect())).collect()))
         .collect();
     write_compute(&mut table, &datasets, &algos, &compute);
-    write_reward_model(&mut table, &datasets, &algos, &grid);
+    let heldout = grid
+        .iter()
+        .map(|(d, by)| {
+            (
+                d.clone(),
+                (
+                    world_of(&grid, d).to_string(),
+                    by.iter().map(|(a, runs)| (a.clone(), runs.iter().map(|r| r.reward_heldout).collect())).collect(),
+                ),
+            )
+        })
+        .collect();
+    write_reward_model(&mut table, &datasets, &algos, &heldout);
     std::fs::write(dir.join("table.md"), &table)?;
 
     let plots = dir.join("plots");
@@ -232,14 +245,13 @@ fn write_table(
     paper_column: bool,
 ) {
     // No paper column where the paper has none of these cells (a sweep's columns, say).
-    let world_of = |d: &String| grid[d].values().flatten().next().map_or("maze2d", |r| r.world.as_str()).to_string();
-    let paper_column = paper_column && datasets.iter().any(|d| algos.iter().any(|a| paper(&world_of(d), a, d).is_some()));
+    let paper_column = paper_column && datasets.iter().any(|d| algos.iter().any(|a| paper(world_of(grid, d), a, d).is_some()));
     let paper_head = if paper_column { format!(" paper: {} |", algos.join(" / ")) } else { String::new() };
     let _ = writeln!(table, "| dataset | {} |{paper_head}", algos.join(" | "));
     let _ = writeln!(table, "|---|{}{}", "---|".repeat(algos.len()), if paper_column { "---|" } else { "" });
     for dataset in datasets {
         let by_algo = &grid[*dataset];
-        let world = by_algo.values().flatten().next().map_or("maze2d", |r| r.world.as_str());
+        let world = world_of(grid, dataset);
         let cells: Vec<String> = algos
             .iter()
             .map(|a| {
@@ -268,46 +280,9 @@ fn write_table(
     }
 }
 
-/// R̂'s held-out MSE per dataset and SISL column (App. F.5), where any run measured it.
-fn write_reward_model(
-    table: &mut String,
-    datasets: &[&String],
-    algos: &[String],
-    grid: &BTreeMap<String, BTreeMap<String, Vec<RunResult>>>,
-) {
-    let sisl: Vec<&String> = algos.iter().filter(|a| split_column(a).0 == "sisl").collect();
-    let values = |d: &String, a: &String| -> Vec<f64> {
-        grid[d].get(a).into_iter().flatten().map(|r| r.reward_heldout).filter(|v| v.is_finite()).collect()
-    };
-    if !datasets.iter().any(|d| sisl.iter().any(|a| !values(d, a).is_empty())) {
-        return;
-    }
-    table.push_str(
-        "
-# Reward model (App. F.5): R̂'s MSE on new π_imp transitions before it trains on them
-
-",
-    );
-    table.push_str(
-        "Per run the mean over meta-training iterations; mean ± std over runs (n).
-
-",
-    );
-    let names: Vec<&str> = sisl.iter().map(|a| a.as_str()).collect();
-    let _ = writeln!(table, "| dataset | {} | paper |", names.join(" | "));
-    let _ = writeln!(table, "|---|{}---|", "---|".repeat(sisl.len()));
-    for d in datasets {
-        let cells: Vec<String> = sisl
-            .iter()
-            .map(|a| {
-                let v = values(d, a);
-                if v.is_empty() { "—".into() } else { format!("{:.4} ± {:.4} ({})", mean_std(&v).0, mean_std(&v).1, v.len()) }
-            })
-            .collect();
-        let world = grid[*d].values().flatten().next().map_or("maze2d", |r| r.world.as_str());
-        let paper = paper_reward_mse(world, d).map_or("—".into(), |v| format!("{v:.3}"));
-        let _ = writeln!(table, "| {d} | {} | {paper} |", cells.join(" | "));
-    }
+/// The world of a dataset's runs (`maze2d` where none says).
+fn world_of<'a>(grid: &'a BTreeMap<String, BTreeMap<String, Vec<RunResult>>>, dataset: &str) -> &'a str {
+    grid[dataset].values().flatten().next().map_or("maze2d", |r| r.world.as_str())
 }
 
 /// The mean test return over a run's fine-tuning iterations.
