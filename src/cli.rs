@@ -32,6 +32,10 @@ pub enum Command {
     SkillsWatch(SkillsWatchArgs),
     /// Draw a skill run: prior rollouts on the maze, held-out reconstructions, learning curves (PNGs in RUN_DIR/plots).
     SkillsPlot(SkillsPlotArgs),
+    /// Draw every skill version a SISL run published side by side: π_l under prior skills, and the best B_on trajectories replayed (RUN_DIR/plots/skills_evolution.png).
+    SkillsEvolution(SkillsEvolutionArgs),
+    /// t-SNE pictures of a run's latents: skills z (q on offline windows per skill version, z ~ π_h as acted) and task latents e (RUN_DIR/plots/tsne_*.png).
+    Tsne(TsneArgs),
     /// Draw one episode, of the world's oracle or recorded by a run's final evaluation (the path on the maze; the ant's bodies from the side and above).
     Episode(EpisodeArgs),
 }
@@ -204,6 +208,48 @@ pub struct SkillsPlotArgs {
     #[arg(long, default_value_t = 30)]
     pub skills: usize,
     /// Seed of the prior samples.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+}
+
+#[derive(Debug, Args)]
+pub struct SkillsEvolutionArgs {
+    /// Run directory of a finished (or checkpointed) `sisl run` — SISL, whose skill-trainer keeps every version.
+    pub run_dir: PathBuf,
+    /// Versions drawn, evenly spaced from the first (pre-trained) to the newest.
+    #[arg(long, default_value_t = 4)]
+    pub versions: usize,
+    /// Start cells of the prior rollouts (the kitchen: episodes from the reset pose).
+    #[arg(long, default_value_t = 6)]
+    pub starts: usize,
+    /// Skills per prior rollout.
+    #[arg(long, default_value_t = 20)]
+    pub skills: usize,
+    /// Best `B_on` trajectories replayed (the best of as many training tasks).
+    #[arg(long, default_value_t = 4)]
+    pub best: usize,
+    /// Seed of the prior samples (the same for every version).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+}
+
+#[derive(Debug, Args)]
+pub struct TsneArgs {
+    /// Run directory of a finished (or checkpointed) `sisl run` of SiMPL or SISL (SPiRL: skills only).
+    pub run_dir: PathBuf,
+    /// A second run (e.g. SiMPL beside SISL) whose task latents are drawn beside this run's.
+    #[arg(long, value_name = "RUN_DIR")]
+    pub compare: Option<PathBuf>,
+    /// Points per picture (offline windows, acted skills, task contexts).
+    #[arg(long, default_value_t = 600)]
+    pub points: usize,
+    /// t-SNE perplexity.
+    #[arg(long, default_value_t = 30.0)]
+    pub perplexity: f64,
+    /// t-SNE iterations.
+    #[arg(long, default_value_t = 1000)]
+    pub iterations: usize,
+    /// Seed of the samples and of the embedding.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
 }

@@ -22,6 +22,16 @@ pub struct RunInfo {
     pub skills: PathBuf,
 }
 
+impl RunInfo {
+    /// The `run.json` of a run directory; a missing or malformed one is bad input.
+    pub fn read(dir: &RunDir) -> anyhow::Result<RunInfo> {
+        let path = dir.info();
+        let text = std::fs::read(&path)
+            .map_err(|e| sisl_config::cli::bad_input(format!("cannot read {}: {e} (is it a `sisl run` directory?)", path.display())))?;
+        serde_json::from_slice(&text).map_err(|e| sisl_config::cli::bad_input(format!("{}: {e}", path.display())))
+    }
+}
+
 /// A run id unique on this host: the services of two runs never meet.
 pub fn fresh_run_id() -> RunId {
     let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.subsec_nanos());

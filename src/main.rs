@@ -9,6 +9,7 @@ mod stats;
 mod study;
 mod supervise;
 mod sweep;
+mod tsne;
 
 use std::process::ExitCode;
 

@@ -90,6 +90,27 @@ impl RunDir {
         self.0.join("skills")
     }
 
+    /// SISL: every version of the skills the skill-trainer published, `v{version:04}.bpk` (version 1 the
+    /// pre-trained skills), for `sisl skills-evolution` and `sisl tsne`.
+    pub fn skill_versions(&self) -> PathBuf {
+        self.refined_skills().join("versions")
+    }
+
+    /// The published skill versions kept in the run, `(version, file)` in version order.
+    pub fn skill_version_files(&self) -> Vec<(u64, PathBuf)> {
+        let Ok(entries) = std::fs::read_dir(self.skill_versions()) else { return Vec::new() };
+        let mut found: Vec<(u64, PathBuf)> = entries
+            .filter_map(|e| e.ok())
+            .filter_map(|e| {
+                let name = e.file_name();
+                let v = name.to_str()?.strip_prefix('v')?.strip_suffix(".bpk")?.parse().ok()?;
+                Some((v, e.path()))
+            })
+            .collect();
+        found.sort();
+        found
+    }
+
     /// SISL: the episode ids of one role's `B_on` copies at the end of meta-training.
     pub fn online_digest(&self, role: &str) -> PathBuf {
         self.0.join(format!("online-{role}.json"))

@@ -3,6 +3,7 @@
 pub mod algos;
 pub mod buffer;
 pub mod checkpoint;
+pub mod checkpoint_contexts;
 pub mod clock;
 pub mod encoder_kl;
 pub mod final_eval;

@@ -1,15 +1,18 @@
 //! Broadcasting skill weights over iceoryx2 with a version number, and a log of what was sent (version, step, probe outputs) for checking receivers.
 
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
+use sisl_core::atomic_file::write_atomic;
 use sisl_nets::SkillModel;
 use sisl_protocol::{BlobKind, BlobPublisher, RunId, ServiceNames};
 
-/// Publishes each new version of the skills on `sisl/{run}/skills` and appends a line to `published.jsonl`.
+/// Publishes each new version of the skills on `sisl/{run}/skills` and appends a line to `published.jsonl`;
+/// with [`SkillBroadcaster::keep_versions`], also writes each version's weights to a file.
 pub struct SkillBroadcaster {
     publisher: BlobPublisher,
     log: std::fs::File,
+    versions: Option<PathBuf>,
     pub service: String,
 }
 
@@ -24,7 +27,13 @@ impl SkillBroadcaster {
             .append(true)
             .open(&path)
             .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
-        Ok(SkillBroadcaster { publisher, log, service })
+        Ok(SkillBroadcaster { publisher, log, versions: None, service })
+    }
+
+    /// Keeps every version published from now on as `dir/v{version:04}.bpk` (a resumed run's
+    /// re-published versions replace theirs).
+    pub fn keep_versions(&mut self, dir: PathBuf) {
+        self.versions = Some(dir);
     }
 
     /// Hands the newest version to subscribers that joined since it was sent.
@@ -40,6 +49,12 @@ impl SkillBroadcaster {
     /// Sends the model's weights; returns the version.
     pub fn publish(&mut self, step: usize, model: &SkillModel, bytes: &[u8]) -> anyhow::Result<u64> {
         let version = self.publisher.publish(step as u64, bytes).map_err(anyhow::Error::from)?;
+        if let Some(dir) = &self.versions {
+            let file = dir.join(format!("v{version:04}.bpk"));
+            std::fs::create_dir_all(dir)
+                .and_then(|()| write_atomic(&file, bytes))
+                .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", file.display()))?;
+        }
         let line = serde_json::json!({ "version": version, "step": step, "probe": model.probe_outputs() });
         writeln!(self.log, "{line}").map_err(anyhow::Error::from)?;
         Ok(version)

@@ -242,7 +242,8 @@ fn resume(r: &mut Refiner, broadcaster: &mut SkillBroadcaster, tasks: usize) -> 
 }
 
 /// Runs the refinement for run `role` from the pre-trained skills in `skills_dir` on `dataset`,
-/// writing `skills-online.csv`, `skills/checkpoints/` (each published version) and
+/// writing `skills-online.csv`, `skills/checkpoints/` (the newest published version),
+/// `skills/versions/` (every published version) and
 /// `online-skill-trainer.json` (the episode ids of its `B_on` copies) into `run_dir`.
 pub fn refine_skills(role: &RoleSetup, skills_dir: &Path, dataset: &Path, run_dir: &Path, resumed: bool) -> anyhow::Result<()> {
     let (config, names, run) = (&role.config, &role.names, role.names.run().as_str());
@@ -281,6 +282,7 @@ pub fn refine_skills(role: &RoleSetup, skills_dir: &Path, dataset: &Path, run_di
     }
     let mut control = BlobSubscriber::new(&names.control(), BlobKind::Control, sisl_protocol::CONTROL_LAYOUT)?;
     let mut broadcaster = SkillBroadcaster::new(run, r.trainer.model(), run_dir)?;
+    broadcaster.keep_versions(RunDir::new(run_dir).skill_versions());
     let csv = RunDir::new(run_dir).skills_online();
     let (mut iteration, mut version, mut metrics) = if resumed {
         let (done, learner, version) = resume(&mut r, &mut broadcaster, tasks)?;

@@ -33,7 +33,7 @@ pub fn prior_rollout(model: &SkillModel, env: &mut dyn Env, skills: usize, devic
 
 /// Replays one dataset window: z = q's mean on the window's states and actions, then π_l closed
 /// loop from the env's current state (which the caller sets to the window's first state) for the
-/// window's length. Returns the observations visited, the first included.
+/// window's length, or until the episode ends. Returns the observations visited, the first included.
 pub fn reconstruct_window(model: &SkillModel, env: &mut dyn Env, states: &[f32], actions: &[f32], device: &Device) -> Vec<Vec<f32>> {
     let cfg = model.config();
     let h = cfg.horizon;
@@ -43,8 +43,33 @@ pub fn reconstruct_window(model: &SkillModel, env: &mut dyn Env, states: &[f32],
     let mut path = vec![env.observation().to_vec()];
     for _ in 0..h {
         let act = to_vec(model.decode(row(env.observation(), device), z.clone()));
-        env.step(&act);
+        let step = env.step(&act);
         path.push(env.observation().to_vec());
+        if step.done() {
+            break;
+        }
+    }
+    path
+}
+
+/// Replays a whole trajectory skill by skill: for each of its whole H_s-step windows, z = q's mean
+/// on the window, then π_l closed loop for H_s steps from wherever the previous skill left the env
+/// (which the caller sets to the trajectory's first state), until the episode ends. Returns the
+/// observations visited.
+pub fn replay_trajectory(model: &SkillModel, env: &mut dyn Env, states: &[f32], actions: &[f32], device: &Device) -> Vec<Vec<f32>> {
+    let cfg = model.config();
+    let (h, sd, ad) = (cfg.horizon, cfg.state_dim, cfg.action_dim);
+    let windows = (states.len() / sd).min(actions.len() / ad) / h;
+    let mut path = vec![env.observation().to_vec()];
+    for k in 0..windows {
+        let s = &states[k * h * sd..(k + 1) * h * sd];
+        let a = &actions[k * h * ad..(k + 1) * h * ad];
+        let part = reconstruct_window(model, env, s, a, device);
+        let ended = part.len() <= h;
+        path.extend(part.into_iter().skip(1));
+        if ended {
+            break;
+        }
     }
     path
 }

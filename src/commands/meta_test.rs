@@ -10,10 +10,7 @@ use crate::supervise::Outcome;
 
 pub fn run(args: MetaTestArgs) -> anyhow::Result<()> {
     let dir = RunDir::new(&args.run_dir);
-    let info_path = dir.info();
-    let text = std::fs::read(&info_path)
-        .map_err(|e| bad_input(format!("cannot read {}: {e} (is it a `sisl run` directory?)", info_path.display())))?;
-    let mut info: RunInfo = serde_json::from_slice(&text).map_err(|e| bad_input(format!("{}: {e}", info_path.display())))?;
+    let mut info = RunInfo::read(&dir)?;
     // SPiRL and SAC have nothing meta-trained to load: their meta-test trains every policy from scratch.
     if info.algo.meta_trains() && !dir.learner_state().exists() {
         return Err(bad_input(format!("{} has no learner checkpoint", args.run_dir.display())));

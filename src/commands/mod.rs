@@ -1,5 +1,6 @@
 //! Dispatch of the subcommands.
 
+mod analysed_run;
 mod dataset;
 mod episode;
 mod experiment;
@@ -14,8 +15,10 @@ mod role;
 mod run;
 mod run_cache;
 mod skills;
+mod skills_evolution;
 mod skills_plot;
 mod skills_watch;
+mod tsne;
 
 use crate::cli::{Cli, Command};
 
@@ -31,6 +34,8 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Skills(args) => skills::run(args),
         Command::SkillsWatch(args) => skills_watch::run(args),
         Command::SkillsPlot(args) => skills_plot::run(args),
+        Command::SkillsEvolution(args) => skills_evolution::run(args),
+        Command::Tsne(args) => tsne::run(args),
         Command::Episode(args) => episode::run(args),
     }
 }

@@ -47,15 +47,6 @@ fn open(run_dir: &Path) -> anyhow::Result<SkillRun> {
     Ok(SkillRun { config, world, dataset, model, device })
 }
 
-/// The offline (start, goal) pairs of a maze world.
-fn offline_tasks(world: &LoadedWorld) -> Vec<sisl_envs::grid::MazeTask> {
-    match world {
-        LoadedWorld::Maze2d(w) => w.tasks.offline.clone(),
-        LoadedWorld::AntMaze(w) => w.tasks.offline.clone(),
-        LoadedWorld::Kitchen(_) => vec![],
-    }
-}
-
 pub fn run(args: SkillsPlotArgs) -> anyhow::Result<()> {
     let run = open(&args.run_dir)?;
     plot::init_fonts();
@@ -80,17 +71,10 @@ pub fn run(args: SkillsPlotArgs) -> anyhow::Result<()> {
         root.fill(&WHITE).map_err(plot::err)?;
         let title = format!("π_l with z ~ p(z|s), {} skills of {horizon} steps, {} rollouts per start", args.skills, args.rollouts);
         let mut chart = maze::maze_chart(&root, &view, &title)?;
-        // One offline pair per distinct start cell, reset with its start noise.
-        let mut starts: Vec<(usize, [i64; 2])> = Vec::new();
-        for (i, t) in offline_tasks(&world).into_iter().enumerate() {
-            if !starts.iter().any(|(_, s)| *s == t.start) && starts.len() < args.starts {
-                starts.push((i, t.start));
-            }
-        }
+        let starts = maze::distinct_start_tasks(&world, args.starts);
         let mut env = world.make_env();
-        for (i, (task, _)) in starts.iter().enumerate() {
-            let color = Palette99::pick(i).to_rgba();
-            let color = RGBColor(color.0, color.1, color.2);
+        for (i, task) in starts.iter().enumerate() {
+            let color = plot::palette(i);
             for r in 0..args.rollouts {
                 env.reset(TaskSet::Offline, *task, r as u64).map_err(bad_input)?;
                 let p = prior_rollout(&run.model, env.as_mut(), args.skills, &run.device);

@@ -20,50 +20,78 @@ pub fn hand_path(arm: &ArmKinematics, path: &[Vec<f32>]) -> Vec<[f64; 3]> {
         .collect()
 }
 
-/// Draws `paths` (hand positions) into `file`: the front view (x, z) beside the view from above (x, y),
-/// one colour per path, its start as a dot, the handles at the reset state as labelled crosses.
-pub fn draw_hand_paths(file: &Path, world: &KitchenWorld, title: &str, paths: &[Vec<[f64; 3]>]) -> anyhow::Result<()> {
+/// The seven handles' positions at the reset state, with their names.
+pub fn handles(world: &KitchenWorld) -> Vec<([f64; 3], &'static str)> {
     let sim = KitchenSim::new(&world.model, 1);
-    let handles: Vec<([f64; 3], &str)> = HANDLE_SITES.iter().filter_map(|(name, site)| Some((sim.site_position(site)?, *name))).collect();
+    HANDLE_SITES.iter().filter_map(|(name, site)| Some((sim.site_position(site)?, *name))).collect()
+}
+
+/// A view of the kitchen: from the front (x, z) or from above (x, y).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum KitchenView {
+    Front,
+    Above,
+}
+
+/// Draws `paths` (hand positions, one colour each with `colour(i)`, the start a dot) on `area`
+/// seen from `view`, with the handles as labelled crosses.
+pub fn draw_hand_view<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    handles: &[([f64; 3], &str)],
+    view: KitchenView,
+    caption: &str,
+    paths: &[(Vec<[f64; 3]>, RGBColor)],
+) -> anyhow::Result<()> {
+    // (x, z) from the front, (x, y) from above: axis index, range and label.
+    let (v, range, label) = match view {
+        KitchenView::Front => (2, 1.55..2.95, "z (m), up"),
+        KitchenView::Above => (1, 0.0..1.0, "y (m), into the kitchen"),
+    };
+    let mut chart = ChartBuilder::on(area)
+        .caption(caption, ("sans-serif", 16))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(56)
+        .build_cartesian_2d(-1.0..0.4, range)
+        .map_err(super::err)?;
+    chart
+        .configure_mesh()
+        .x_desc("x (m)")
+        .y_desc(label)
+        .label_style(("sans-serif", 13))
+        .light_line_style(WHITE)
+        .draw()
+        .map_err(super::err)?;
+    for (path, color) in paths {
+        chart.draw_series(LineSeries::new(path.iter().map(|p| (p[0], p[v])), color.stroke_width(2))).map_err(super::err)?;
+        if let Some(p) = path.first() {
+            chart.draw_series(std::iter::once(Circle::new((p[0], p[v]), 4, BLACK.filled()))).map_err(super::err)?;
+        }
+    }
+    for (p, name) in handles {
+        chart.draw_series(std::iter::once(Cross::new((p[0], p[v]), 6, RED.stroke_width(2)))).map_err(super::err)?;
+        // (the two burners' knobs are one above the other: from above, the top one's name goes below)
+        let below = if v == 1 && *name == "top burner" { -0.06 } else { 0.0 };
+        let at = (p[0] + 0.015, p[v] + below);
+        chart
+            .draw_series(std::iter::once(Text::new(name.to_string(), at, ("sans-serif", 13).into_font().color(&RED))))
+            .map_err(super::err)?;
+    }
+    Ok(())
+}
+
+/// Draws `paths` (hand positions) into `file`: the front view beside the view from above, one
+/// colour per path.
+pub fn draw_hand_paths(file: &Path, world: &KitchenWorld, title: &str, paths: &[Vec<[f64; 3]>]) -> anyhow::Result<()> {
+    let handles = handles(world);
     let root = BitMapBackend::new(file, (1400, 720)).into_drawing_area();
     root.fill(&WHITE).map_err(super::err)?;
     let root = root.titled(title, ("sans-serif", 20)).map_err(super::err)?;
-    let views = root.split_evenly((1, 2));
-    // (x, z) from the front, (x, y) from above: axis index, range and label of each.
-    let layouts = [((2, 1.55..2.95, "z (m), up"), "from the front"), ((1, 0.0..1.0, "y (m), into the kitchen"), "from above")];
-    for (area, ((v, range, label), caption)) in views.iter().zip(layouts) {
-        let mut chart = ChartBuilder::on(area)
-            .caption(caption, ("sans-serif", 16))
-            .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(56)
-            .build_cartesian_2d(-1.0..0.4, range)
-            .map_err(super::err)?;
-        chart
-            .configure_mesh()
-            .x_desc("x (m)")
-            .y_desc(label)
-            .label_style(("sans-serif", 13))
-            .light_line_style(WHITE)
-            .draw()
-            .map_err(super::err)?;
-        for (i, path) in paths.iter().enumerate() {
-            let c = Palette99::pick(i).to_rgba();
-            let color = RGBColor(c.0, c.1, c.2);
-            chart.draw_series(LineSeries::new(path.iter().map(|p| (p[0], p[v])), color.stroke_width(2))).map_err(super::err)?;
-            if let Some(p) = path.first() {
-                chart.draw_series(std::iter::once(Circle::new((p[0], p[v]), 4, BLACK.filled()))).map_err(super::err)?;
-            }
-        }
-        for (p, name) in &handles {
-            chart.draw_series(std::iter::once(Cross::new((p[0], p[v]), 6, RED.stroke_width(2)))).map_err(super::err)?;
-            // (the two burners' knobs are one above the other: from above, the top one's name goes below)
-            let below = if v == 1 && *name == "top burner" { -0.06 } else { 0.0 };
-            let at = (p[0] + 0.015, p[v] + below);
-            chart
-                .draw_series(std::iter::once(Text::new(name.to_string(), at, ("sans-serif", 13).into_font().color(&RED))))
-                .map_err(super::err)?;
-        }
+    let coloured: Vec<_> = paths.iter().enumerate().map(|(i, p)| (p.clone(), super::palette(i))).collect();
+    for (area, (view, caption)) in
+        root.split_evenly((1, 2)).iter().zip([(KitchenView::Front, "from the front"), (KitchenView::Above, "from above")])
+    {
+        draw_hand_view(area, &handles, view, caption, &coloured)?;
     }
     root.present().map_err(super::err)?;
     Ok(())

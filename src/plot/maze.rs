@@ -92,6 +92,22 @@ impl MazeView {
     }
 }
 
+/// Up to `n` offline tasks of a maze world with distinct start cells (none in other worlds).
+pub fn distinct_start_tasks(world: &LoadedWorld, n: usize) -> Vec<usize> {
+    let offline = match world {
+        LoadedWorld::Maze2d(w) => &w.tasks.offline,
+        LoadedWorld::AntMaze(w) => &w.tasks.offline,
+        LoadedWorld::Kitchen(_) => return vec![],
+    };
+    let mut starts: Vec<(usize, [i64; 2])> = Vec::new();
+    for (i, t) in offline.iter().enumerate() {
+        if !starts.iter().any(|(_, s)| *s == t.start) && starts.len() < n {
+            starts.push((i, t.start));
+        }
+    }
+    starts.into_iter().map(|(i, _)| i).collect()
+}
+
 /// Builds a chart on `area` spanning the whole maze, with the walls drawn.
 pub fn maze_chart<'a>(area: &DrawingArea<BitMapBackend<'a>, Shift>, view: &MazeView, title: &str) -> anyhow::Result<MazeChart<'a>> {
     let mut chart = ChartBuilder::on(area)

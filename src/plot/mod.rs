@@ -1,4 +1,4 @@
-//! Plotting with plotters into PNG files: the bundled font, a maze world's map as a chart background, the ant's bodies, a kitchen episode's frames and hand paths, line charts of metrics, a run's learning curves and its test episodes on the maze.
+//! Plotting with plotters into PNG files: the bundled font, a maze world's map as a chart background, the ant's bodies, a kitchen episode's frames and hand paths, line charts of metrics, labelled scatter plots, a run's learning curves and its test episodes on the maze.
 
 pub mod bodies;
 pub mod curves;
@@ -6,6 +6,7 @@ pub mod kitchen;
 pub mod kitchen_paths;
 pub mod maze;
 pub mod run_curves;
+pub mod scatter;
 pub mod test_paths;
 
 use std::sync::Once;
@@ -46,4 +47,27 @@ pub fn write_png(
 /// A plotting failure as one line.
 pub fn err(e: impl std::fmt::Display) -> anyhow::Error {
     anyhow::anyhow!("plotting: {e}")
+}
+
+/// The `i`th colour: Tableau's ten (matplotlib's default cycle, distinct for the labels of a
+/// legend), then the 99-colour palette.
+pub fn palette(i: usize) -> plotters::style::RGBColor {
+    use plotters::style::{Color, Palette, Palette99, RGBColor};
+    const TAB10: [(u8, u8, u8); 10] = [
+        (31, 119, 180),
+        (255, 127, 14),
+        (44, 160, 44),
+        (214, 39, 40),
+        (148, 103, 189),
+        (140, 86, 75),
+        (227, 119, 194),
+        (127, 127, 127),
+        (188, 189, 34),
+        (23, 190, 207),
+    ];
+    if let Some(&(r, g, b)) = TAB10.get(i) {
+        return RGBColor(r, g, b);
+    }
+    let c = Palette99::pick(i).to_rgba();
+    RGBColor(c.0, c.1, c.2)
 }

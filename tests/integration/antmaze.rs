@@ -33,7 +33,9 @@ fn an_antmaze_dataset_round_trips_with_the_oracles_statistics() {
 #[test]
 fn simpl_and_sisl_run_end_to_end_on_the_ant() {
     let tmp = tempfile::tempdir().unwrap();
-    for (algo, run_dir) in simpl_and_sisl_smoke(tmp.path(), &config("antmaze-smoke.toml"), "antmaze", 29, 1.0) {
+    let runs = simpl_and_sisl_smoke(tmp.path(), &config("antmaze-smoke.toml"), "antmaze", 29, 1.0);
+    crate::analyses::draw_the_analyses(&runs[1].1, Some(&runs[0].1));
+    for (algo, run_dir) in runs {
         // The final policy's test episodes were recorded, drawn on the maze, and one can be drawn alone.
         let rec = sisl_envs::dataset::RecordedEpisodes::read(&run_dir.join("episodes/eval_mean.npz")).unwrap();
         assert!(run_dir.join("plots/test-paths.png").exists(), "{algo}: the test paths drawn");

@@ -66,6 +66,7 @@ fn simpl_and_sisl_run_end_to_end_on_the_kitchen() {
     let paths = std::fs::read(skills.join("plots/prior_rollouts.png")).unwrap();
     assert!(paths.starts_with(b"\x89PNG") && paths.len() > 20_000, "two views with paths and handles, {} bytes", paths.len());
     assert!(skills.join("plots/metrics.png").is_file(), "the learning curves");
+    crate::analyses::draw_the_analyses(&runs[1].1, Some(&runs[0].1));
 }
 
 #[test]

@@ -2,6 +2,7 @@
 #![allow(clippy::unwrap_used)] // a failed unwrap is a failed test (or benchmark)
 
 mod ablations;
+mod analyses;
 mod antmaze;
 mod bad_input;
 mod baselines;

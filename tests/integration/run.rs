@@ -132,6 +132,8 @@ fn sisl_runs_pi_imp_refines_and_refreshes_the_skills_with_agreeing_online_buffer
     assert_eq!(published.lines().count(), 2, "v1 (pre-trained) and v2 (refined)");
     assert!(run_dir.join("skills/checkpoints/model.bpk").exists());
     assert_nothing_left(&run_dir);
+    crate::analyses::draw_the_analyses(&run_dir, None);
+    crate::analyses::analyses_refuse(&run_dir, tmp.path());
 
     // A meta-test rerun acts with the refined skills; an ablation is one flag.
     let out = run(&["meta-test", run_dir.to_str().unwrap()]);

@@ -1,0 +1,238 @@
+//! `sisl skills-evolution RUN_DIR`: the skill versions a SISL run published, side by side (Fig. 8, App. F.2) — π_l under skills from the prior with the same starts and draws, and the best `B_on` trajectories replayed skill by skill, with how far each replay ends from its trajectory's end.
+
+use anyhow::Context;
+use plotters::prelude::*;
+use sisl_config::cli::bad_input;
+use sisl_config::run_dir::{ONLINE_BUFFERS, learner_checkpoint};
+use sisl_core::replay::{OnlineTrajectory, load_online_buffers};
+use sisl_envs::{LoadedWorld, TaskSet};
+use sisl_nets::SkillModel;
+use sisl_skill_trainer::rollout::{prior_rollout, replay_trajectory};
+
+use super::analysed_run::AnalysedRun;
+use crate::cli::SkillsEvolutionArgs;
+use crate::plot::kitchen_paths::{self, KitchenView};
+use crate::plot::{self, maze};
+
+/// Prior rollouts per start.
+const ROLLOUTS: usize = 2;
+/// The data's trajectories are drawn in this grey under the replays.
+const DATA: RGBColor = RGBColor(150, 150, 150);
+
+/// A training task's best online trajectory in the run's final `B_on`.
+struct Best {
+    task: usize,
+    trajectory: OnlineTrajectory,
+    /// Its observations, the state after its last step included.
+    path: Vec<Vec<f32>>,
+}
+
+/// A path to draw and its colour.
+type Line<'a> = (&'a Vec<Vec<f32>>, RGBColor);
+
+/// One version's column of the picture.
+struct Column {
+    caption: String,
+    /// (path, colour index)
+    prior: Vec<(Vec<Vec<f32>>, usize)>,
+    replays: Vec<Vec<Vec<f32>>>,
+    /// Mean distance between a replay's end and its trajectory's end.
+    end_error: f64,
+}
+
+pub fn run(args: SkillsEvolutionArgs) -> anyhow::Result<()> {
+    if args.versions == 0 || args.skills == 0 || args.starts == 0 {
+        return Err(bad_input("--versions, --skills and --starts must be at least 1"));
+    }
+    let run = AnalysedRun::open(&args.run_dir)?;
+    let best = best_online(&run, args.best)?;
+    let versions = run.spread_versions(args.versions);
+    let mut columns = Vec::with_capacity(versions.len());
+    for (version, file) in &versions {
+        let model = run.skills(file)?;
+        let caption = run.version_caption(*version);
+        // The same draws for every version: differences are the skills'.
+        run.device.seed(args.seed);
+        let prior = prior_paths(&run, &model, &args)?;
+        let replays = best.iter().map(|b| replay(&run, &model, b)).collect::<anyhow::Result<Vec<_>>>()?;
+        let errors: Vec<f64> = best.iter().zip(&replays).map(|(b, r)| end_distance(&run.world, &b.path, r)).collect();
+        let end_error = errors.iter().sum::<f64>() / errors.len().max(1) as f64;
+        if best.is_empty() {
+            println!("{caption}: {} prior rollouts", prior.len());
+        } else {
+            let online = best.iter().filter(|b| !b.trajectory.is_offline()).count();
+            println!(
+                "{caption}: the best B_on trajectories of {} tasks ({online} online) replayed end {end_error:.3} from their own ends (mean)",
+                best.len()
+            );
+        }
+        columns.push(Column { caption, prior, replays, end_error });
+    }
+    let out = run.dir.path().join("plots");
+    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+    let file = out.join("skills_evolution.png");
+    plot::write_png(&file, |f| draw(f, &run, &args, &columns, &best), |e| anyhow::anyhow!("cannot write {}: {e}", file.display()))?;
+    println!("wrote {} ({} versions of {})", file.display(), columns.len(), run.versions.len());
+    Ok(())
+}
+
+/// The best trajectory of each of `n` training tasks in the learner checkpoint's `B_on`, one
+/// of at least a skill's length, online where the task has one (else one of the offline data it
+/// started from): online ones first, the best first. None when the run kept no `B_on`.
+fn best_online(run: &AnalysedRun, n: usize) -> anyhow::Result<Vec<Best>> {
+    let file = learner_checkpoint(run.dir.path()).join(ONLINE_BUFFERS);
+    if n == 0 || !run.info.algo.refines_skills() || !file.exists() {
+        return Ok(vec![]);
+    }
+    let spec = run.world.spec();
+    let horizon = run.config.skills.model.horizon;
+    let tasks = run.world.num_tasks(TaskSet::Train);
+    let buffers = load_online_buffers(&file, tasks, run.config.sisl.online_capacity, spec.obs_dim, spec.act_dim).map_err(bad_input)?;
+    let mut best: Vec<Best> = buffers
+        .iter()
+        .enumerate()
+        .filter_map(|(task, b)| {
+            // Kept best first: the first online one, else the first offline one.
+            let t = b.trajectories().iter().filter(|t| t.len() >= horizon).min_by_key(|t| t.is_offline())?;
+            Some((task, t.clone()))
+        })
+        .map(|(task, trajectory)| {
+            let mut path: Vec<Vec<f32>> = trajectory.states.chunks_exact(spec.obs_dim).map(<[f32]>::to_vec).collect();
+            if !trajectory.next_state.is_empty() {
+                path.push(trajectory.next_state.clone());
+            }
+            Best { task, trajectory, path }
+        })
+        .collect();
+    best.sort_by(|a, b| {
+        (a.trajectory.is_offline().cmp(&b.trajectory.is_offline()))
+            .then(b.trajectory.discounted.total_cmp(&a.trajectory.discounted))
+            .then(a.task.cmp(&b.task))
+    });
+    best.truncate(n);
+    Ok(best)
+}
+
+/// π_l under prior skills: `ROLLOUTS` rollouts from each of `--starts` start cells of the maze, or
+/// `--starts` episodes from the kitchen's reset pose.
+fn prior_paths(run: &AnalysedRun, model: &SkillModel, args: &SkillsEvolutionArgs) -> anyhow::Result<Vec<(Vec<Vec<f32>>, usize)>> {
+    let mut env = run.world.make_env();
+    let starts: Vec<(usize, usize)> = match &run.world {
+        LoadedWorld::Kitchen(_) => (0..args.starts).map(|e| (e % env.num_tasks(TaskSet::Offline), e)).collect(),
+        _ => maze::distinct_start_tasks(&run.world, args.starts).into_iter().enumerate().flat_map(|(i, t)| [(t, i); ROLLOUTS]).collect(),
+    };
+    let mut paths = Vec::with_capacity(starts.len());
+    for (k, (task, colour)) in starts.into_iter().enumerate() {
+        env.reset(TaskSet::Offline, task, k as u64).map_err(bad_input)?;
+        paths.push((prior_rollout(model, env.as_mut(), args.skills, &run.device), colour));
+    }
+    Ok(paths)
+}
+
+/// A best trajectory replayed with the version's q and π_l: from its first state in the mazes,
+/// from the reset pose in the kitchen (where every episode starts, and an observation cannot set the state).
+fn replay(run: &AnalysedRun, model: &SkillModel, best: &Best) -> anyhow::Result<Vec<Vec<f32>>> {
+    let mut env = run.world.make_env();
+    env.reset(TaskSet::Train, best.task, best.trajectory.episode).map_err(bad_input)?;
+    if !matches!(run.world, LoadedWorld::Kitchen(_)) {
+        env.set_from_observation(&best.path[0]).map_err(bad_input)?;
+    }
+    Ok(replay_trajectory(model, env.as_mut(), &best.trajectory.states, &best.trajectory.actions, &run.device))
+}
+
+/// Where an observation is on the picture's plane: the maze's (across, down), the kitchen hand's (x, y).
+fn point(world: &LoadedWorld, obs: &[f32]) -> [f64; 2] {
+    match world {
+        LoadedWorld::Kitchen(k) => {
+            let p = kitchen_paths::hand_path(&sisl_envs::kitchen::ArmKinematics::new(&k.model), &[obs.to_vec()]);
+            p.first().map_or([f64::NAN; 2], |p| [p[0], p[1]])
+        }
+        _ => maze::MazeView::of(world).map_or([f64::NAN; 2], |v| {
+            let (a, d) = v.point(obs);
+            [a, d]
+        }),
+    }
+}
+
+/// The distance between two paths' last points on the picture's plane.
+fn end_distance(world: &LoadedWorld, data: &[Vec<f32>], replay: &[Vec<f32>]) -> f64 {
+    match (data.last(), replay.last()) {
+        (Some(a), Some(b)) => {
+            let (a, b) = (point(world, a), point(world, b));
+            ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
+        }
+        _ => f64::NAN,
+    }
+}
+
+fn draw(file: &std::path::Path, run: &AnalysedRun, args: &SkillsEvolutionArgs, columns: &[Column], best: &[Best]) -> anyhow::Result<()> {
+    let rows = if best.is_empty() { 1 } else { 2 };
+    let kitchen = matches!(run.world, LoadedWorld::Kitchen(_));
+    let (w, h) = if kitchen { (560, 440) } else { (460, 480) };
+    let root = BitMapBackend::new(file, ((w * columns.len()).max(900) as u32, (h * rows + 116) as u32)).into_drawing_area();
+    root.fill(&WHITE).map_err(plot::err)?;
+    let mut lines = vec![
+        format!("{} {} seed {}: the skills by version", run.world.name(), run.info.algo.name(), run.config.run.seed),
+        format!("top: π_l with z ~ p(z|s), {} skills a rollout, the same draws for every version", args.skills),
+    ];
+    if !best.is_empty() {
+        lines.push(format!(
+            "bottom: B_on's best trajectory of {} training tasks (grey; online where there is one, with its goal)",
+            best.len()
+        ));
+        lines.push("replayed with z = q's mean on each window; e = mean distance between the replay's end and the data's".into());
+    }
+    let head_height = 20 + 24 * lines.len();
+    let (head, body) = root.split_vertically(head_height as u32);
+    for (k, line) in lines.iter().enumerate() {
+        let size = if k == 0 { 20 } else { 15 };
+        head.draw(&Text::new(line.clone(), (12, 10 + 24 * k as i32), ("sans-serif", size))).map_err(plot::err)?;
+    }
+    // The panels keep their size; a narrow figure (one version) leaves the header room on the right.
+    let (body, _) = body.split_horizontally((w * columns.len()) as u32);
+    let panels = body.split_evenly((rows, columns.len()));
+    let view = maze::MazeView::of(&run.world);
+    let handles = match &run.world {
+        LoadedWorld::Kitchen(k) => kitchen_paths::handles(k),
+        _ => vec![],
+    };
+    let arm = match &run.world {
+        LoadedWorld::Kitchen(k) => Some(sisl_envs::kitchen::ArmKinematics::new(&k.model)),
+        _ => None,
+    };
+    for (c, column) in columns.iter().enumerate() {
+        let mut sets: Vec<(String, Vec<Line>)> =
+            vec![(format!("{}: prior skills", column.caption), column.prior.iter().map(|(p, i)| (p, plot::palette(*i))).collect())];
+        if !best.is_empty() {
+            let mut lines: Vec<_> = best.iter().map(|b| (&b.path, DATA)).collect();
+            lines.extend(column.replays.iter().enumerate().map(|(i, r)| (r, plot::palette(i))));
+            sets.push((format!("{}: replays, e = {:.2}", column.caption, column.end_error), lines));
+        }
+        for (r, (caption, lines)) in sets.into_iter().enumerate() {
+            let area = &panels[r * columns.len() + c];
+            match (&view, &arm) {
+                (Some(view), _) => {
+                    let mut chart = maze::maze_chart(area, view, &caption)?;
+                    if r == 1 {
+                        // An offline trajectory was not going to the task's goal: no goal for it.
+                        for (i, b) in best.iter().enumerate().filter(|(_, b)| !b.trajectory.is_offline()) {
+                            if let Some(g) = maze::MazeView::goal(&run.world, TaskSet::Train, b.task) {
+                                maze::draw_goal(&mut chart, g, plot::palette(i))?;
+                            }
+                        }
+                    }
+                    for (path, colour) in lines {
+                        maze::draw_path(&mut chart, view, path, colour, 2)?;
+                    }
+                }
+                (None, Some(arm)) => {
+                    let hand: Vec<_> = lines.into_iter().map(|(p, colour)| (kitchen_paths::hand_path(arm, p), colour)).collect();
+                    kitchen_paths::draw_hand_view(area, &handles, KitchenView::Above, &caption, &hand)?;
+                }
+                (None, None) => return Err(bad_input(format!("skills-evolution draws maze and kitchen worlds, not {}", run.world.name()))),
+            }
+        }
+    }
+    root.present().map_err(plot::err)?;
+    Ok(())
+}
