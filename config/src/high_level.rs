@@ -114,6 +114,10 @@ pub struct MetaTestConfig {
     /// sampling; `phase = test_mean`), and the final evaluation repeated so (`phase = eval_mean`,
     /// `final_eval_mean_return`): how the authors' release scores meta-test. False: none.
     pub deterministic_eval: bool,
+    /// SAC+HER: the share of each batch whose goal is relabelled to a position the same episode
+    /// reached at or after the step (HER's "future" strategy; k = 4 relabelled goals per real one
+    /// is 0.8, Andrychowicz et al. 2017).
+    pub her_future: f64,
 }
 
 impl Default for MetaTestConfig {
@@ -129,6 +133,7 @@ impl Default for MetaTestConfig {
             kl_clip: 5.0,
             eval_episodes: 10,
             deterministic_eval: true,
+            her_future: 0.8,
         }
     }
 }
@@ -188,6 +193,10 @@ impl MetaTestConfig {
         positive(
             "meta_test",
             &[("updates_per_transition", self.updates_per_transition), ("target_kl", self.target_kl), ("kl_clip", self.kl_clip)],
-        )
+        )?;
+        if !(0.0..=1.0).contains(&self.her_future) {
+            return Err(format!("invalid setting meta_test.her_future: must be in [0, 1], got {}", self.her_future));
+        }
+        Ok(())
     }
 }

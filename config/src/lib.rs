@@ -160,6 +160,11 @@ impl Config {
             "kitchen" => WorldConfig::Kitchen(file.kitchen.unwrap_or_default()),
             other => return Err(ConfigError(format!("config {shown}: unknown world '{other}' (known: {})", WORLDS.join(", ")))),
         };
+        if file.run.algo == Algo::SacHer && matches!(world, WorldConfig::Kitchen(_)) {
+            return Err(ConfigError(format!(
+                "config {shown}: run.algo = \"sac-her\" needs a goal-reaching world (maze2d, antmaze): kitchen has no goal position"
+            )));
+        }
         if let Some((name, _)) = sections.iter().find(|(name, given)| *given && *name != file.world) {
             return Err(ConfigError(format!("config {shown}: section [{name}] does not apply to world '{}'", file.world)));
         }

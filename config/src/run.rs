@@ -3,6 +3,9 @@
 use serde::{Deserialize, Serialize};
 use sisl_nets::DeviceKind;
 
+/// The width of SAC+HER's goal input: a position (x, y) in the observation's frame.
+pub const GOAL_DIM: usize = 2;
+
 /// The meta-learning algorithm of a run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -12,6 +15,11 @@ pub enum Algo {
     /// SAC plus the RND bonus, with π_imp's extrinsic and intrinsic reward weights.
     #[serde(rename = "sac-rnd")]
     SacRnd,
+    /// Goal-conditioned SAC with hindsight experience replay (App. H, Table H.1): a flat SAC per
+    /// test task from scratch, given the task's goal position, its replay relabelled with positions
+    /// reached later in the same episode. Goal-reaching worlds only (Maze2D, AntMaze).
+    #[serde(rename = "sac-her")]
+    SacHer,
     /// PEARL: context-based meta-RL with flat actions — a Set Transformer task encoder, a flat SAC
     /// policy π(a | s, e) meta-trained over the training tasks, fine-tuned per test task.
     Pearl,
@@ -28,13 +36,14 @@ pub enum Algo {
 
 impl Algo {
     /// Every algorithm, in the order of the paper's Table 1 columns.
-    pub const ALL: [Algo; 7] = [Algo::Sac, Algo::SacRnd, Algo::Pearl, Algo::PearlRnd, Algo::Spirl, Algo::Simpl, Algo::Sisl];
+    pub const ALL: [Algo; 8] = [Algo::Sac, Algo::SacRnd, Algo::SacHer, Algo::Pearl, Algo::PearlRnd, Algo::Spirl, Algo::Simpl, Algo::Sisl];
 
     /// The name configs, flags and run directories use (serde's spelling).
     pub fn name(self) -> &'static str {
         match self {
             Algo::Sac => "sac",
             Algo::SacRnd => "sac-rnd",
+            Algo::SacHer => "sac-her",
             Algo::Pearl => "pearl",
             Algo::PearlRnd => "pearl-rnd",
             Algo::Spirl => "spirl",
@@ -50,7 +59,7 @@ impl Algo {
 
     /// Whether the algorithm acts through the skills (SAC and PEARL, with and without RND, act with flat actions).
     pub fn uses_skills(self) -> bool {
-        !matches!(self, Algo::Sac | Algo::SacRnd | Algo::Pearl | Algo::PearlRnd)
+        !matches!(self, Algo::Sac | Algo::SacRnd | Algo::SacHer | Algo::Pearl | Algo::PearlRnd)
     }
 
     /// Whether the skills are refined during meta-training from online data (SISL): the
@@ -66,11 +75,12 @@ impl Algo {
 
     /// Width of what conditions the flat policies the actors follow, None when no flat policy
     /// acts: SISL's π_imp sees a one-hot over the training tasks, SAC's per-test-task policies the
-    /// one-hot `[1]`, PEARL's policy the task latent e (`e_dim` wide).
+    /// one-hot `[1]`, SAC+HER's the goal position (x, y), PEARL's policy the task latent e (`e_dim` wide).
     pub fn flat_policy_tasks(self, train_tasks: usize, e_dim: usize) -> Option<usize> {
         match self {
             Algo::Sisl => Some(train_tasks),
             Algo::Sac | Algo::SacRnd => Some(1),
+            Algo::SacHer => Some(GOAL_DIM),
             Algo::Pearl | Algo::PearlRnd => Some(e_dim),
             Algo::Spirl | Algo::Simpl => None,
         }
@@ -157,7 +167,7 @@ mod tests {
             let c: RunConfig = toml::from_str(&format!("algo = \"{}\"", a.name())).unwrap();
             assert_eq!(c.algo, a);
         }
-        assert!(Algo::parse("maml").unwrap_err().contains("known: sac, sac-rnd, pearl, pearl-rnd, spirl, simpl, sisl"));
+        assert!(Algo::parse("maml").unwrap_err().contains("known: sac, sac-rnd, sac-her, pearl, pearl-rnd, spirl, simpl, sisl"));
     }
 
     #[test]
@@ -166,6 +176,8 @@ mod tests {
         assert!(Algo::Spirl.uses_skills() && !Algo::Spirl.meta_trains() && Algo::PearlRnd.meta_trains());
         assert_eq!(Algo::Sisl.flat_policy_tasks(40, 6), Some(40));
         assert_eq!(Algo::Sac.flat_policy_tasks(40, 6), Some(1));
+        assert!(!Algo::SacHer.uses_skills() && !Algo::SacHer.meta_trains());
+        assert_eq!(Algo::SacHer.flat_policy_tasks(40, 6), Some(2));
         assert_eq!(Algo::Pearl.flat_policy_tasks(40, 6), Some(6));
         assert_eq!(Algo::Simpl.flat_policy_tasks(40, 6), None);
     }

@@ -84,9 +84,28 @@ impl Step {
 
     /// A goal-reaching world's step (Maze2D, AntMaze): reward 1 and termination within `radius` of
     /// the goal in (x, y), truncation once `steps` reaches `max_steps`.
-    pub fn reaching(pos: [f64; 2], goal: [f64; 2], radius: f64, steps: usize, max_steps: usize) -> Step {
-        let reached = ((pos[0] - goal[0]).powi(2) + (pos[1] - goal[1]).powi(2)).sqrt() <= radius;
+    pub fn reaching(pos: [f64; 2], goal: Goal, steps: usize, max_steps: usize) -> Step {
+        let reached = goal.reached(pos);
         Step { reward: if reached { 1.0 } else { 0.0 }, terminated: reached, truncated: !reached && steps >= max_steps }
+    }
+}
+
+/// A goal-reaching task's goal as its env checks it: a position (x, y), reached within `radius`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Goal {
+    pub position: [f64; 2],
+    pub radius: f64,
+}
+
+impl Goal {
+    /// The position (x, y) an observation of a goal-reaching world is at: its first two entries.
+    pub fn achieved(obs: &[f32]) -> [f64; 2] {
+        [obs[0] as f64, obs[1] as f64]
+    }
+
+    /// Whether `at` is within the radius.
+    pub fn reached(&self, at: [f64; 2]) -> bool {
+        ((at[0] - self.position[0]).powi(2) + (at[1] - self.position[1]).powi(2)).sqrt() <= self.radius
     }
 }
 

@@ -15,7 +15,7 @@ pub mod noise;
 pub mod soft_limit;
 pub mod world;
 
-pub use env::{Env, EnvSpec, Step, TaskLists, TaskSet};
+pub use env::{Env, EnvSpec, Goal, Step, TaskLists, TaskSet};
 pub use error::EnvError;
 pub use noise::{EpisodeNoise, NoiseModel};
 pub use world::{LoadedWorld, WORLDS, WorldConfig};

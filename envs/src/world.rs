@@ -7,7 +7,7 @@ use crate::antmaze::{AntMaze, AntMazeConfig, AntMazeExpert, AntMazeWorld};
 use crate::expert::Expert;
 use crate::kitchen::{Kitchen, KitchenConfig, KitchenOracle, KitchenWorld};
 use crate::maze2d::{Maze2d, Maze2dConfig, Maze2dExpert, Maze2dWorld};
-use crate::{Env, EnvError, EnvSpec, TaskSet};
+use crate::{Env, EnvError, EnvSpec, Goal, TaskSet};
 
 /// The worlds this build knows, as named by a config's `world` key.
 pub const WORLDS: &[&str] = &["maze2d", "antmaze", "kitchen"];
@@ -73,6 +73,15 @@ impl LoadedWorld {
             LoadedWorld::Maze2d(w) => w.tasks.get(set).len(),
             LoadedWorld::AntMaze(w) => w.tasks.get(set).len(),
             LoadedWorld::Kitchen(w) => w.tasks.get(set).len(),
+        }
+    }
+
+    /// Task `index`'s goal in a goal-reaching world (Maze2D, AntMaze); `None` in the kitchen.
+    pub fn goal(&self, set: TaskSet, index: usize) -> Result<Option<Goal>, EnvError> {
+        match self {
+            LoadedWorld::Maze2d(w) => w.goal(set, index).map(Some),
+            LoadedWorld::AntMaze(w) => w.goal(set, index).map(Some),
+            LoadedWorld::Kitchen(_) => Ok(None),
         }
     }
 

@@ -74,6 +74,8 @@ pub struct Clock {
     pub device: Device,
     /// Training tasks of the world.
     pub train_tasks: usize,
+    /// The test tasks' goals in a goal-reaching world (SAC+HER's inputs); empty in the kitchen.
+    pub test_goals: Vec<sisl_envs::Goal>,
     /// The acting skills (π_l decodes, p is π_h's KL prior).
     pub skills: SkillModel,
     pub skill_version: u64,

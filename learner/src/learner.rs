@@ -29,6 +29,8 @@ pub struct LearnerSetup {
     pub config: Config,
     pub dims: TrajectoryDims,
     pub train_tasks: usize,
+    /// The test tasks' goals (goal-reaching worlds; empty in the kitchen).
+    pub test_goals: Vec<sisl_envs::Goal>,
     pub skills: SkillModel,
     pub skill_version: u64,
     pub io: Box<dyn Transport>,
@@ -67,6 +69,7 @@ impl Learner {
             low_level: false,
             record_observations: false,
             train_tasks: s.train_tasks,
+            test_goals: s.test_goals,
             dims: s.dims,
             device,
             config: s.config,

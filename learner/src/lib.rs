@@ -8,6 +8,7 @@ pub mod clock;
 pub mod encoder_kl;
 pub mod final_eval;
 pub mod flat_sac;
+pub mod her;
 pub mod improvement;
 pub mod io;
 pub mod iteration;

@@ -59,6 +59,7 @@ fn run(args: &Args) -> anyhow::Result<()> {
     let RoleSetup { config, world, names, dims, .. } = RoleSetup::load(&args.config, &args.run)?;
     let _ = rayon::ThreadPoolBuilder::new().num_threads(config.run.threads).build_global();
     let train_tasks = world.num_tasks(TaskSet::Train);
+    let test_goals = (0..world.num_tasks(TaskSet::Test)).map(|t| world.goal(TaskSet::Test, t)).collect::<Result<Option<Vec<_>>, _>>()?;
     let mut io = LearnerIo::open(&config, &names, dims, train_tasks)?;
     let template = config.skills.model.clone().for_dims(dims.state, dims.action).init(&config.run.device.training());
     // SAC runs have no skill-trainer: the (unused) skill model stays at its initial weights, version 0.
@@ -83,6 +84,7 @@ fn run(args: &Args) -> anyhow::Result<()> {
         config,
         dims,
         train_tasks,
+        test_goals: test_goals.unwrap_or_default(),
         skills,
         skill_version,
         io: Box::new(io),

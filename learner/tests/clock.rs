@@ -41,6 +41,7 @@ fn learner(overrides: &[&str], dir: &std::path::Path) -> (Learner, Orders, usize
     let test_tasks = setup.world.num_tasks(TaskSet::Test);
     let l = Learner::new(LearnerSetup {
         train_tasks: setup.world.num_tasks(TaskSet::Train),
+        test_goals: (0..test_tasks).filter_map(|t| setup.world.goal(TaskSet::Test, t).unwrap()).collect(),
         skills,
         skill_version: 1,
         io: Box::new(io),

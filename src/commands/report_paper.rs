@@ -26,7 +26,8 @@ const PAPER: &[(&str, &str, f64, f64, f64)] = &[
     ("kitchen", "medium", 2.62, 3.17, 3.77),
     ("kitchen", "random", 0.07, 0.02, 1.68),
 ];
-/// Table 1's numbers of the methods without offline data, one for every dataset of a world.
+/// Table 1's numbers of the methods without offline data, one for every dataset of a world (and
+/// SAC+HER's of App. H, Table H.1).
 const PAPER_NO_DATA: &[(&str, &str, f64)] = &[
     ("maze2d", "sac", 0.20),
     ("maze2d", "sac-rnd", 0.35),
@@ -36,6 +37,8 @@ const PAPER_NO_DATA: &[(&str, &str, f64)] = &[
     ("antmaze", "sac-rnd", 0.00),
     ("antmaze", "pearl", 0.00),
     ("antmaze", "pearl-rnd", 0.00),
+    ("maze2d", "sac-her", 0.37),
+    ("antmaze", "sac-her", 0.00),
     ("kitchen", "sac", 0.01),
     ("kitchen", "sac-rnd", 0.02),
     ("kitchen", "pearl", 0.23),

@@ -1,4 +1,4 @@
-//! The paper's baselines on the same role binaries (smoke preset): SPiRL trains a fresh π_h per test task with no meta-training; SAC and SAC+RND train a flat policy per test task with no skills and no offline data.
+//! The paper's baselines on the same role binaries (smoke preset): SPiRL trains a fresh π_h per test task with no meta-training; SAC, SAC+RND and SAC+HER (given the goal) train a flat policy per test task with no skills and no offline data.
 
 use crate::support::{MetricsRow, assert_final_eval, assert_nothing_left, config, metrics_rows, prepare_smoke, run, stderr};
 
@@ -98,6 +98,24 @@ fn sac_rnd_adds_the_exploration_bonus() {
     let out = run(&["meta-test", run_dir.to_str().unwrap()]);
     assert!(out.status.success(), "{}", stderr(&out));
     assert_eq!(metrics_rows(&run_dir, "metrics-meta-test.csv", "test").len(), 3);
+}
+
+#[test]
+fn sac_her_trains_a_goal_conditioned_policy_per_test_task_and_refuses_the_kitchen() {
+    let tmp = tempfile::tempdir().unwrap();
+    let rows = flat_baseline("sac-her", tmp.path());
+    assert!(rows.iter().all(|r| r["rnd_loss"] == 0.0), "no RND: {rows:?}");
+    // The kitchen has no goal position to give or relabel: one line, exit 2, nothing written.
+    let out_dir = tmp.path().join("kitchen");
+    let cfg = config("kitchen-smoke.toml");
+    let out = run(&["run", cfg.to_str().unwrap(), "--algo", "sac-her", "--out", out_dir.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("needs a goal-reaching world (maze2d, antmaze)") && stderr(&out).trim().lines().count() == 1,
+        "{}",
+        stderr(&out)
+    );
+    assert!(!out_dir.exists());
 }
 
 #[test]

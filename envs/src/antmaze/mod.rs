@@ -18,7 +18,7 @@ pub use maze::MazeFrame;
 pub use model::{AntModel, NQ, NU, NV};
 pub use physics::{AntSim, WallBox};
 
-use crate::env::clip_action;
+use crate::env::{Goal, clip_action};
 use crate::expert::Expert;
 use crate::grid::{MazeLayout, MazeTask, MazeTasks, TaskFiles};
 use crate::{Env, EnvError, EnvSpec, Step, TaskSet};
@@ -93,6 +93,12 @@ impl AntMazeWorld {
         self.tasks.task(set, index)
     }
 
+    /// Task `index`'s goal: its goal cell's centre in world (x, y) (the torso's, the observation's
+    /// first two entries), the success radius.
+    pub fn goal(&self, set: TaskSet, index: usize) -> Result<Goal, EnvError> {
+        Ok(Goal { position: self.frame.centre(self.task(set, index)?.goal), radius: self.config.success_radius })
+    }
+
     /// The reset state of a task: qpos0 at the start cell's centre plus U(−n, n) on every qpos
     /// entry, N(0, σ²) on every qvel entry (D4RL's `reset_model`); the quaternion is normalised.
     pub fn reset_state(&self, start: [i64; 2], seed: u64) -> ([f64; NQ], [f64; NV]) {
@@ -146,7 +152,7 @@ fn legs(model: &AntModel) -> Result<[Leg; 4], String> {
 pub struct AntMaze {
     world: Arc<AntMazeWorld>,
     sim: AntSim,
-    goal: [f64; 2],
+    goal: Goal,
     obs: [f32; OBS_DIM],
     steps: usize,
 }
@@ -156,7 +162,7 @@ impl AntMaze {
     pub fn new(world: Arc<AntMazeWorld>) -> Self {
         let (qpos, qvel) = world.reset_state(world.config.start, 0);
         let sim = AntSim::new(&world.model, &world.config.physics, &world.walls, &qpos, &qvel);
-        let goal = world.frame.centre(world.config.start);
+        let goal = Goal { position: world.frame.centre(world.config.start), radius: world.config.success_radius };
         let mut env = AntMaze { world, sim, goal, obs: [0.0; OBS_DIM], steps: 0 };
         env.observe();
         env
@@ -203,7 +209,7 @@ impl Env for AntMaze {
     fn reset(&mut self, set: TaskSet, task: usize, seed: u64) -> Result<(), EnvError> {
         let t = self.world.task(set, task)?;
         let (qpos, qvel) = self.world.reset_state(t.start, seed);
-        self.goal = self.world.frame.centre(t.goal);
+        self.goal = self.world.goal(set, task)?;
         self.steps = 0;
         self.set_state(&qpos, &qvel);
         Ok(())
@@ -221,7 +227,7 @@ impl Env for AntMaze {
         self.steps += 1;
         self.observe();
         let (q, c) = (self.sim.qpos(), &self.world.config);
-        Step::reaching([q[0], q[1]], self.goal, c.success_radius, self.steps, c.max_steps)
+        Step::reaching([q[0], q[1]], self.goal, self.steps, c.max_steps)
     }
 
     fn observation(&self) -> &[f32] {

@@ -15,7 +15,7 @@ pub use config::{Maze2dConfig, OracleConfig};
 pub use oracle::WaypointOracle;
 pub use physics::PointMass;
 
-use crate::env::clip_action;
+use crate::env::{Goal, clip_action};
 use crate::expert::Expert;
 use crate::grid::TaskFiles;
 use crate::{Env, EnvError, EnvSpec, Step, TaskSet};
@@ -59,13 +59,19 @@ impl Maze2dWorld {
     pub fn task(&self, set: TaskSet, index: usize) -> Result<MazeTask, EnvError> {
         self.tasks.task(set, index)
     }
+
+    /// Task `index`'s goal: its goal cell's centre in the observation's (x, y), the success radius.
+    pub fn goal(&self, set: TaskSet, index: usize) -> Result<Goal, EnvError> {
+        let g = self.task(set, index)?.goal;
+        Ok(Goal { position: [g[0] as f64, g[1] as f64], radius: self.config.success_radius })
+    }
 }
 
 /// One Maze2D environment instance.
 pub struct Maze2d {
     world: Arc<Maze2dWorld>,
     sim: PointMass,
-    goal: [f64; 2],
+    goal: Goal,
     obs: [f32; 4],
     steps: usize,
 }
@@ -75,7 +81,8 @@ impl Maze2d {
     pub fn new(world: Arc<Maze2dWorld>) -> Self {
         let start = world.config.start.map(|c| c as f64);
         let sim = PointMass::new(&world.config, &world.walls, start, [0.0, 0.0]);
-        let mut env = Maze2d { world, sim, goal: start, obs: [0.0; 4], steps: 0 };
+        let goal = Goal { position: start, radius: world.config.success_radius };
+        let mut env = Maze2d { world, sim, goal, obs: [0.0; 4], steps: 0 };
         env.observe();
         env
     }
@@ -125,7 +132,7 @@ impl Env for Maze2d {
         let pos = [t.start[0] as f64 + jitter(&mut rng), t.start[1] as f64 + jitter(&mut rng)];
         let vx: f64 = rng.sample(StandardNormal);
         let vy: f64 = rng.sample(StandardNormal);
-        self.goal = [t.goal[0] as f64, t.goal[1] as f64];
+        self.goal = self.world.goal(set, task)?;
         self.steps = 0;
         self.set_state(pos, [cfg.start_velocity_std * vx, cfg.start_velocity_std * vy]);
         Ok(())
@@ -137,7 +144,7 @@ impl Env for Maze2d {
         self.steps += 1;
         self.observe();
         let c = &self.world.config;
-        Step::reaching(self.sim.position(), self.goal, c.success_radius, self.steps, c.max_steps)
+        Step::reaching(self.sim.position(), self.goal, self.steps, c.max_steps)
     }
 
     fn observation(&self) -> &[f32] {

@@ -1,4 +1,4 @@
-//! The methods without meta-training: SAC and SAC+RND (a fresh flat SAC per test task, no skills) and SPiRL (the skills and a fresh π_h per test task).
+//! The methods without meta-training: SAC, SAC+RND and SAC+HER (a fresh flat SAC per test task, no skills; SAC+HER's given the goal) and SPiRL (the skills and a fresh π_h per test task).
 
 use std::path::Path;
 
@@ -13,15 +13,16 @@ use crate::test_agents::high::HighAgents;
 
 /// Nothing to meta-train: only the test agents to make.
 pub struct FromScratch {
-    /// π_h over skills (SPiRL) or flat (SAC), with or without RND.
+    /// π_h over skills (SPiRL) or flat (SAC), with or without RND, or goal-conditioned with HER.
     skills: bool,
     rnd: bool,
+    her: bool,
 }
 
 impl FromScratch {
     pub fn new(c: &Clock) -> Self {
         let algo = c.config.run.algo;
-        FromScratch { skills: algo == Algo::Spirl, rnd: algo.flat_rnd() }
+        FromScratch { skills: algo == Algo::Spirl, rnd: algo.flat_rnd(), her: algo == Algo::SacHer }
     }
 }
 
@@ -54,6 +55,13 @@ impl MetaTrainer for FromScratch {
     fn test_agents(&mut self, c: &mut Clock, n_tasks: usize) -> anyhow::Result<Box<dyn TaskAgents>> {
         Ok(if self.skills {
             Box::new(HighAgents::from_scratch(c, n_tasks))
+        } else if self.her {
+            anyhow::ensure!(
+                c.test_goals.len() >= n_tasks,
+                "SAC+HER needs the goals of {n_tasks} test tasks, the world gave {}",
+                c.test_goals.len()
+            );
+            Box::new(FlatAgents::goal_conditioned(c, &c.test_goals[..n_tasks]))
         } else {
             Box::new(FlatAgents::from_scratch(c, n_tasks, self.rnd))
         })

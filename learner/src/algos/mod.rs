@@ -97,6 +97,6 @@ pub fn for_run(c: &Clock, train_tasks: usize) -> Box<dyn MetaTrainer> {
         Algo::Simpl => Box::new(simpl::Simpl::new(c, train_tasks)),
         Algo::Sisl => Box::new(sisl::Sisl::new(c, train_tasks)),
         Algo::Pearl | Algo::PearlRnd => Box::new(pearl::Pearl::new(c, train_tasks)),
-        Algo::Sac | Algo::SacRnd | Algo::Spirl => Box::new(from_scratch::FromScratch::new(c)),
+        Algo::Sac | Algo::SacRnd | Algo::SacHer | Algo::Spirl => Box::new(from_scratch::FromScratch::new(c)),
     }
 }

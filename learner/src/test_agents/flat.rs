@@ -1,4 +1,4 @@
-//! Meta-test agents without skills: a flat SAC per test task on its low-level transitions — SAC's from scratch, or a copy of PEARL's meta-trained π(a | s, e) with e fixed at the task's posterior mean.
+//! Meta-test agents without skills: a flat SAC per test task on its low-level transitions — SAC's from scratch, SAC+HER's from scratch given the goal with hindsight-relabelled replay, or a copy of PEARL's meta-trained π(a | s, e) with e fixed at the task's posterior mean.
 
 use burn::tensor::{Tensor, TensorData};
 
@@ -8,16 +8,29 @@ use crate::clock::check_interrupt;
 
 use crate::clock::{Arrived, Clock};
 use crate::flat_sac::{FlatBatch, FlatMetrics, FlatSac, FlatShape};
+use crate::her::HerReplay;
 use crate::improvement::{ImprovementMetrics, add};
 use crate::report::UpdateMetrics;
+use sisl_config::run::GOAL_DIM;
+use sisl_envs::Goal;
 
-/// Per test task: a flat SAC, its buffer of `[s, a, r, done, s']` rows, and its latent (empty for
-/// SAC, whose policy takes a one-task one-hot instead).
+/// Per test task: a flat SAC, its replay of `[s, a, r, done, s']` rows, and its latent (empty for
+/// SAC, whose policy takes a one-task one-hot instead; SAC+HER's goal position; PEARL's e).
 pub struct FlatAgents {
     sacs: Vec<FlatSac>,
-    buffers: Vec<TransitionRing>,
+    replays: Vec<Replay>,
     latents: Vec<Vec<f32>>,
     shape: FlatShape,
+    /// SAC+HER: the share of goals relabelled (`meta_test.her_future`).
+    her_future: f64,
+}
+
+/// Where a task's batches come from.
+enum Replay {
+    /// Its transitions, drawn uniformly, conditioned on the task's fixed latent.
+    Uniform(TransitionRing),
+    /// SAC+HER: its whole episodes, each row conditioned on its own (relabelled) goal.
+    Hindsight(HerReplay, Goal),
 }
 
 /// Gradient updates per task for `new_rows` low-level transitions: `updates_per_transition` per
@@ -36,6 +49,17 @@ impl FlatAgents {
         Self::new(l, sacs, vec![Vec::new(); n_tasks])
     }
 
+    /// SAC+HER: a fresh flat SAC per test task over states and a goal position, with hindsight
+    /// replay; the actors condition each task's policy on its goal.
+    pub fn goal_conditioned(l: &Clock, goals: &[Goal]) -> Self {
+        let sacs = goals.iter().map(|_| FlatSac::for_tasks(&l.config, l.dims, GOAL_DIM, 0.0, 0.0, &l.device)).collect();
+        let latents = goals.iter().map(|g| vec![g.position[0] as f32, g.position[1] as f32]).collect();
+        let mut agents = Self::new(l, sacs, latents);
+        let capacity = l.config.sisl.imp.buffer_size;
+        agents.replays = goals.iter().map(|&g| Replay::Hindsight(HerReplay::new(l.dims.state, l.dims.action, capacity), g)).collect();
+        agents
+    }
+
     /// PEARL: a copy of the meta-trained flat SAC per task (fresh optimizers), conditioned on
     /// `latents[task]`.
     pub fn from_meta_trained(l: &Clock, meta: &FlatSac, latents: Vec<Vec<f32>>) -> Self {
@@ -46,8 +70,8 @@ impl FlatAgents {
     fn new(l: &Clock, sacs: Vec<FlatSac>, latents: Vec<Vec<f32>>) -> Self {
         let shape = FlatShape { state: l.dims.state, action: l.dims.action, tasks: 1 };
         let layout = RowLayout { state: shape.state, z: shape.action };
-        let buffers = latents.iter().map(|_| TransitionRing::new(layout, l.config.sisl.imp.buffer_size)).collect();
-        FlatAgents { sacs, buffers, latents, shape }
+        let replays = latents.iter().map(|_| Replay::Uniform(TransitionRing::new(layout, l.config.sisl.imp.buffer_size))).collect();
+        FlatAgents { sacs, replays, latents, shape, her_future: l.config.meta_test.her_future }
     }
 }
 
@@ -66,10 +90,10 @@ impl TaskAgents for FlatAgents {
 
     fn observe(&mut self, task: usize, episode: &Arrived) -> usize {
         let Some((rows, _)) = &episode.low else { return 0 };
-        let buffer = &mut self.buffers[task];
-        let w = buffer.layout().width();
-        for r in rows.chunks_exact(w) {
-            buffer.push(r);
+        let w = RowLayout { state: self.shape.state, z: self.shape.action }.width();
+        match &mut self.replays[task] {
+            Replay::Uniform(buffer) => rows.chunks_exact(w).for_each(|r| buffer.push(r)),
+            Replay::Hindsight(replay, _) => replay.push_episode(rows),
         }
         rows.len() / w
     }
@@ -83,15 +107,20 @@ impl TaskAgents for FlatAgents {
         for (task, &new) in new_rows.iter().enumerate() {
             for _ in 0..updates_for(mt.updates_per_transition, new, l.dims.horizon) {
                 check_interrupt()?;
-                let mut rows = Vec::new();
-                self.buffers[task].sample_into(mt.batch_size, &mut l.rng, &mut rows);
+                let (rows, latents) = match &self.replays[task] {
+                    Replay::Uniform(buffer) => {
+                        let mut rows = Vec::new();
+                        buffer.sample_into(mt.batch_size, &mut l.rng, &mut rows);
+                        let n = rows.len() / w;
+                        (rows, self.latents[task].iter().copied().cycle().take(n * self.latents[task].len()).collect())
+                    }
+                    Replay::Hindsight(replay, goal) => replay.sample(mt.batch_size, *goal, self.her_future, &mut l.rng),
+                };
                 let n = rows.len() / w;
-                let latent = &self.latents[task];
-                let batch = if latent.is_empty() {
+                let batch = if latents.is_empty() {
                     FlatBatch::from_rows(&rows, &vec![0; n], self.shape, &l.device)
                 } else {
-                    let e: Vec<f32> = latent.iter().copied().cycle().take(n * latent.len()).collect();
-                    let e = Tensor::<2>::from_data(TensorData::new(e, [n, latent.len()]), &l.device);
+                    let e = Tensor::<2>::from_data(TensorData::new(latents, [n, self.latents[task].len()]), &l.device);
                     FlatBatch::with_latent(&rows, e, self.shape.state, self.shape.action, &l.device)
                 };
                 let _span = tracing::info_span!("sac_update").entered();
