@@ -41,6 +41,8 @@ const COLUMNS: &[&str] = &[
     "version",
     "recon_online",
     "recon_online_initial",
+    // The skill-trainer's own CPU seconds since it started (the refinement's compute, App. D).
+    "cpu_s",
 ];
 
 /// Windows of `B_on`'s online trajectories each iteration's row scores the skills on.
@@ -202,6 +204,7 @@ fn iteration_done(metrics: &mut MetricsCsv, r: &Refiner, iteration: u32, (beta, 
         version as f64,
         recon_online,
         recon_initial,
+        sisl_core::cpu::cpu_seconds(sisl_core::cpu::Who::Process),
     ])?;
     if iteration > 0 && (iteration as usize).is_multiple_of(r.config.run.checkpoint_every) {
         let _span = tracing::info_span!("refine_checkpoint").entered();

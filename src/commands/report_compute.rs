@@ -21,6 +21,9 @@ pub struct Compute {
     /// The learner process's CPU in meta-training and in meta-test (its `cpu_s` column).
     pub train_learner_cpu: f64,
     pub test_learner_cpu: f64,
+    /// SISL: the skill-trainer's CPU in its refinement (its `cpu_s` in `skills-online.csv` at the last
+    /// iteration; since its last start in a resumed run); NaN for other methods.
+    pub refine_cpu: f64,
     /// Every role process's CPU (learner, actors, skill-trainer) over the run and its resumes
     /// (`resources.csv`).
     pub roles_cpu: f64,
@@ -34,6 +37,10 @@ pub fn read_compute(dir: &Path, metrics: &LabeledRows) -> Compute {
     let roles_cpu = std::fs::read_to_string(RunDir::new(dir).resources()).ok().map_or(f64::NAN, |t| {
         t.lines().skip(1).filter(|l| !l.starts_with("meta-test,")).filter_map(|l| l.rsplit(',').next()?.parse::<f64>().ok()).sum()
     });
+    let refine_cpu = sisl_config::metrics_csv::read(&RunDir::new(dir).skills_online())
+        .ok()
+        .and_then(|(header, rows)| Some(rows.last()?[header.iter().position(|h| h == "cpu_s")?]))
+        .unwrap_or(f64::NAN);
     let pretrain_wall = std::fs::read(RunDir::new(dir).info())
         .ok()
         .and_then(|b| serde_json::from_slice::<serde_json::Value>(&b).ok())
@@ -48,6 +55,7 @@ pub fn read_compute(dir: &Path, metrics: &LabeledRows) -> Compute {
         test_wall: test("wall_s", train_wall),
         train_learner_cpu: train_cpu,
         test_learner_cpu: test("cpu_s", train_cpu),
+        refine_cpu,
         roles_cpu,
     }
 }
@@ -63,14 +71,15 @@ pub fn write_compute(
     table.push_str("\n# Compute (App. D): seconds per phase, mean over runs\n\n");
     table.push_str(
         "Wall seconds of skill pre-training (shared by every run on the same data and skill settings), meta-training and \
-         meta-test; CPU seconds of the learner in meta-training and meta-test, and of every role process over the whole run \
+         meta-test; CPU seconds of the learner in meta-training and meta-test, of SISL's skill-trainer in its refinement, and of \
+         every role process over the whole run \
          (learner, actors, skill-trainer: SISL's refinement runs there, beside meta-training). Δ: meta-training wall against \
          SiMPL's on the same dataset (the paper: SISL +16.1 % on Kitchen, expert data).\n\n",
     );
     table.push_str(
-        "| dataset | algorithm | runs | pre-training wall | meta-train wall | meta-test wall | learner CPU, meta-train | learner CPU, meta-test | all roles' CPU | Δ meta-train wall vs SiMPL |\n",
+        "| dataset | algorithm | runs | pre-training wall | meta-train wall | meta-test wall | learner CPU, meta-train | learner CPU, meta-test | skill-trainer CPU, refinement | all roles' CPU | Δ meta-train wall vs SiMPL |\n",
     );
-    table.push_str("|---|---|---|---|---|---|---|---|---|---|\n");
+    table.push_str("|---|---|---|---|---|---|---|---|---|---|---|\n");
     let mean = |v: &[Compute], f: fn(&Compute) -> f64| {
         let x: Vec<f64> = v.iter().map(f).filter(|x| x.is_finite()).collect();
         if x.is_empty() { f64::NAN } else { mean_std(&x).0 }
@@ -92,13 +101,14 @@ pub fn write_compute(
             };
             let _ = writeln!(
                 table,
-                "| {dataset} | {column} | {} | {} | {} | {} | {} | {} | {} | {delta} |",
+                "| {dataset} | {column} | {} | {} | {} | {} | {} | {} | {} | {} | {delta} |",
                 v.len(),
                 cell(mean(v, |c| c.pretrain_wall)),
                 cell(train),
                 cell(mean(v, |c| c.test_wall)),
                 cell(mean(v, |c| c.train_learner_cpu)),
                 cell(mean(v, |c| c.test_learner_cpu)),
+                cell(mean(v, |c| c.refine_cpu)),
                 cell(mean(v, |c| c.roles_cpu)),
             );
         }
@@ -110,7 +120,15 @@ mod tests {
     use super::*;
 
     fn compute(train_wall: f64) -> Compute {
-        Compute { pretrain_wall: 60.0, train_wall, test_wall: 30.0, train_learner_cpu: 90.0, test_learner_cpu: 20.0, roles_cpu: f64::NAN }
+        Compute {
+            pretrain_wall: 60.0,
+            train_wall,
+            test_wall: 30.0,
+            train_learner_cpu: 90.0,
+            test_learner_cpu: 20.0,
+            refine_cpu: f64::NAN,
+            roles_cpu: f64::NAN,
+        }
     }
 
     #[test]
@@ -122,7 +140,7 @@ mod tests {
         let mut t = String::new();
         let d = "0.3".to_string();
         write_compute(&mut t, &[&d], &["simpl".into(), "sisl".into()], &runs);
-        assert!(t.contains("| 0.3 | simpl | 2 | 60.0 | 110 | 30.0 | 90.0 | 20.0 | — | — |"), "{t}");
-        assert!(t.contains("| 0.3 | sisl | 1 | 60.0 | 128 | 30.0 | 90.0 | 20.0 | — | +16.0 % |"), "{t}");
+        assert!(t.contains("| 0.3 | simpl | 2 | 60.0 | 110 | 30.0 | 90.0 | 20.0 | — | — | — |"), "{t}");
+        assert!(t.contains("| 0.3 | sisl | 1 | 60.0 | 128 | 30.0 | 90.0 | 20.0 | — | — | +16.0 % |"), "{t}");
     }
 }

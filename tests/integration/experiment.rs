@@ -43,6 +43,11 @@ fn a_grid_runs_every_cell_reports_a_table_and_resumes() {
     let (_, compute) = table.split_once("# Compute").expect("a compute table");
     let sisl = compute.lines().find(|l| l.starts_with("| 1.5 | sisl | 1 |")).expect("SISL's compute");
     assert!(sisl.ends_with(" % |") && !sisl.contains("| — | — |"), "measured phases and an overhead over SiMPL: {sisl}");
+    // The refinement's CPU: the skill-trainer's own, SISL's only.
+    let refine = |line: &str| line.split(" | ").nth(8).map(str::to_string).unwrap();
+    assert!(refine(sisl).parse::<f64>().is_ok_and(|s| s > 0.0), "the skill-trainer's CPU: {sisl}");
+    let simpl = compute.lines().find(|l| l.starts_with("| 1.5 | simpl | 1 |")).expect("SiMPL's compute");
+    assert_eq!(refine(simpl), "—", "{simpl}");
     // R̂ scored on each iteration's new π_imp transitions before training on them (App. F.5).
     let (_, reward) = table.split_once("# Reward model (App. F.5)").expect("a reward-model table");
     let row = reward.lines().find(|l| l.starts_with("| 1.5 | ")).expect("a σ = 1.5 row");
