@@ -31,12 +31,30 @@ pub fn write_reward_model(table: &mut String, datasets: &[&String], columns: &[S
                 v if v.is_empty() => "—".into(),
                 v => {
                     let (m, s) = mean_std(&v);
-                    format!("{m:.4} ± {s:.4} ({})", v.len())
+                    format!("{} ± {} ({})", small(m), small(s), v.len())
                 }
             })
             .collect();
         let world = runs.get(*d).map_or("maze2d", |(w, _)| w.as_str());
-        let paper = paper_reward_mse(world, d).map_or("—".into(), |v| format!("{v:.3}"));
+        let paper = paper_reward_mse(world, d).map_or("—".into(), small);
         let _ = writeln!(table, "| {d} | {} | {paper} |", cells.join(" | "));
+    }
+}
+
+/// An error of any size with three significant digits: 0.00512 as `5.12e-3`, 0.0123 as `0.0123`.
+fn small(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() || x.abs() >= 0.01 { format!("{x:.4}") } else { format!("{x:.2e}") }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::small;
+
+    #[test]
+    fn small_errors_keep_three_significant_digits() {
+        assert_eq!(small(0.000_123_4), "1.23e-4");
+        assert_eq!(small(0.005), "5.00e-3");
+        assert_eq!(small(0.0123), "0.0123");
+        assert_eq!(small(0.0), "0.0000");
     }
 }

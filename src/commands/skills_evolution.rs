@@ -76,9 +76,10 @@ pub fn run(args: SkillsEvolutionArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// The best trajectory of each of `n` training tasks in the learner checkpoint's `B_on`, one
-/// of at least a skill's length, online where the task has one (else one of the offline data it
-/// started from): online ones first, the best first. None when the run kept no `B_on`.
+/// The best trajectory of `n` training tasks in the learner checkpoint's `B_on` (by its ranking, of
+/// at least a skill's length, online where the task has one, else one of the offline data it started
+/// from): online ones first, the longest first (the most skills to replay). None when the run kept
+/// no `B_on`.
 fn best_online(run: &AnalysedRun, n: usize) -> anyhow::Result<Vec<Best>> {
     let file = learner_checkpoint(run.dir.path()).join(ONLINE_BUFFERS);
     if n == 0 || !run.info.algo.refines_skills() || !file.exists() {
@@ -106,7 +107,7 @@ fn best_online(run: &AnalysedRun, n: usize) -> anyhow::Result<Vec<Best>> {
         .collect();
     best.sort_by(|a, b| {
         (a.trajectory.is_offline().cmp(&b.trajectory.is_offline()))
-            .then(b.trajectory.discounted.total_cmp(&a.trajectory.discounted))
+            .then(b.trajectory.len().cmp(&a.trajectory.len()))
             .then(a.task.cmp(&b.task))
     });
     best.truncate(n);
@@ -177,7 +178,7 @@ fn draw(file: &std::path::Path, run: &AnalysedRun, args: &SkillsEvolutionArgs, c
     ];
     if !best.is_empty() {
         lines.push(format!(
-            "bottom: B_on's best trajectory of {} training tasks (grey; online where there is one, with its goal)",
+            "bottom: B_on's best trajectory of the {} training tasks whose best is longest (grey; online where there is one, with its goal)",
             best.len()
         ));
         lines.push("replayed with z = q's mean on each window; e = mean distance between the replay's end and the data's".into());
