@@ -246,6 +246,10 @@ pub struct TsneArgs {
     /// t-SNE perplexity.
     #[arg(long, default_value_t = 30.0)]
     pub perplexity: f64,
+    /// Draw each task's contexts from only the newest N transitions of its encoder buffer (default: all,
+    /// as the learner does): compares runs whose buffers hold different amounts on equal terms.
+    #[arg(long, value_name = "N")]
+    pub context_rows: Option<usize>,
     /// t-SNE iterations.
     #[arg(long, default_value_t = 1000)]
     pub iterations: usize,

@@ -3,6 +3,7 @@
 use std::path::Path;
 
 use burn::tensor::{Device, Tensor, TensorData};
+use rand::RngExt;
 use sisl_config::Config;
 use sisl_config::run_dir::learner_checkpoint;
 use sisl_nets::TaskEncoder;
@@ -38,16 +39,35 @@ impl CheckpointContexts {
         Ok(CheckpointContexts { encoder, rl, enc, layout, context_size: hl.context_size, device })
     }
 
+    /// The share of all training tasks' encoder-buffer rows that carry a reward (Σr > 0): what a
+    /// context can tell tasks apart by in a sparse-reward world.
+    pub fn rewarded_share(&self) -> f64 {
+        let r = self.layout.state + self.layout.z;
+        let (mut rewarded, mut rows) = (0usize, 0usize);
+        for buffer in &self.enc {
+            rows += buffer.len();
+            rewarded += (0..buffer.len()).filter(|&i| buffer.row(i)[r] > 0.0).count();
+        }
+        rewarded as f64 / rows.max(1) as f64
+    }
+
     /// q_e's mean for a context of `context_size` rows drawn (with replacement) from `task`'s
-    /// encoder buffer, as the learner draws them; `None` when the buffer is empty.
-    pub fn task_latent(&self, task: usize, rng: &mut impl rand::Rng) -> Option<Vec<f32>> {
+    /// encoder buffer as the learner draws them, or from only its newest `newest` rows (to compare
+    /// runs whose buffers hold different amounts); `None` when the buffer is empty.
+    pub fn task_latent(&self, task: usize, newest: Option<usize>, rng: &mut impl rand::Rng) -> Option<Vec<f32>> {
         let buffer = &self.enc[task];
         if buffer.is_empty() {
             return None;
         }
-        let (n, w) = (self.context_size.min(buffer.len()), self.layout.width());
+        let w = self.layout.width();
+        let pool = buffer.newest(newest.unwrap_or(buffer.len()));
+        let held = pool.len() / w;
+        let n = self.context_size.min(held);
         let mut rows = Vec::with_capacity(n * w);
-        buffer.sample_into(n, rng, &mut rows);
+        for _ in 0..n {
+            let i = rng.random_range(0..held);
+            rows.extend_from_slice(&pool[i * w..(i + 1) * w]);
+        }
         let q = self.encoder.forward(Tensor::<3>::from_data(TensorData::new(rows, [1, n, w]), &self.device));
         q.mean.into_data().try_into_vec::<f32>().ok()
     }

@@ -25,6 +25,9 @@ struct Latents {
 }
 
 pub fn run(args: TsneArgs) -> anyhow::Result<()> {
+    if args.context_rows == Some(0) {
+        return Err(bad_input("--context-rows must be at least 1"));
+    }
     if args.points < 20 || args.iterations == 0 || args.perplexity.is_nan() || args.perplexity <= 0.0 {
         return Err(bad_input("--points must be at least 20, --iterations at least 1 and --perplexity positive"));
     }
@@ -80,7 +83,13 @@ pub fn run(args: TsneArgs) -> anyhow::Result<()> {
             println!("{}: no task encoder in a {} run: no task latents", r.dir.path().display(), r.info.algo.name());
             continue;
         };
-        let latents = task_latents(ctx, args.points, args.seed);
+        let rows = ctx.enc.iter().map(|b| b.len()).sum::<usize>() as f64 / ctx.enc.len().max(1) as f64;
+        println!(
+            "{}: the contexts' source, the encoder buffers: {rows:.0} transitions per task on average, {:.2} % of them rewarded",
+            r.dir.path().display(),
+            100.0 * ctx.rewarded_share()
+        );
+        let latents = task_latents(ctx, args.points, args.context_rows, args.seed);
         panels.extend(panel(
             format!("{} seed {}: e = q_e's mean per context", r.info.algo.name(), r.config.run.seed),
             &latents,
@@ -180,15 +189,16 @@ fn acted_latents(run: &AnalysedRun, ctx: &CheckpointContexts, n: usize) -> Laten
     Latents { values, dim: zd, labels }
 }
 
-/// e = q_e's mean for `n / tasks` (at least 5) contexts of each training task, labelled by task.
-fn task_latents(ctx: &CheckpointContexts, n: usize, seed: u64) -> Latents {
+/// e = q_e's mean for `n / tasks` (at least 5) contexts of each training task (from the newest
+/// `newest` rows of its buffer where given), labelled by task.
+fn task_latents(ctx: &CheckpointContexts, n: usize, newest: Option<usize>, seed: u64) -> Latents {
     let tasks = ctx.enc.len();
     let per_task = (n / tasks.max(1)).max(5);
     let mut rng = sisl_core::rng::seeded(seed, 0x75ee);
     let (mut values, mut labels, mut dim) = (Vec::new(), Vec::new(), 0);
     for task in 0..tasks {
         for _ in 0..per_task {
-            if let Some(e) = ctx.task_latent(task, &mut rng) {
+            if let Some(e) = ctx.task_latent(task, newest, &mut rng) {
                 dim = e.len();
                 values.extend(e);
                 labels.push(task);

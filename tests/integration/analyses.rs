@@ -46,6 +46,9 @@ pub fn draw_the_analyses(sisl: &Path, compare: Option<&Path>) {
     if compare.is_some() {
         assert!(text.contains("simpl seed 0: e = q_e"), "{text}");
     }
+    // What the contexts come from, for reading the separation.
+    let source = text.lines().find(|l| l.contains("the contexts' source")).unwrap_or_else(|| panic!("{text}"));
+    assert!(source.contains("transitions per task on average") && source.contains("% of them rewarded"), "{source}");
     assert_png(&sisl.join("plots/tsne_skills.png"), 20_000);
     assert_png(&sisl.join("plots/tsne_tasks.png"), 20_000);
 }
@@ -59,6 +62,7 @@ pub fn analyses_refuse(sisl: &Path, tmp: &Path) {
         (vec!["tsne", missing.to_str().unwrap()], "is it a `sisl run` directory?".to_string()),
         (vec!["skills-evolution", dir, "--versions", "0"], "--versions, --skills and --starts must be at least 1".to_string()),
         (vec!["tsne", dir, "--points", "5"], "--points must be at least 20".to_string()),
+        (vec!["tsne", dir, "--context-rows", "0"], "--context-rows must be at least 1".to_string()),
         (vec!["tsne", dir, "--perplexity", "400"], "too few skill latents for perplexity 400".to_string()),
     ] {
         let o = run(&args);
