@@ -5,7 +5,7 @@ set -euo pipefail
 out=${1:?usage: scripts/smoke-runs.sh DIR}
 cd "$(dirname "$0")/.."
 mkdir -p "$out"
-for algo in sac sac-rnd pearl pearl-rnd spirl simpl sisl; do
+for algo in sac sac-rnd sac-her pearl pearl-rnd spirl simpl sisl; do
   rm -rf "${out:?}/$algo"
   if target/release/sisl run configs/maze2d-smoke.toml --algo "$algo" --seed 0 --out "$out/$algo" >"$out/$algo.log" 2>&1; then
     echo "$algo: ok"
