@@ -51,24 +51,28 @@ impl CheckpointContexts {
         rewarded as f64 / rows.max(1) as f64
     }
 
-    /// q_e's mean for a context of `context_size` rows drawn (with replacement) from `task`'s
-    /// encoder buffer as the learner draws them, or from only its newest `newest` rows (to compare
-    /// runs whose buffers hold different amounts); `None` when the buffer is empty.
-    pub fn task_latent(&self, task: usize, newest: Option<usize>, rng: &mut impl rand::Rng) -> Option<Vec<f32>> {
+    /// q_e's mean for each of `count` contexts of `context_size` rows drawn (with replacement) from
+    /// `task`'s encoder buffer as the learner draws them, or from only its newest `newest` rows (to
+    /// compare runs whose buffers hold different amounts); none when the buffer is empty.
+    pub fn task_latents(&self, task: usize, count: usize, newest: Option<usize>, rng: &mut impl rand::Rng) -> Vec<Vec<f32>> {
         let buffer = &self.enc[task];
         if buffer.is_empty() {
-            return None;
+            return Vec::new();
         }
         let w = self.layout.width();
         let pool = buffer.newest(newest.unwrap_or(buffer.len()));
         let held = pool.len() / w;
         let n = self.context_size.min(held);
-        let mut rows = Vec::with_capacity(n * w);
-        for _ in 0..n {
-            let i = rng.random_range(0..held);
-            rows.extend_from_slice(&pool[i * w..(i + 1) * w]);
-        }
-        let q = self.encoder.forward(Tensor::<3>::from_data(TensorData::new(rows, [1, n, w]), &self.device));
-        q.mean.into_data().try_into_vec::<f32>().ok()
+        (0..count)
+            .filter_map(|_| {
+                let mut rows = Vec::with_capacity(n * w);
+                for _ in 0..n {
+                    let i = rng.random_range(0..held);
+                    rows.extend_from_slice(&pool[i * w..(i + 1) * w]);
+                }
+                let q = self.encoder.forward(Tensor::<3>::from_data(TensorData::new(rows, [1, n, w]), &self.device));
+                q.mean.into_data().try_into_vec::<f32>().ok()
+            })
+            .collect()
     }
 }

@@ -1,5 +1,6 @@
 //! A finished `sisl run` opened for the analyses (`skills-evolution`, `tsne`): its config, world, launch record and the skill versions it acted with.
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use sisl_config::Config;
@@ -17,6 +18,9 @@ pub struct AnalysedRun {
     pub info: RunInfo,
     /// `(version, weights file)`: every version a SISL run kept, else the pre-trained skills as version 1.
     pub versions: Vec<(u64, PathBuf)>,
+    /// The iteration after which each refined version was published (from the refinement rows of
+    /// `skills-online.csv`, where the version each iteration acted with is logged).
+    refreshed_after: BTreeMap<u64, u64>,
     pub device: burn::tensor::Device,
 }
 
@@ -40,8 +44,16 @@ impl AnalysedRun {
             }
             versions.push((1, info.skills.join("checkpoints/model.bpk")));
         }
+        let refreshed_after = sisl_config::metrics_csv::read(&dir.skills_online())
+            .ok()
+            .and_then(|(header, rows)| {
+                let (it, v) = (header.iter().position(|h| h == "iteration")?, header.iter().position(|h| h == "version")?);
+                // Version k + 1 was published after the last iteration that acted with version k.
+                Some(rows.iter().map(|r| (r[v] as u64 + 1, r[it] as u64)).collect::<BTreeMap<_, _>>())
+            })
+            .unwrap_or_default();
         let device = config.skills.device.inference();
-        Ok(AnalysedRun { dir, config, world, info, versions, device })
+        Ok(AnalysedRun { dir, config, world, info, versions, refreshed_after, device })
     }
 
     /// The skill model of a version's weights file.
@@ -57,17 +69,12 @@ impl AnalysedRun {
         spread(&self.versions, n)
     }
 
-    /// What a version is, for a caption: "v1, pre-trained" or "v3, refreshed after iteration 20"
-    /// (from the refinement rows of `skills-online.csv`, where the version each iteration acted with is logged).
+    /// What a version is, for a caption: "v1, pre-trained" or "v3, refreshed after iteration 20".
     pub fn version_caption(&self, version: u64) -> String {
         if version == 1 {
             return "v1, pre-trained".into();
         }
-        let after = sisl_config::metrics_csv::read(&self.dir.skills_online()).ok().and_then(|(header, rows)| {
-            let (it, v) = (header.iter().position(|h| h == "iteration")?, header.iter().position(|h| h == "version")?);
-            rows.iter().filter(|r| (r[v] as u64) < version).map(|r| r[it] as u64).max()
-        });
-        match after {
+        match self.refreshed_after.get(&version) {
             Some(i) => format!("v{version}, refreshed after iteration {i}"),
             None => format!("v{version}"),
         }

@@ -7,6 +7,7 @@ use std::path::Path;
 use sisl_config::metrics_csv::LabeledRows;
 use sisl_config::run_dir::RunDir;
 
+use crate::launch::RunInfo;
 use crate::stats::mean_std;
 
 /// One run's compute, in seconds (NaN where a record is missing, e.g. runs older than the records).
@@ -41,11 +42,9 @@ pub fn read_compute(dir: &Path, metrics: &LabeledRows) -> Compute {
         .ok()
         .and_then(|(header, rows)| Some(rows.last()?[header.iter().position(|h| h == "cpu_s")?]))
         .unwrap_or(f64::NAN);
-    let pretrain_wall = std::fs::read(RunDir::new(dir).info())
+    let pretrain_wall = RunInfo::read(&RunDir::new(dir))
         .ok()
-        .and_then(|b| serde_json::from_slice::<serde_json::Value>(&b).ok())
-        .and_then(|info| info["skills"].as_str().map(|s| Path::new(s).join("summary.json")))
-        .and_then(|p| std::fs::read(p).ok())
+        .and_then(|info| std::fs::read(info.skills.join("summary.json")).ok())
         .and_then(|b| serde_json::from_slice::<serde_json::Value>(&b).ok())
         .and_then(|s| s["wall_seconds"].as_f64())
         .unwrap_or(f64::NAN);

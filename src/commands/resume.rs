@@ -9,10 +9,7 @@ use crate::launch::{RunInfo, finish, fresh_run_id, launch, with_resume_hint};
 
 pub fn resume(run_dir: &Path, actors: Option<usize>, trace: Option<&Path>) -> anyhow::Result<()> {
     let dir = RunDir::new(run_dir);
-    let info_path = dir.info();
-    let text = std::fs::read(&info_path)
-        .map_err(|e| bad_input(format!("cannot read {}: {e} (is it a `sisl run` directory?)", info_path.display())))?;
-    let mut info: RunInfo = serde_json::from_slice(&text).map_err(|e| bad_input(format!("{}: {e}", info_path.display())))?;
+    let mut info = RunInfo::read(&dir)?;
     if dir.summary(Pass::Run).exists() {
         return Err(bad_input(format!("{} is complete (summary.json): nothing to resume", run_dir.display())));
     }

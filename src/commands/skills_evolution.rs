@@ -27,6 +27,47 @@ struct Best {
     path: Vec<Vec<f32>>,
 }
 
+/// The plane the pictures and the end errors are on, built once: the maze's map, or the kitchen
+/// seen from above (the hand's position by the arm's kinematics) with its handles.
+enum Plane {
+    Maze(maze::MazeView),
+    Kitchen(Box<sisl_envs::kitchen::ArmKinematics>, Vec<([f64; 3], &'static str)>),
+}
+
+impl Plane {
+    fn of(world: &LoadedWorld) -> anyhow::Result<Plane> {
+        match (world, maze::MazeView::of(world)) {
+            (_, Some(view)) => Ok(Plane::Maze(view)),
+            (LoadedWorld::Kitchen(k), None) => {
+                Ok(Plane::Kitchen(Box::new(sisl_envs::kitchen::ArmKinematics::new(&k.model)), kitchen_paths::handles(k)))
+            }
+            (_, None) => Err(bad_input(format!("skills-evolution draws maze and kitchen worlds, not {}", world.name()))),
+        }
+    }
+
+    /// Where an observation is: the maze's (across, down), the kitchen hand's (x, y).
+    fn point(&self, obs: &[f32]) -> [f64; 2] {
+        match self {
+            Plane::Maze(view) => {
+                let (a, d) = view.point(obs);
+                [a, d]
+            }
+            Plane::Kitchen(arm, _) => kitchen_paths::hand_path(arm, &[obs.to_vec()]).first().map_or([f64::NAN; 2], |p| [p[0], p[1]]),
+        }
+    }
+
+    /// The distance between two paths' last points.
+    fn end_distance(&self, data: &[Vec<f32>], replay: &[Vec<f32>]) -> f64 {
+        match (data.last(), replay.last()) {
+            (Some(a), Some(b)) => {
+                let (a, b) = (self.point(a), self.point(b));
+                (a[0] - b[0]).hypot(a[1] - b[1])
+            }
+            _ => f64::NAN,
+        }
+    }
+}
+
 /// A path to draw and its colour.
 type Line<'a> = (&'a Vec<Vec<f32>>, RGBColor);
 
@@ -45,6 +86,7 @@ pub fn run(args: SkillsEvolutionArgs) -> anyhow::Result<()> {
         return Err(bad_input("--versions, --skills and --starts must be at least 1"));
     }
     let run = AnalysedRun::open(&args.run_dir)?;
+    let plane = Plane::of(&run.world)?;
     let best = best_online(&run, args.best)?;
     let versions = run.spread_versions(args.versions);
     let mut columns = Vec::with_capacity(versions.len());
@@ -55,7 +97,7 @@ pub fn run(args: SkillsEvolutionArgs) -> anyhow::Result<()> {
         run.device.seed(args.seed);
         let prior = prior_paths(&run, &model, &args)?;
         let replays = best.iter().map(|b| replay(&run, &model, b)).collect::<anyhow::Result<Vec<_>>>()?;
-        let errors: Vec<f64> = best.iter().zip(&replays).map(|(b, r)| end_distance(&run.world, &b.path, r)).collect();
+        let errors: Vec<f64> = best.iter().zip(&replays).map(|(b, r)| plane.end_distance(&b.path, r)).collect();
         let end_error = errors.iter().sum::<f64>() / errors.len().max(1) as f64;
         if best.is_empty() {
             println!("{caption}: {} prior rollouts", prior.len());
@@ -71,7 +113,7 @@ pub fn run(args: SkillsEvolutionArgs) -> anyhow::Result<()> {
     let out = run.dir.path().join("plots");
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
     let file = out.join("skills_evolution.png");
-    plot::write_png(&file, |f| draw(f, &run, &args, &columns, &best), |e| anyhow::anyhow!("cannot write {}: {e}", file.display()))?;
+    plot::write_png(&file, |f| draw(f, &run, &plane, &args, &columns, &best), |e| anyhow::anyhow!("cannot write {}: {e}", file.display()))?;
     println!("wrote {} ({} versions of {})", file.display(), columns.len(), run.versions.len());
     Ok(())
 }
@@ -141,35 +183,19 @@ fn replay(run: &AnalysedRun, model: &SkillModel, best: &Best) -> anyhow::Result<
     Ok(replay_trajectory(model, env.as_mut(), &best.trajectory.states, &best.trajectory.actions, &run.device))
 }
 
-/// Where an observation is on the picture's plane: the maze's (across, down), the kitchen hand's (x, y).
-fn point(world: &LoadedWorld, obs: &[f32]) -> [f64; 2] {
-    match world {
-        LoadedWorld::Kitchen(k) => {
-            let p = kitchen_paths::hand_path(&sisl_envs::kitchen::ArmKinematics::new(&k.model), &[obs.to_vec()]);
-            p.first().map_or([f64::NAN; 2], |p| [p[0], p[1]])
-        }
-        _ => maze::MazeView::of(world).map_or([f64::NAN; 2], |v| {
-            let (a, d) = v.point(obs);
-            [a, d]
-        }),
-    }
-}
-
-/// The distance between two paths' last points on the picture's plane.
-fn end_distance(world: &LoadedWorld, data: &[Vec<f32>], replay: &[Vec<f32>]) -> f64 {
-    match (data.last(), replay.last()) {
-        (Some(a), Some(b)) => {
-            let (a, b) = (point(world, a), point(world, b));
-            ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
-        }
-        _ => f64::NAN,
-    }
-}
-
-fn draw(file: &std::path::Path, run: &AnalysedRun, args: &SkillsEvolutionArgs, columns: &[Column], best: &[Best]) -> anyhow::Result<()> {
+fn draw(
+    file: &std::path::Path,
+    run: &AnalysedRun,
+    plane: &Plane,
+    args: &SkillsEvolutionArgs,
+    columns: &[Column],
+    best: &[Best],
+) -> anyhow::Result<()> {
     let rows = if best.is_empty() { 1 } else { 2 };
-    let kitchen = matches!(run.world, LoadedWorld::Kitchen(_));
-    let (w, h) = if kitchen { (560, 440) } else { (460, 480) };
+    let (w, h) = match plane {
+        Plane::Kitchen(..) => (560, 440),
+        Plane::Maze(_) => (460, 480),
+    };
     let root = BitMapBackend::new(file, ((w * columns.len()).max(900) as u32, (h * rows + 116) as u32)).into_drawing_area();
     root.fill(&WHITE).map_err(plot::err)?;
     let mut lines = vec![
@@ -192,15 +218,6 @@ fn draw(file: &std::path::Path, run: &AnalysedRun, args: &SkillsEvolutionArgs, c
     // The panels keep their size; a narrow figure (one version) leaves the header room on the right.
     let (body, _) = body.split_horizontally((w * columns.len()) as u32);
     let panels = body.split_evenly((rows, columns.len()));
-    let view = maze::MazeView::of(&run.world);
-    let handles = match &run.world {
-        LoadedWorld::Kitchen(k) => kitchen_paths::handles(k),
-        _ => vec![],
-    };
-    let arm = match &run.world {
-        LoadedWorld::Kitchen(k) => Some(sisl_envs::kitchen::ArmKinematics::new(&k.model)),
-        _ => None,
-    };
     for (c, column) in columns.iter().enumerate() {
         let mut sets: Vec<(String, Vec<Line>)> =
             vec![(format!("{}: prior skills", column.caption), column.prior.iter().map(|(p, i)| (p, plot::palette(*i))).collect())];
@@ -211,8 +228,8 @@ fn draw(file: &std::path::Path, run: &AnalysedRun, args: &SkillsEvolutionArgs, c
         }
         for (r, (caption, lines)) in sets.into_iter().enumerate() {
             let area = &panels[r * columns.len() + c];
-            match (&view, &arm) {
-                (Some(view), _) => {
+            match plane {
+                Plane::Maze(view) => {
                     let mut chart = maze::maze_chart(area, view, &caption)?;
                     if r == 1 {
                         // An offline trajectory was not going to the task's goal: no goal for it.
@@ -226,11 +243,11 @@ fn draw(file: &std::path::Path, run: &AnalysedRun, args: &SkillsEvolutionArgs, c
                         maze::draw_path(&mut chart, view, path, colour, 2)?;
                     }
                 }
-                (None, Some(arm)) => {
+                Plane::Kitchen(arm, handles) => {
                     let hand: Vec<_> = lines.into_iter().map(|(p, colour)| (kitchen_paths::hand_path(arm, p), colour)).collect();
-                    kitchen_paths::draw_hand_view(area, &handles, KitchenView::Above, &caption, &hand)?;
+                    let hand: Vec<_> = hand.iter().map(|(p, colour)| (p.as_slice(), *colour)).collect();
+                    kitchen_paths::draw_hand_view(area, handles, KitchenView::Above, &caption, &hand)?;
                 }
-                (None, None) => return Err(bad_input(format!("skills-evolution draws maze and kitchen worlds, not {}", run.world.name()))),
             }
         }
     }

@@ -45,8 +45,9 @@ pub fn run(args: TsneArgs) -> anyhow::Result<()> {
 
     // Skills: q on held-out offline windows under the first and newest versions, then π_h's own.
     let mut panels = Vec::new();
+    let windows = HeldOutWindows::read(&run, args.points)?;
     for (version, file) in spread(&run.versions, 2) {
-        let latents = window_latents(&run, &file, args.points)?;
+        let latents = windows.latents(&run, &file)?;
         panels.extend(panel(format!("q(z | offline window), {}", run.version_caption(version)), &latents, &settings)?);
     }
     let contexts = read_contexts(&run)?;
@@ -151,24 +152,41 @@ fn read_contexts(run: &AnalysedRun) -> anyhow::Result<Option<CheckpointContexts>
     CheckpointContexts::read(&run.config, run.dir.path(), run.world.spec().obs_dim, tasks).map(Some).map_err(bad_input)
 }
 
-/// q's mean on up to `n` evenly spaced held-out windows of the run's dataset, under the skills in `file`.
-fn window_latents(run: &AnalysedRun, file: &std::path::Path, n: usize) -> anyhow::Result<Latents> {
-    let model = run.skills(file)?;
-    let ds = load_dataset(&run.config, &run.info.dataset).map_err(|e| bad_input(e.to_string()))?;
-    let cfg = model.config().clone();
-    let windows = Windows::new(&ds, cfg.horizon, run.config.skills.holdout_fraction, run.config.skills.seed).map_err(bad_input)?;
-    let starts = windows.holdout_starts(n);
-    let (s, a) = windows.gather(&starts);
-    let (h, od) = (cfg.horizon, ds.obs_dim);
-    let states = Tensor::<3>::from_data(TensorData::new(s.clone(), [starts.len(), h, cfg.state_dim]), &run.device);
-    let actions = Tensor::<3>::from_data(TensorData::new(a, [starts.len(), h, cfg.action_dim]), &run.device);
-    let values = model.encode(states, actions).mean.into_data().try_into_vec::<f32>().map_err(|e| anyhow::anyhow!("{e:?}"))?;
-    let labels = starts
-        .iter()
-        .enumerate()
-        .map(|(k, &t)| skill_label(&run.world, &s[k * h * od..(k * h + 1) * od], &ds.next_observations[(t + h - 1) * od..(t + h) * od]))
-        .collect();
-    Ok(Latents { values, dim: cfg.z_dim, labels })
+/// Up to `n` evenly spaced held-out windows of the run's dataset, each labelled by what it did,
+/// read once for every skill version's q.
+struct HeldOutWindows {
+    states: Vec<f32>,
+    actions: Vec<f32>,
+    labels: Vec<usize>,
+}
+
+impl HeldOutWindows {
+    fn read(run: &AnalysedRun, n: usize) -> anyhow::Result<Self> {
+        let ds = load_dataset(&run.config, &run.info.dataset).map_err(|e| bad_input(e.to_string()))?;
+        let (h, od) = (run.config.skills.model.horizon, ds.obs_dim);
+        let windows = Windows::new(&ds, h, run.config.skills.holdout_fraction, run.config.skills.seed).map_err(bad_input)?;
+        let starts = windows.holdout_starts(n);
+        let (states, actions) = windows.gather(&starts);
+        let labels = starts
+            .iter()
+            .enumerate()
+            .map(|(k, &t)| {
+                skill_label(&run.world, &states[k * h * od..(k * h + 1) * od], &ds.next_observations[(t + h - 1) * od..(t + h) * od])
+            })
+            .collect();
+        Ok(HeldOutWindows { states, actions, labels })
+    }
+
+    /// q's mean on every window under the skills in `file`.
+    fn latents(&self, run: &AnalysedRun, file: &std::path::Path) -> anyhow::Result<Latents> {
+        let model = run.skills(file)?;
+        let cfg = model.config();
+        let n = self.labels.len();
+        let states = Tensor::<3>::from_data(TensorData::new(self.states.clone(), [n, cfg.horizon, cfg.state_dim]), &run.device);
+        let actions = Tensor::<3>::from_data(TensorData::new(self.actions.clone(), [n, cfg.horizon, cfg.action_dim]), &run.device);
+        let values = model.encode(states, actions).mean.into_data().try_into_vec::<f32>().map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        Ok(Latents { values, dim: cfg.z_dim, labels: self.labels.clone() })
+    }
 }
 
 /// z of up to `n` high-level steps of the RL buffers (the newest of each task in turn), labelled by
@@ -197,12 +215,10 @@ fn task_latents(ctx: &CheckpointContexts, n: usize, newest: Option<usize>, seed:
     let mut rng = sisl_core::rng::seeded(seed, 0x75ee);
     let (mut values, mut labels, mut dim) = (Vec::new(), Vec::new(), 0);
     for task in 0..tasks {
-        for _ in 0..per_task {
-            if let Some(e) = ctx.task_latent(task, newest, &mut rng) {
-                dim = e.len();
-                values.extend(e);
-                labels.push(task);
-            }
+        for e in ctx.task_latents(task, per_task, newest, &mut rng) {
+            dim = e.len();
+            values.extend(e);
+            labels.push(task);
         }
     }
     Latents { values, dim, labels }

@@ -33,14 +33,14 @@ pub enum KitchenView {
     Above,
 }
 
-/// Draws `paths` (hand positions, one colour each with `colour(i)`, the start a dot) on `area`
-/// seen from `view`, with the handles as labelled crosses.
+/// Draws `paths` (hand positions, each in its colour, the start a dot) on `area` seen from `view`,
+/// with the handles as labelled crosses.
 pub fn draw_hand_view<DB: DrawingBackend>(
     area: &DrawingArea<DB, plotters::coord::Shift>,
     handles: &[([f64; 3], &str)],
     view: KitchenView,
     caption: &str,
-    paths: &[(Vec<[f64; 3]>, RGBColor)],
+    paths: &[(&[[f64; 3]], RGBColor)],
 ) -> anyhow::Result<()> {
     // (x, z) from the front, (x, y) from above: axis index, range and label.
     let (v, range, label) = match view {
@@ -87,7 +87,7 @@ pub fn draw_hand_paths(file: &Path, world: &KitchenWorld, title: &str, paths: &[
     let root = BitMapBackend::new(file, (1400, 720)).into_drawing_area();
     root.fill(&WHITE).map_err(super::err)?;
     let root = root.titled(title, ("sans-serif", 20)).map_err(super::err)?;
-    let coloured: Vec<_> = paths.iter().enumerate().map(|(i, p)| (p.clone(), super::palette(i))).collect();
+    let coloured: Vec<_> = paths.iter().enumerate().map(|(i, p)| (p.as_slice(), super::palette(i))).collect();
     for (area, (view, caption)) in
         root.split_evenly((1, 2)).iter().zip([(KitchenView::Front, "from the front"), (KitchenView::Above, "from above")])
     {
