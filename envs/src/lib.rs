@@ -6,6 +6,7 @@ pub mod env;
 pub mod error;
 pub mod expert;
 pub mod grid;
+pub mod hinge_chain;
 pub mod joint_drive;
 pub mod kitchen;
 pub mod maze2d;
