@@ -19,6 +19,7 @@ use sisl_envs::antmaze::AntMazeConfig;
 use sisl_envs::dataset::DatasetConfig;
 use sisl_envs::kitchen::KitchenConfig;
 use sisl_envs::maze2d::Maze2dConfig;
+use sisl_envs::office::OfficeConfig;
 use sisl_envs::{WORLDS, WorldConfig};
 
 pub use high_level::{HighLevelConfig, MetaTestConfig};
@@ -50,6 +51,9 @@ struct ConfigFile {
     /// Kitchen settings (defaults: SiMPL's Franka Kitchen over D4RL's).
     #[serde(default)]
     kitchen: Option<KitchenConfig>,
+    /// Office settings (defaults: roboverse's office as SISL runs it).
+    #[serde(default)]
+    office: Option<OfficeConfig>,
     /// Dataset budget, seed and presets.
     dataset: DatasetConfig,
     /// The paper's studies as named `sisl experiment --study` grids: a file relative to the data directory.
@@ -153,16 +157,23 @@ impl Config {
             }
         })?;
         let base_dir = file.base_dir.as_deref().unwrap_or(base_dir);
-        let sections = [("maze2d", file.maze2d.is_some()), ("antmaze", file.antmaze.is_some()), ("kitchen", file.kitchen.is_some())];
+        let sections = [
+            ("maze2d", file.maze2d.is_some()),
+            ("antmaze", file.antmaze.is_some()),
+            ("kitchen", file.kitchen.is_some()),
+            ("office", file.office.is_some()),
+        ];
         let world = match file.world.as_str() {
             "maze2d" => WorldConfig::Maze2d(file.maze2d.unwrap_or_default()),
             "antmaze" => WorldConfig::AntMaze(file.antmaze.unwrap_or_default()),
             "kitchen" => WorldConfig::Kitchen(file.kitchen.unwrap_or_default()),
+            "office" => WorldConfig::Office(file.office.unwrap_or_default()),
             other => return Err(ConfigError(format!("config {shown}: unknown world '{other}' (known: {})", WORLDS.join(", ")))),
         };
-        if file.run.algo == Algo::SacHer && matches!(world, WorldConfig::Kitchen(_)) {
+        if file.run.algo == Algo::SacHer && matches!(world, WorldConfig::Kitchen(_) | WorldConfig::Office(_)) {
             return Err(ConfigError(format!(
-                "config {shown}: run.algo = \"sac-her\" needs a goal-reaching world (maze2d, antmaze): kitchen has no goal position"
+                "config {shown}: run.algo = \"sac-her\" needs a goal-reaching world (maze2d, antmaze): {} has no goal position",
+                world.name()
             )));
         }
         if let Some((name, _)) = sections.iter().find(|(name, given)| *given && *name != file.world) {

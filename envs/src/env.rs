@@ -30,6 +30,22 @@ pub struct TaskLists<T> {
     pub offline: Vec<T>,
 }
 
+impl<T> TaskLists<T> {
+    /// Reads the three lists `files` names (relative to `base_dir`), each with `parse(text, path)`.
+    pub fn read(
+        base_dir: &std::path::Path,
+        files: &crate::grid::tasks::TaskFiles,
+        parse: impl Fn(&str, &std::path::Path) -> Result<Vec<T>, EnvError>,
+    ) -> Result<Self, EnvError> {
+        let read = |name: &str| -> Result<Vec<T>, EnvError> {
+            let path = base_dir.join(name);
+            let text = std::fs::read_to_string(&path).map_err(|source| EnvError::Read { path: path.clone(), source })?;
+            parse(&text, &path)
+        };
+        Ok(TaskLists { train: read(files.train)?, test: read(files.test)?, offline: read(files.offline)? })
+    }
+}
+
 impl<T: Copy> TaskLists<T> {
     /// The list of a task set.
     pub fn get(&self, set: TaskSet) -> &[T] {

@@ -16,4 +16,9 @@ pub trait Expert {
     fn observe_state(&mut self, _qpos: &[f64], _qvel: &[f64]) {}
     /// Writes the action for `obs` into `out` (within the action bounds).
     fn act(&mut self, obs: &[f32], out: &mut [f32]);
+    /// After `act`: the episode so far is to be thrown away and collected again (the office's script ran
+    /// out of sub-policies before the env ended the episode, which SISL's `rollout_office` re-collects).
+    fn discard_episode(&self) -> bool {
+        false
+    }
 }

@@ -13,6 +13,7 @@ pub mod maze2d;
 pub mod mujoco_bodies;
 pub mod mujoco_model;
 pub mod noise;
+pub mod office;
 pub mod soft_limit;
 pub mod world;
 

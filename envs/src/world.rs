@@ -7,10 +7,11 @@ use crate::antmaze::{AntMaze, AntMazeConfig, AntMazeExpert, AntMazeWorld};
 use crate::expert::Expert;
 use crate::kitchen::{Kitchen, KitchenConfig, KitchenOracle, KitchenWorld};
 use crate::maze2d::{Maze2d, Maze2dConfig, Maze2dExpert, Maze2dWorld};
+use crate::office::{Office, OfficeConfig, OfficeExpert, OfficeWorld};
 use crate::{Env, EnvError, EnvSpec, Goal, TaskSet};
 
 /// The worlds this build knows, as named by a config's `world` key.
-pub const WORLDS: &[&str] = &["maze2d", "antmaze", "kitchen"];
+pub const WORLDS: &[&str] = &["maze2d", "antmaze", "kitchen", "office"];
 
 /// A world's resolved settings.
 #[derive(Debug, Clone, PartialEq)]
@@ -18,6 +19,7 @@ pub enum WorldConfig {
     Maze2d(Maze2dConfig),
     AntMaze(AntMazeConfig),
     Kitchen(KitchenConfig),
+    Office(OfficeConfig),
 }
 
 impl WorldConfig {
@@ -27,6 +29,7 @@ impl WorldConfig {
             WorldConfig::Maze2d(_) => "maze2d",
             WorldConfig::AntMaze(_) => "antmaze",
             WorldConfig::Kitchen(_) => "kitchen",
+            WorldConfig::Office(_) => "office",
         }
     }
 
@@ -36,6 +39,7 @@ impl WorldConfig {
             WorldConfig::Maze2d(c) => Ok(LoadedWorld::Maze2d(Maze2dWorld::load(c, base_dir)?)),
             WorldConfig::AntMaze(c) => Ok(LoadedWorld::AntMaze(AntMazeWorld::load(c, base_dir)?)),
             WorldConfig::Kitchen(c) => Ok(LoadedWorld::Kitchen(KitchenWorld::load(c, base_dir)?)),
+            WorldConfig::Office(c) => Ok(LoadedWorld::Office(OfficeWorld::load(c, base_dir)?)),
         }
     }
 }
@@ -46,6 +50,7 @@ pub enum LoadedWorld {
     Maze2d(Arc<Maze2dWorld>),
     AntMaze(Arc<AntMazeWorld>),
     Kitchen(Arc<KitchenWorld>),
+    Office(Arc<OfficeWorld>),
 }
 
 impl LoadedWorld {
@@ -55,6 +60,7 @@ impl LoadedWorld {
             LoadedWorld::Maze2d(_) => "maze2d",
             LoadedWorld::AntMaze(_) => "antmaze",
             LoadedWorld::Kitchen(_) => "kitchen",
+            LoadedWorld::Office(_) => "office",
         }
     }
 
@@ -64,6 +70,7 @@ impl LoadedWorld {
             LoadedWorld::Maze2d(w) => &w.spec,
             LoadedWorld::AntMaze(w) => &w.spec,
             LoadedWorld::Kitchen(w) => &w.spec,
+            LoadedWorld::Office(w) => &w.spec,
         }
     }
 
@@ -73,15 +80,16 @@ impl LoadedWorld {
             LoadedWorld::Maze2d(w) => w.tasks.get(set).len(),
             LoadedWorld::AntMaze(w) => w.tasks.get(set).len(),
             LoadedWorld::Kitchen(w) => w.tasks.get(set).len(),
+            LoadedWorld::Office(w) => w.tasks.get(set).len(),
         }
     }
 
-    /// Task `index`'s goal in a goal-reaching world (Maze2D, AntMaze); `None` in the kitchen.
+    /// Task `index`'s goal in a goal-reaching world (Maze2D, AntMaze); `None` in the kitchen and the office.
     pub fn goal(&self, set: TaskSet, index: usize) -> Result<Option<Goal>, EnvError> {
         match self {
             LoadedWorld::Maze2d(w) => w.goal(set, index).map(Some),
             LoadedWorld::AntMaze(w) => w.goal(set, index).map(Some),
-            LoadedWorld::Kitchen(_) => Ok(None),
+            LoadedWorld::Kitchen(_) | LoadedWorld::Office(_) => Ok(None),
         }
     }
 
@@ -91,6 +99,7 @@ impl LoadedWorld {
             LoadedWorld::Maze2d(w) => Box::new(Maze2d::new(w.clone())),
             LoadedWorld::AntMaze(w) => Box::new(AntMaze::new(w.clone())),
             LoadedWorld::Kitchen(w) => Box::new(Kitchen::new(w.clone())),
+            LoadedWorld::Office(w) => Box::new(Office::new(w.clone())),
         }
     }
 
@@ -100,6 +109,7 @@ impl LoadedWorld {
             LoadedWorld::Maze2d(w) => Box::new(Maze2dExpert::new(w.clone())),
             LoadedWorld::AntMaze(w) => Box::new(AntMazeExpert::new(w.clone())),
             LoadedWorld::Kitchen(w) => Box::new(KitchenOracle::new(w.clone())),
+            LoadedWorld::Office(w) => Box::new(OfficeExpert::new(w.clone())),
         }
     }
 
@@ -109,6 +119,7 @@ impl LoadedWorld {
             LoadedWorld::Maze2d(w) => serde_json::to_value(&w.config).unwrap_or_default(),
             LoadedWorld::AntMaze(w) => serde_json::to_value(&w.config).unwrap_or_default(),
             LoadedWorld::Kitchen(w) => serde_json::to_value(&w.config).unwrap_or_default(),
+            LoadedWorld::Office(w) => serde_json::to_value(&w.config).unwrap_or_default(),
         }
     }
 }

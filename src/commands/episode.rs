@@ -1,4 +1,4 @@
-//! `sisl episode`: one episode — of a world's oracle (with optional action noise) or recorded by a run's final evaluation — drawn as its path on the maze and, for the ant, a strip of frames of its bodies from the side and from above; for the kitchen, a strip of the arm, the handles and the kettle.
+//! `sisl episode`: one episode — of a world's oracle (with optional action noise) or recorded by a run's final evaluation — drawn as its path on the maze and, for the ant, a strip of frames of its bodies from the side and from above; for the kitchen, a strip of the arm, the handles and the kettle; for the office, a strip of the desk from above and from the side.
 
 use plotters::prelude::*;
 use std::path::Path;
@@ -41,6 +41,9 @@ struct Episode {
     /// The simulator's positions at each step, where the world reports them apart from the
     /// observation (the kitchen's, drawn from them).
     states: Vec<Vec<f64>>,
+    /// The episode's task.
+    set: TaskSet,
+    task: usize,
 }
 
 /// Every this many steps the ant's bodies are kept for the strip (and at the last step).
@@ -62,6 +65,10 @@ pub fn run(args: EpisodeArgs) -> anyhow::Result<()> {
     if let LoadedWorld::Kitchen(w) = &world {
         let frames = plot::kitchen::frames(w, &episode.states, args.frames);
         plot::write_png(&args.out, |file| plot::kitchen::draw_strip(file, &episode.title, &frames), on_write)?;
+    } else if let LoadedWorld::Office(w) = &world {
+        let task = w.task(episode.set, episode.task).map_err(bad_input)?;
+        let frames = plot::office::frames(&task, &episode.path, args.frames);
+        plot::write_png(&args.out, |file| plot::office::draw_strip(file, &episode.title, &frames), on_write)?;
     } else {
         let view = maze::MazeView::of(&world).ok_or_else(|| bad_input(format!("episode draws maze worlds only, not {}", world.name())))?;
         plot::write_png(&args.out, |file| draw(&args, &view, &episode, file), on_write)?;
@@ -122,6 +129,7 @@ fn oracle(args: &EpisodeArgs, config_path: &Path) -> anyhow::Result<(LoadedWorld
         if step.done() {
             break match (&world, step.terminated) {
                 (LoadedWorld::Kitchen(_), _) => format!("return {ret} of 4"),
+                (LoadedWorld::Office(_), _) => format!("return {ret} of 8"),
                 (_, true) => "reached the goal".to_string(),
                 (_, false) => "timed out".to_string(),
             };
@@ -134,7 +142,7 @@ fn oracle(args: &EpisodeArgs, config_path: &Path) -> anyhow::Result<(LoadedWorld
     let title =
         format!("{} oracle, {} task {}, seed {seed}, σ = {sigma}: {outcome} after {steps} steps", world.name(), set.name(), args.task);
     let goal = maze::MazeView::goal(&world, set, args.task);
-    Ok((world, Episode { title, path, frames, goal, states }))
+    Ok((world, Episode { title, path, frames, goal, states, set, task: args.task }))
 }
 
 /// An episode a run's final evaluation recorded: its observations replayed into the world for the
@@ -197,7 +205,7 @@ fn recorded(args: &EpisodeArgs, run_dir: &Path) -> anyhow::Result<(LoadedWorld, 
         LoadedWorld::Kitchen(_) => path.iter().map(|o| o[..sisl_envs::kitchen::physics::NQ].iter().map(|x| *x as f64).collect()).collect(),
         _ => vec![],
     };
-    Ok((world, Episode { title, path, frames, goal, states }))
+    Ok((world, Episode { title, path, frames, goal, states, set, task: args.task }))
 }
 
 type Frame = (usize, Vec<bodies::Shape>);

@@ -1,4 +1,4 @@
-//! The paper's Table 1, its appendix's Kitchen dataset studies and reward-model errors for `sisl report`: final test returns per world, dataset and method, and how it names the worlds.
+//! The paper's Table 1 (all four worlds), its appendix's Kitchen dataset studies and reward-model errors for `sisl report`: final test returns per world, dataset and method, and how it names the worlds.
 
 /// The paper's final test returns (Table 1, then the appendix's Kitchen tables E.2–E.4 under the
 /// names of `configs/kitchen.toml`'s presets): (world, dataset, SPiRL, SiMPL, SISL).
@@ -15,6 +15,10 @@ const PAPER: &[(&str, &str, f64, f64, f64)] = &[
     ("kitchen", "0.1", 3.37, 3.76, 3.91),
     ("kitchen", "0.2", 2.06, 2.18, 3.73),
     ("kitchen", "0.3", 0.83, 0.81, 3.48),
+    ("office", "expert", 0.65, 2.50, 2.86),
+    ("office", "0.1", 0.91, 3.33, 3.40),
+    ("office", "0.2", 0.49, 1.20, 2.01),
+    ("office", "0.3", 0.42, 0.11, 1.68),
     // App. E.2: smaller expert datasets.
     ("kitchen", "expert-50", 3.11, 3.29, 3.65),
     ("kitchen", "expert-25", 2.91, 2.99, 3.60),
@@ -43,6 +47,10 @@ const PAPER_NO_DATA: &[(&str, &str, f64)] = &[
     ("kitchen", "sac-rnd", 0.02),
     ("kitchen", "pearl", 0.23),
     ("kitchen", "pearl-rnd", 0.42),
+    ("office", "sac", 0.00),
+    ("office", "sac-rnd", 0.00),
+    ("office", "pearl", 0.01),
+    ("office", "pearl-rnd", 0.01),
 ];
 
 /// The paper's reward-model MSE per Kitchen dataset (App. F.5, each ± 0.001).
@@ -60,6 +68,7 @@ pub fn world_label(world: &str) -> &str {
         "maze2d" => "Maze2D",
         "antmaze" => "AntMaze",
         "kitchen" => "Kitchen",
+        "office" => "Office",
         other => other,
     }
 }
@@ -93,6 +102,10 @@ mod tests {
         assert_eq!(paper("kitchen", "spirl", "expert-10"), Some(2.37), "App. E.2");
         assert_eq!(paper("kitchen", "sisl", "inject-0.5"), Some(3.26), "App. E.3");
         assert_eq!(world_label("kitchen"), "Kitchen");
+        assert_eq!(
+            (paper("office", "sisl", "0.3"), paper("office", "simpl", "expert"), paper("office", "pearl", "0.2")),
+            (Some(1.68), Some(2.50), Some(0.01))
+        );
         assert_eq!((paper_reward_mse("kitchen", "0.2"), paper_reward_mse("maze2d", "1.5")), (Some(0.004), None));
     }
 }

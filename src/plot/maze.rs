@@ -66,7 +66,7 @@ impl MazeView {
                     down_range: (lo[1] - s / 2.0, hi[1] + s / 2.0),
                 })
             }
-            LoadedWorld::Kitchen(_) => None,
+            LoadedWorld::Kitchen(_) | LoadedWorld::Office(_) => None,
         }
     }
 
@@ -82,7 +82,7 @@ impl MazeView {
                 let c = w.frame.centre(w.task(set, index).ok()?.goal);
                 Some((c[0], c[1]))
             }
-            LoadedWorld::Kitchen(_) => None,
+            LoadedWorld::Kitchen(_) | LoadedWorld::Office(_) => None,
         }
     }
 
@@ -97,7 +97,7 @@ pub fn distinct_start_tasks(world: &LoadedWorld, n: usize) -> Vec<usize> {
     let offline = match world {
         LoadedWorld::Maze2d(w) => &w.tasks.offline,
         LoadedWorld::AntMaze(w) => &w.tasks.offline,
-        LoadedWorld::Kitchen(_) => return vec![],
+        LoadedWorld::Kitchen(_) | LoadedWorld::Office(_) => return vec![],
     };
     let mut starts: Vec<(usize, [i64; 2])> = Vec::new();
     for (i, t) in offline.iter().enumerate() {

@@ -1,10 +1,11 @@
-//! Plotting with plotters into PNG files: the bundled font, a maze world's map as a chart background, the ant's bodies, a kitchen episode's frames and hand paths, line charts of metrics, labelled scatter plots, a run's learning curves and its test episodes on the maze.
+//! Plotting with plotters into PNG files: the bundled font, a maze world's map as a chart background, the ant's bodies, a kitchen episode's frames and hand paths, an office episode's frames, line charts of metrics, labelled scatter plots, a run's learning curves and its test episodes on the maze.
 
 pub mod bodies;
 pub mod curves;
 pub mod kitchen;
 pub mod kitchen_paths;
 pub mod maze;
+pub mod office;
 pub mod run_curves;
 pub mod scatter;
 pub mod test_paths;

@@ -10,6 +10,7 @@ mod bridge;
 mod dataset;
 mod experiment;
 mod kitchen;
+mod office;
 mod resume;
 mod rogue;
 mod roles;

@@ -30,6 +30,9 @@ pub struct CollectionStats {
     pub successes: usize,
     pub timeouts: usize,
     pub budget_cut: usize,
+    /// Episodes thrown away and collected again because the expert's script ran out before the env
+    /// ended them (the office's rule; see `Expert::discard_episode`).
+    pub discarded: usize,
     /// Mean length of the episodes that ended by success or time limit.
     pub mean_episode_length: f64,
     /// successes / (successes + timeouts)
@@ -53,6 +56,24 @@ struct PairRows {
     states: Option<SimulatorStates>,
 }
 
+/// Discarded episodes in a row on one offline task that make the collection give up.
+const MAX_DISCARDS_IN_A_ROW: usize = 200;
+
+impl PairRows {
+    /// Drops every row from `start` on (an episode thrown away).
+    fn truncate(&mut self, start: usize, od: usize, ad: usize) {
+        self.observations.truncate(start * od);
+        self.actions.truncate(start * ad);
+        self.next_observations.truncate(start * od);
+        self.terminals.truncate(start);
+        self.timeouts.truncate(start);
+        if let Some(st) = &mut self.states {
+            st.qpos.truncate(start * st.nq);
+            st.qvel.truncate(start * st.nv);
+        }
+    }
+}
+
 fn collect_pair(
     world: &LoadedWorld,
     pair: usize,
@@ -74,6 +95,7 @@ fn collect_pair(
         ..PairRows::default()
     };
     let mut action = vec![0.0f32; ad];
+    let mut discarded_in_a_row = 0;
     while rows.terminals.len() < budget {
         env.reset(TaskSet::Offline, pair, rng.next_u64())?;
         expert.begin(TaskSet::Offline, pair, env.observation(), &mut rng)?;
@@ -89,6 +111,20 @@ fn collect_pair(
                 st.qvel.extend_from_slice(&qvel);
             }
             expert.act(obs, &mut action);
+            if expert.discard_episode() {
+                rows.truncate(start, od, ad);
+                rows.stats.discarded += 1;
+                discarded_in_a_row += 1;
+                if discarded_in_a_row == MAX_DISCARDS_IN_A_ROW {
+                    return Err(EnvError::setting(
+                        "expert",
+                        format!(
+                            "the expert ran out of its script before the env ended {MAX_DISCARDS_IN_A_ROW} episodes in a row on offline task {pair}"
+                        ),
+                    ));
+                }
+                break;
+            }
             noise.apply(&mut action, &spec.act_low, &spec.act_high, &mut rng);
             let step = env.step(&action);
             episode_return += f64::from(step.reward);
@@ -108,6 +144,7 @@ fn collect_pair(
                 } else {
                     s.budget_cut += 1;
                 }
+                discarded_in_a_row = 0;
                 break;
             }
         }
@@ -179,6 +216,7 @@ pub fn generate(
         stats.successes += r.stats.successes;
         stats.timeouts += r.stats.timeouts;
         stats.budget_cut += r.stats.budget_cut;
+        stats.discarded += r.stats.discarded;
         complete_steps += r.complete_steps;
         complete_return += r.complete_return;
     }

@@ -22,12 +22,7 @@ pub type KitchenTasks = TaskLists<KitchenTask>;
 impl KitchenTasks {
     /// Reads the three lists (paths relative to `base_dir`), each name checked against `model`.
     pub fn load(base_dir: &Path, files: &TaskFiles, model: &KitchenModel) -> Result<Self, EnvError> {
-        let read = |name: &str| -> Result<Vec<KitchenTask>, EnvError> {
-            let path = base_dir.join(name);
-            let text = std::fs::read_to_string(&path).map_err(|source| EnvError::Read { path: path.clone(), source })?;
-            parse(&text, &path, model)
-        };
-        Ok(TaskLists { train: read(files.train)?, test: read(files.test)?, offline: read(files.offline)? })
+        TaskLists::read(base_dir, files, |text, path| parse(text, path, model))
     }
 }
 

@@ -1,0 +1,301 @@
+//! The office on rapier3d: the desk, tray, open box and drawer frame fixed; the drawer on a prismatic joint; seven dynamic objects; the arm kinematic, its joints closing a fixed share of their error per 1/240 s step, its two fingers kinematic colliders; the grasp as an attachment while the gripper is closed on an object.
+
+use rapier3d_f64::prelude::*;
+
+use super::arm::{FINGER_CLOSED, FINGER_OPEN, JOINTS, RESET_Q, WidowX};
+use super::scene::Shape;
+use super::scene::*;
+
+/// Seconds per physics step (roboverse: PyBullet at 240 Hz).
+pub const PHYSICS_DT: f64 = 1.0 / 240.0;
+
+/// The force (N) that holds the drawer where it is.
+const DRAWER_HOLD: f64 = 5.0;
+
+/// A finger's collider in its link's frame (`WXSA-250-M-10-Finger.stl` at the URDF's placement): along
+/// the finger x from −0.012 to 0.043, the inner face 0.011 inside the slide, 2.9 cm wide.
+const FINGER_X: [f64; 2] = [-0.012, 0.043];
+const FINGER_INNER: f64 = 0.011;
+const FINGER_THICKNESS: f64 = 0.016;
+const FINGER_HALF_WIDTH: f64 = 0.0145;
+
+/// An object on the desk touches everything; a held one only the other objects (moved by the hand with
+/// unbounded force, it would shove the drawer shut or the scene aside, where PyBullet's friction grasp
+/// slips).
+const OBJECTS: Group = Group::GROUP_2;
+const SCENE: InteractionGroups = InteractionGroups::new(Group::GROUP_1, Group::ALL, InteractionTestMode::And);
+const HAND: InteractionGroups = InteractionGroups::new(Group::GROUP_3, Group::ALL, InteractionTestMode::And);
+const LOOSE: InteractionGroups = InteractionGroups::new(OBJECTS, Group::ALL, InteractionTestMode::And);
+const HELD: InteractionGroups = InteractionGroups::new(OBJECTS, OBJECTS, InteractionTestMode::And);
+
+/// The whole office.
+pub struct OfficeSim {
+    world: PhysicsWorld,
+    arm: WidowX,
+    q: [f64; JOINTS],
+    /// The joints' velocities (rad/s), where their acceleration is limited.
+    qd: [f64; JOINTS],
+    finger: f64,
+    open: bool,
+    objects: [RigidBodyHandle; 7],
+    object_colliders: [ColliderHandle; 7],
+    fingers: [RigidBodyHandle; 2],
+    drawer: RigidBodyHandle,
+    /// The object held and its pose in the fingers' frame.
+    held: Option<(usize, Pose)>,
+}
+
+fn cuboid_at(half: [f64; 3], at: [f64; 3]) -> ColliderBuilder {
+    ColliderBuilder::cuboid(half[0], half[1], half[2]).translation(Vector::new(at[0], at[1], at[2])).friction(0.8).collision_groups(SCENE)
+}
+
+/// An open-topped square box: floor of `thickness` at `floor_z` (its top), walls up to `top`.
+fn open_box(centre: [f64; 2], half: f64, floor_z: f64, top: f64, thickness: f64) -> Vec<ColliderBuilder> {
+    let [x, y] = centre;
+    let wall_half = (top - floor_z) / 2.0;
+    let wz = floor_z + wall_half;
+    vec![
+        cuboid_at([half, half, thickness / 2.0], [x, y, floor_z - thickness / 2.0]),
+        cuboid_at([thickness / 2.0, half, wall_half], [x - half, y, wz]),
+        cuboid_at([thickness / 2.0, half, wall_half], [x + half, y, wz]),
+        cuboid_at([half, thickness / 2.0, wall_half], [x, y - half, wz]),
+        cuboid_at([half, thickness / 2.0, wall_half], [x, y + half, wz]),
+    ]
+}
+
+impl OfficeSim {
+    /// A fresh office: the arm at its reset pose with the gripper open, the drawer closed, the objects
+    /// at rest on the desk at `object_xy` in their spawn orientation (turned π about z).
+    pub fn new(object_xy: &[[f64; 2]; 7]) -> Self {
+        let mut world = PhysicsWorld::new();
+        world.gravity = Vector::new(0.0, 0.0, -10.0);
+        world.integration_parameters.dt = PHYSICS_DT;
+        world.insert_collider(cuboid_at([1.0, 1.0, 0.06], [0.65, 0.05, DESK_TOP - 0.06]), None);
+        let (tray, tray_half, tray_wall) = TRAY;
+        for c in open_box([tray[0], tray[1]], tray_half, tray[2] + 0.003, tray[2] + tray_wall, 0.006) {
+            world.insert_collider(c, None);
+        }
+        let (bx, box_half) = CONTAINER;
+        for c in open_box([bx[0], bx[1]], box_half, bx[2] - 0.014, bx[2] + 0.035, 0.007) {
+            world.insert_collider(c, None);
+        }
+        // The drawer's frame: top slab, back wall (−x) and side walls, fixed.
+        let frame = world.insert_body(RigidBodyBuilder::fixed().translation(Vector::new(DRAWER_CLOSED[0], 0.0, -0.35)));
+        let [fx, fy] = DRAWER_FRAME_HALF;
+        for (half, at) in [
+            ([fx, fy, 0.005], [0.0, 0.0, DRAWER_FRAME_TOP]),
+            ([0.0025, fy, 0.07], [-fx, 0.0, 0.0]),
+            ([fx, 0.0025, 0.07], [0.0, -fy, 0.0]),
+            ([fx, 0.0025, 0.07], [0.0, fy, 0.0]),
+        ] {
+            world.insert_collider(cuboid_at(half, at), Some(frame));
+        }
+        // The sliding box: floor, four walls, the handle bar and its two plates.
+        let drawer = world.insert_body(
+            RigidBodyBuilder::dynamic().translation(Vector::new(DRAWER_CLOSED[0], DRAWER_CLOSED[1], DRAWER_CLOSED[2])).can_sleep(true),
+        );
+        let [dx, dy] = DRAWER_HALF;
+        let wall_half = (DRAWER_WALL_TOP - DRAWER_FLOOR) / 2.0;
+        let wz = DRAWER_FLOOR + wall_half;
+        for (half, at) in [
+            ([dx, dy, 0.005], [0.0, 0.0, DRAWER_FLOOR - 0.005]),
+            ([0.0025, dy, wall_half], [-dx, 0.0, wz]),
+            ([0.0025, dy, wall_half], [dx, 0.0, wz]),
+            ([dx, 0.0025, wall_half], [0.0, -dy, wz]),
+            ([dx, 0.0025, wall_half], [0.0, dy, wz]),
+            ([0.03, 0.0025, 0.009], [dx + 0.027, -0.065, HANDLE_OFFSET[2]]),
+            ([0.03, 0.0025, 0.009], [dx + 0.027, 0.065, HANDLE_OFFSET[2]]),
+        ] {
+            world.insert_collider(cuboid_at(half, at).density(300.0), Some(drawer));
+        }
+        let handle = ColliderBuilder::capsule_y(HANDLE_HALF_LENGTH, HANDLE_RADIUS)
+            .translation(Vector::new(HANDLE_OFFSET[0], HANDLE_OFFSET[1], HANDLE_OFFSET[2]))
+            .friction(0.8)
+            .collision_groups(SCENE);
+        world.insert_collider(handle, Some(drawer));
+        let slide = PrismaticJointBuilder::new(Vector::X)
+            .local_anchor1(Vector::new(0.0, 0.0, DRAWER_CLOSED[2] + 0.35))
+            .local_anchor2(Vector::ZERO)
+            .limits([0.0, DRAWER_TRAVEL])
+            // roboverse's `slide_drawer` leaves a velocity motor on the slide holding it at rest with
+            // force 5: the drawer's friction.
+            .motor_velocity(0.0, 1.0e4)
+            .motor_max_force(DRAWER_HOLD)
+            .motor_model(MotorModel::ForceBased)
+            .contacts_enabled(false);
+        world.insert_impulse_joint(frame, drawer, slide);
+        let objects = std::array::from_fn(|i| {
+            let (shape, mass) = OBJECT_SHAPES[i];
+            let at = Vector::new(object_xy[i][0], object_xy[i][1], DESK_TOP + shape.half_height());
+            let body = RigidBodyBuilder::dynamic()
+                .translation(at)
+                .rotation(Vector::new(0.0, 0.0, std::f64::consts::PI))
+                .can_sleep(true)
+                .ccd_enabled(true);
+            let collider = match shape {
+                Shape::Cuboid(h) => ColliderBuilder::cuboid(h[0], h[1], h[2]),
+                Shape::Cylinder(r, h) => ColliderBuilder::cylinder(h, r),
+            };
+            world.insert(body, collider.mass(mass).friction(0.8).collision_groups(LOOSE))
+        });
+        let (objects, object_colliders) = (objects.map(|(b, _)| b), objects.map(|(_, c)| c));
+        let fingers = [1.0, -1.0].map(|side: f64| {
+            let centre = side * (FINGER_OPEN - FINGER_INNER + FINGER_THICKNESS / 2.0);
+            let collider = ColliderBuilder::cuboid((FINGER_X[1] - FINGER_X[0]) / 2.0, FINGER_THICKNESS / 2.0, FINGER_HALF_WIDTH)
+                .translation(Vector::new((FINGER_X[0] + FINGER_X[1]) / 2.0, centre - side * FINGER_OPEN, 0.0))
+                .friction(0.8)
+                .collision_groups(HAND);
+            world.insert(RigidBodyBuilder::kinematic_position_based(), collider).0
+        });
+        let mut sim = OfficeSim {
+            world,
+            arm: WidowX::new(),
+            q: RESET_Q,
+            qd: [0.0; JOINTS],
+            finger: FINGER_OPEN,
+            open: true,
+            objects,
+            object_colliders,
+            fingers,
+            drawer,
+            held: None,
+        };
+        sim.place_fingers(true);
+        sim
+    }
+
+    /// The arm's kinematics.
+    pub fn arm(&self) -> &WidowX {
+        &self.arm
+    }
+
+    /// The arm's joint angles.
+    pub fn q(&self) -> &[f64; JOINTS] {
+        &self.q
+    }
+
+    /// The left finger's slide (the right one is its negative).
+    pub fn finger(&self) -> f64 {
+        self.finger
+    }
+
+    /// Whether the gripper was last told to open.
+    pub fn gripper_open(&self) -> bool {
+        self.open
+    }
+
+    /// The object held, if any.
+    pub fn held(&self) -> Option<usize> {
+        self.held.map(|(i, _)| i)
+    }
+
+    /// The end effector's world pose.
+    pub fn end_effector(&self) -> Pose {
+        self.arm.end_effector(&self.q)
+    }
+
+    /// Object `i`'s world pose.
+    pub fn object(&self, i: usize) -> Pose {
+        *self.world.bodies[self.objects[i]].position()
+    }
+
+    /// The sliding box's origin.
+    pub fn drawer_position(&self) -> Vector {
+        self.world.bodies[self.drawer].translation()
+    }
+
+    /// The handle bar's centre.
+    pub fn handle_position(&self) -> Vector {
+        self.drawer_position() + Vector::new(HANDLE_OFFSET[0], HANDLE_OFFSET[1], HANDLE_OFFSET[2])
+    }
+
+    /// How far the drawer is open, 0 (closed) to 1 (its full travel).
+    pub fn drawer_opening(&self) -> f64 {
+        (self.drawer_position().x - DRAWER_CLOSED[0]) / DRAWER_TRAVEL
+    }
+
+    /// Moves the finger bodies (and a held object) to the arm's current pose: at once (`teleport`, at
+    /// reset) or as the kinematic target of the next physics step.
+    fn place_fingers(&mut self, teleport: bool) {
+        let frame = self.arm.fingers(&self.q);
+        for (k, side) in [1.0, -1.0].into_iter().enumerate() {
+            let pose = frame * Pose::from_translation(Vector::new(0.0, side * self.finger, 0.0));
+            let body = &mut self.world.bodies[self.fingers[k]];
+            if teleport { body.set_position(pose, true) } else { body.set_next_kinematic_position(pose) }
+        }
+        if let Some((i, rel)) = self.held {
+            self.world.bodies[self.objects[i]].set_next_kinematic_position(frame * rel);
+        }
+    }
+
+    /// The object between the open fingers, if any: its centre between their inner faces and its body
+    /// overlapping their length and width.
+    fn between_fingers(&self) -> Option<(usize, Pose)> {
+        let frame = self.arm.fingers(&self.q);
+        let gap = self.finger - FINGER_INNER;
+        (0..7)
+            .filter_map(|i| {
+                let rel = frame.inverse() * self.object(i);
+                let (shape, _) = OBJECT_SHAPES[i];
+                let reach = shape.half_width()[0].max(shape.half_width()[1]).max(shape.half_height());
+                let p = rel.translation;
+                let inside =
+                    p.y.abs() < gap && p.x - reach < FINGER_X[1] && p.x + reach > FINGER_X[0] && p.z.abs() < FINGER_HALF_WIDTH + reach;
+                inside.then_some((p.y.abs(), i, rel))
+            })
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+            .map(|(_, i, rel)| (i, rel))
+    }
+
+    /// How far each finger closes on object `i` held at `rel`: its half extent along the fingers' slide.
+    fn grip_width(&self, i: usize, rel: &Pose) -> f64 {
+        let slide = rel.rotation.inverse() * Vector::Y;
+        let half = match OBJECT_SHAPES[i].0 {
+            Shape::Cuboid(h) => slide.x.abs() * h[0] + slide.y.abs() * h[1] + slide.z.abs() * h[2],
+            Shape::Cylinder(r, h) => r * (slide.x.powi(2) + slide.z.powi(2)).sqrt() + h * slide.y.abs(),
+        };
+        (half + FINGER_INNER).clamp(FINGER_CLOSED, FINGER_OPEN)
+    }
+
+    /// One env step: `substeps` physics steps in which each joint heads for `q_target` at `gain` of
+    /// its error per step — at once, or (with `acceleration`, rad/s²) changing its velocity by at most
+    /// that much per second, as PyBullet's force-limited position motors do — and the fingers move
+    /// toward open or closed at `gain`; closing on an object holds it (the fingers stop on it),
+    /// opening lets it go.
+    pub fn step(&mut self, q_target: &[f64; JOINTS], open: bool, substeps: usize, gain: f64, acceleration: Option<[f64; JOINTS]>) {
+        if open != self.open {
+            self.open = open;
+            if open {
+                if let Some((i, _)) = self.held.take() {
+                    let body = &mut self.world.bodies[self.objects[i]];
+                    body.set_body_type(RigidBodyType::Dynamic, true);
+                    body.set_linvel(Vector::ZERO, true);
+                    body.set_angvel(Vector::ZERO, true);
+                    self.world.colliders[self.object_colliders[i]].set_collision_groups(LOOSE);
+                }
+            } else if let Some((i, rel)) = self.between_fingers() {
+                self.world.bodies[self.objects[i]].set_body_type(RigidBodyType::KinematicPositionBased, true);
+                self.world.colliders[self.object_colliders[i]].set_collision_groups(HELD);
+                self.held = Some((i, rel));
+            }
+        }
+        let finger_target = match (self.open, self.held) {
+            (true, _) => FINGER_OPEN,
+            (false, None) => FINGER_CLOSED,
+            (false, Some((i, rel))) => self.grip_width(i, &rel),
+        };
+        for _ in 0..substeps {
+            for k in 0..JOINTS {
+                let wanted = gain * (q_target[k] - self.q[k]) / PHYSICS_DT;
+                self.qd[k] = match acceleration {
+                    Some(a) => self.qd[k] + (wanted - self.qd[k]).clamp(-a[k] * PHYSICS_DT, a[k] * PHYSICS_DT),
+                    None => wanted,
+                };
+                self.q[k] += self.qd[k] * PHYSICS_DT;
+            }
+            self.finger += gain * (finger_target - self.finger);
+            self.place_fingers(false);
+            self.world.step();
+        }
+    }
+}
