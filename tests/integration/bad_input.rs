@@ -55,7 +55,7 @@ fn bad_flags_are_rejected() {
 fn bad_configs_are_rejected() {
     rejects(Path::new("/nonexistent/maze2d.toml"), &["--noise", "0.5"], "cannot read config");
     let (_d, unknown_world) = edited_config(|t| t.replace("world = \"maze2d\"", "world = \"antmaze9\""));
-    rejects(&unknown_world, &["--noise", "0.5"], "unknown world 'antmaze9' (known: maze2d, antmaze, kitchen)");
+    rejects(&unknown_world, &["--noise", "0.5"], "unknown world 'antmaze9' (known: maze2d, antmaze, kitchen, office)");
     let (_d, unknown_key) = edited_config(|t| t.replace("gear = 100.0", "gear = 100.0\ngaer = 3"));
     rejects(&unknown_key, &["--noise", "0.5"], "unknown field `gaer`");
     let (_d, wrong_type) = edited_config(|t| t.replace("dt = 0.01", "dt = \"fast\""));

@@ -84,9 +84,9 @@ impl OfficeSim {
         let [fx, fy] = DRAWER_FRAME_HALF;
         for (half, at) in [
             ([fx, fy, 0.005], [0.0, 0.0, DRAWER_FRAME_TOP]),
-            ([0.0025, fy, 0.07], [-fx, 0.0, 0.0]),
-            ([fx, 0.0025, 0.07], [0.0, -fy, 0.0]),
-            ([fx, 0.0025, 0.07], [0.0, fy, 0.0]),
+            ([0.0025, fy, DRAWER_FRAME_WALL_HALF], [-fx, 0.0, 0.0]),
+            ([fx, 0.0025, DRAWER_FRAME_WALL_HALF], [0.0, -fy, 0.0]),
+            ([fx, 0.0025, DRAWER_FRAME_WALL_HALF], [0.0, fy, 0.0]),
         ] {
             world.insert_collider(cuboid_at(half, at), Some(frame));
         }
@@ -95,16 +95,17 @@ impl OfficeSim {
             RigidBodyBuilder::dynamic().translation(Vector::new(DRAWER_CLOSED[0], DRAWER_CLOSED[1], DRAWER_CLOSED[2])).can_sleep(true),
         );
         let [dx, dy] = DRAWER_HALF;
-        let wall_half = (DRAWER_WALL_TOP - DRAWER_FLOOR) / 2.0;
-        let wz = DRAWER_FLOOR + wall_half;
+        let [floor_x, floor_y] = DRAWER_FLOOR_HALF;
+        let wall_half = (DRAWER_WALL_TOP - DRAWER_FLOOR + 0.01) / 2.0;
+        let wz = DRAWER_WALL_TOP - wall_half;
         for (half, at) in [
-            ([dx, dy, 0.005], [0.0, 0.0, DRAWER_FLOOR - 0.005]),
+            ([floor_x, floor_y, 0.005], [0.0, 0.0, DRAWER_FLOOR - 0.005]),
             ([0.0025, dy, wall_half], [-dx, 0.0, wz]),
             ([0.0025, dy, wall_half], [dx, 0.0, wz]),
             ([dx, 0.0025, wall_half], [0.0, -dy, wz]),
             ([dx, 0.0025, wall_half], [0.0, dy, wz]),
-            ([0.03, 0.0025, 0.009], [dx + 0.027, -0.065, HANDLE_OFFSET[2]]),
-            ([0.03, 0.0025, 0.009], [dx + 0.027, 0.065, HANDLE_OFFSET[2]]),
+            ([0.03, 0.0025, 0.009], [HANDLE_PLATE_X, -0.065, HANDLE_OFFSET[2]]),
+            ([0.03, 0.0025, 0.009], [HANDLE_PLATE_X, 0.065, HANDLE_OFFSET[2]]),
         ] {
             world.insert_collider(cuboid_at(half, at).density(300.0), Some(drawer));
         }

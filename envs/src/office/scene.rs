@@ -61,19 +61,25 @@ pub const TRAY: ([f64; 3], f64, f64) = ([0.26, -0.2, -0.39], 0.089, 0.04);
 pub const CONTAINER: ([f64; 3], f64) = ([0.7, -0.3, -0.35], 0.07);
 
 /// The drawer (`drawer_tableclean.urdf` × 0.1 at (0.1, 0, −0.35), turned 90°): it slides along +x by up
-/// to `DRAWER_TRAVEL`; the sliding box's origin when closed, its half extents, its wall height, the
-/// handle's offset from the box's origin and the handle bar's radius and half length (along y).
+/// to `DRAWER_TRAVEL`; the sliding box's origin when closed, its walls' half extents, its floor's top
+/// and half extents, its walls' top (the URDF's walls reach 0.07 below the origin too, into the desk:
+/// ours stop at the floor), the handle's offset from the box's origin and the handle bar's radius and
+/// half length (along y), the handle plates' x.
 pub const DRAWER_CLOSED: [f64; 3] = [0.1, 0.0, -0.36];
 pub const DRAWER_TRAVEL: f64 = 0.125;
 pub const DRAWER_HALF: [f64; 2] = [0.06, 0.07];
-pub const DRAWER_FLOOR: f64 = -0.02;
-pub const DRAWER_WALL_TOP: f64 = 0.06;
+pub const DRAWER_FLOOR: f64 = -0.015;
+pub const DRAWER_FLOOR_HALF: [f64; 2] = [0.07, 0.075];
+pub const DRAWER_WALL_TOP: f64 = 0.07;
 pub const HANDLE_OFFSET: [f64; 3] = [0.12, 0.0, 0.003];
 pub const HANDLE_RADIUS: f64 = 0.006;
 pub const HANDLE_HALF_LENGTH: f64 = 0.07;
-/// The drawer's fixed frame: its top slab's height above the frame origin (0.1, 0, −0.35), half extents.
-pub const DRAWER_FRAME_TOP: f64 = 0.065;
+pub const HANDLE_PLATE_X: f64 = 0.083;
+/// The drawer's fixed frame: its top slab's centre above the frame origin (0.1, 0, −0.35), half extents,
+/// its side and back walls' half height about the origin.
+pub const DRAWER_FRAME_TOP: f64 = 0.07;
 pub const DRAWER_FRAME_HALF: [f64; 2] = [0.065, 0.075];
+pub const DRAWER_FRAME_WALL_HALF: f64 = 0.03;
 
 /// The drawer's opened fraction above which it counts as open, and below which as closed.
 pub const DRAWER_OPENED: f64 = 0.75;
