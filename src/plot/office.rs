@@ -6,7 +6,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use sisl_envs::office::env::{OBS_EE, OBS_FINGERS, OBS_GRIPPER_OPEN, credited_along, drawer_opening};
-use sisl_envs::office::scene::{CONTAINER, DESK_TOP, DRAWER_CLOSED, DRAWER_HALF, DRAWER_TRAVEL, HANDLE_OFFSET, OBJECT_SHAPES, TRAY};
+use sisl_envs::office::scene::{CONTAINER, DESK_TOP, DRAWER_CLOSED, DRAWER_HALF, DRAWER_TRAVEL, HANDLE_OFFSET, TRAY, object_bounds};
 use sisl_envs::office::tasks::{OBJECTS, OfficeTask, Subtask};
 
 /// One frame: its step, its observation and its caption.
@@ -79,10 +79,9 @@ fn view(area: &DrawingArea<BitMapBackend<'_>, Shift>, obs: &[f32], (h, v): (usiz
     outline(handle, [0.006, 0.07, 0.006], RGBColor(60, 40, 20))?;
     for (i, colour) in COLOURS.iter().enumerate() {
         let c = [obs[7 * i] as f64, obs[7 * i + 1] as f64, obs[7 * i + 2] as f64];
-        let shape = OBJECT_SHAPES[i].0;
-        let [wx, wy] = shape.half_width();
-        let half = [wx, wy, shape.half_height()];
-        chart.draw_series(std::iter::once(Rectangle::new(rect(c, half), colour.filled()))).map_err(super::err)?;
+        let (low, high) = object_bounds(i);
+        let corners = [(c[h] + low[h], c[v] + low[v]), (c[h] + high[h], c[v] + high[v])];
+        chart.draw_series(std::iter::once(Rectangle::new(corners, colour.filled()))).map_err(super::err)?;
     }
     // The gripper: the arm's base to the end effector, and the two fingers below it.
     let ee = [obs[OBS_EE] as f64, obs[OBS_EE + 1] as f64, obs[OBS_EE + 2] as f64];

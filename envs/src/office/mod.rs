@@ -4,6 +4,7 @@ pub mod arm;
 pub mod config;
 pub mod env;
 pub mod expert;
+pub mod object_hulls;
 pub mod physics;
 pub mod scene;
 pub mod tasks;

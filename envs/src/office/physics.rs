@@ -3,11 +3,14 @@
 use rapier3d_f64::prelude::*;
 
 use super::arm::{FINGER_CLOSED, FINGER_OPEN, JOINTS, RESET_Q, WidowX};
-use super::scene::Shape;
 use super::scene::*;
 
 /// Seconds per physics step (roboverse: PyBullet at 240 Hz).
 pub const PHYSICS_DT: f64 = 1.0 / 240.0;
+
+/// Physics steps the objects settle for at reset (1 s; roboverse steps `num_sim_steps_reset` 50 after
+/// loading each of the seven, 350 for the first).
+const SETTLE_STEPS: usize = 240;
 
 /// The force (N) that holds the drawer where it is.
 const DRAWER_HOLD: f64 = 5.0;
@@ -18,6 +21,11 @@ const FINGER_X: [f64; 2] = [-0.012, 0.043];
 const FINGER_INNER: f64 = 0.011;
 const FINGER_THICKNESS: f64 = 0.016;
 const FINGER_HALF_WIDTH: f64 = 0.0145;
+/// How far ahead along their path the fingers' contacts are predicted (rapier's soft CCD, m): a hand
+/// moving 1 cm per physics step otherwise passes through the drawer's 5 mm walls.
+const FINGER_PREDICTION: f64 = 0.03;
+/// How near its faces the closing pads must come for an object to be held (m).
+const GRIP_CONTACT: f64 = 0.002;
 
 /// An object on the desk touches everything; a held one only the other objects (moved by the hand with
 /// unbounded force, it would shove the drawer shut or the scene aside, where PyBullet's friction grasp
@@ -65,7 +73,7 @@ fn open_box(centre: [f64; 2], half: f64, floor_z: f64, top: f64, thickness: f64)
 
 impl OfficeSim {
     /// A fresh office: the arm at its reset pose with the gripper open, the drawer closed, the objects
-    /// at rest on the desk at `object_xy` in their spawn orientation (turned π about z).
+    /// on the desk at `object_xy` in their spawn orientation (turned π about z), settled.
     pub fn new(object_xy: &[[f64; 2]; 7]) -> Self {
         let mut world = PhysicsWorld::new();
         world.gravity = Vector::new(0.0, 0.0, -10.0);
@@ -126,18 +134,16 @@ impl OfficeSim {
             .contacts_enabled(false);
         world.insert_impulse_joint(frame, drawer, slide);
         let objects = std::array::from_fn(|i| {
-            let (shape, mass) = OBJECT_SHAPES[i];
-            let at = Vector::new(object_xy[i][0], object_xy[i][1], DESK_TOP + shape.half_height());
+            let hull = object_hull(i);
+            let at = Vector::new(object_xy[i][0], object_xy[i][1], DESK_TOP - object_bounds(i).0[2]);
             let body = RigidBodyBuilder::dynamic()
                 .translation(at)
                 .rotation(Vector::new(0.0, 0.0, std::f64::consts::PI))
                 .can_sleep(true)
                 .ccd_enabled(true);
-            let collider = match shape {
-                Shape::Cuboid(h) => ColliderBuilder::cuboid(h[0], h[1], h[2]),
-                Shape::Cylinder(r, h) => ColliderBuilder::cylinder(h, r),
-            };
-            world.insert(body, collider.mass(mass).friction(0.8).collision_groups(LOOSE))
+            let points: Vec<Vector> = hull.vertices.iter().map(|p| Vector::new(p[0], p[1], p[2])).collect();
+            let collider = ColliderBuilder::convex_hull(&points).expect("the exported hulls are convex hulls of 3-D meshes");
+            world.insert(body, collider.mass(hull.mass).friction(0.8).collision_groups(LOOSE))
         });
         let (objects, object_colliders) = (objects.map(|(b, _)| b), objects.map(|(_, c)| c));
         let fingers = [1.0, -1.0].map(|side: f64| {
@@ -146,7 +152,7 @@ impl OfficeSim {
                 .translation(Vector::new((FINGER_X[0] + FINGER_X[1]) / 2.0, centre - side * FINGER_OPEN, 0.0))
                 .friction(0.8)
                 .collision_groups(HAND);
-            world.insert(RigidBodyBuilder::kinematic_position_based(), collider).0
+            world.insert(RigidBodyBuilder::kinematic_position_based().soft_ccd_prediction(FINGER_PREDICTION), collider).0
         });
         let mut sim = OfficeSim {
             world,
@@ -162,6 +168,10 @@ impl OfficeSim {
             held: None,
         };
         sim.place_fingers(true);
+        // roboverse lets the objects settle on the desk as it loads them (the shed tips off its hull's nub).
+        for _ in 0..SETTLE_STEPS {
+            sim.world.step();
+        }
         sim
     }
 
@@ -229,20 +239,28 @@ impl OfficeSim {
         }
     }
 
+    /// Object `i`'s bounds in the fingers' frame when it sits at `rel` there.
+    fn bounds_in_fingers(&self, i: usize, rel: &Pose) -> Aabb {
+        self.world.colliders[self.object_colliders[i]].shape().compute_aabb(rel)
+    }
+
     /// The object between the open fingers, if any: its centre between their inner faces and its body
-    /// overlapping their length and width.
+    /// overlapping their length and width; of several, the one whose centre is nearest the pads' middle.
     fn between_fingers(&self) -> Option<(usize, Pose)> {
         let frame = self.arm.fingers(&self.q);
         let gap = self.finger - FINGER_INNER;
         (0..7)
             .filter_map(|i| {
                 let rel = frame.inverse() * self.object(i);
-                let (shape, _) = OBJECT_SHAPES[i];
-                let reach = shape.half_width()[0].max(shape.half_width()[1]).max(shape.half_height());
+                let b = self.bounds_in_fingers(i, &rel);
                 let p = rel.translation;
-                let inside =
-                    p.y.abs() < gap && p.x - reach < FINGER_X[1] && p.x + reach > FINGER_X[0] && p.z.abs() < FINGER_HALF_WIDTH + reach;
-                inside.then_some((p.y.abs(), i, rel))
+                let inside = p.y.abs() < gap
+                    && b.mins.x < FINGER_X[1]
+                    && b.maxs.x > FINGER_X[0]
+                    && b.mins.z < FINGER_HALF_WIDTH
+                    && b.maxs.z > -FINGER_HALF_WIDTH;
+                let off_middle = Vector::new(p.x - (FINGER_X[0] + FINGER_X[1]) / 2.0, p.y, p.z).length();
+                inside.then_some((off_middle, i, rel))
             })
             .min_by(|a, b| a.0.total_cmp(&b.0))
             .map(|(_, i, rel)| (i, rel))
@@ -250,12 +268,8 @@ impl OfficeSim {
 
     /// How far each finger closes on object `i` held at `rel`: its half extent along the fingers' slide.
     fn grip_width(&self, i: usize, rel: &Pose) -> f64 {
-        let slide = rel.rotation.inverse() * Vector::Y;
-        let half = match OBJECT_SHAPES[i].0 {
-            Shape::Cuboid(h) => slide.x.abs() * h[0] + slide.y.abs() * h[1] + slide.z.abs() * h[2],
-            Shape::Cylinder(r, h) => r * (slide.x.powi(2) + slide.z.powi(2)).sqrt() + h * slide.y.abs(),
-        };
-        (half + FINGER_INNER).clamp(FINGER_CLOSED, FINGER_OPEN)
+        let b = self.bounds_in_fingers(i, &Pose::from_rotation(rel.rotation));
+        (b.half_extents().y + FINGER_INNER).clamp(FINGER_CLOSED, FINGER_OPEN)
     }
 
     /// One env step: `substeps` physics steps in which each joint heads for `q_target` at `gain` of
@@ -274,18 +288,17 @@ impl OfficeSim {
                     body.set_angvel(Vector::ZERO, true);
                     self.world.colliders[self.object_colliders[i]].set_collision_groups(LOOSE);
                 }
-            } else if let Some((i, rel)) = self.between_fingers() {
-                self.world.bodies[self.objects[i]].set_body_type(RigidBodyType::KinematicPositionBased, true);
-                self.world.colliders[self.object_colliders[i]].set_collision_groups(HELD);
-                self.held = Some((i, rel));
             }
         }
-        let finger_target = match (self.open, self.held) {
-            (true, _) => FINGER_OPEN,
-            (false, None) => FINGER_CLOSED,
-            (false, Some((i, rel))) => self.grip_width(i, &rel),
-        };
         for _ in 0..substeps {
+            if !self.open && self.held.is_none() {
+                self.hold_what_the_pads_reach();
+            }
+            let finger_target = match (self.open, self.held) {
+                (true, _) => FINGER_OPEN,
+                (false, None) => FINGER_CLOSED,
+                (false, Some((i, rel))) => self.grip_width(i, &rel),
+            };
             for k in 0..JOINTS {
                 let wanted = gain * (q_target[k] - self.q[k]) / PHYSICS_DT;
                 self.qd[k] = match acceleration {
@@ -297,6 +310,18 @@ impl OfficeSim {
             self.finger += gain * (finger_target - self.finger);
             self.place_fingers(false);
             self.world.step();
+        }
+    }
+
+    /// While the fingers close on nothing: the object between them that both pads have reached (the
+    /// slide within `GRIP_CONTACT` of its half width) becomes held, where it is.
+    fn hold_what_the_pads_reach(&mut self) {
+        if let Some((i, rel)) = self.between_fingers()
+            && self.finger <= self.grip_width(i, &rel) + GRIP_CONTACT
+        {
+            self.world.bodies[self.objects[i]].set_body_type(RigidBodyType::KinematicPositionBased, true);
+            self.world.colliders[self.object_colliders[i]].set_collision_groups(HELD);
+            self.held = Some((i, rel));
         }
     }
 }

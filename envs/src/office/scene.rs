@@ -1,52 +1,33 @@
-//! The office's fixed geometry in roboverse's world frame: the desk top, the seven objects' primitive stand-ins and spawn areas, the tray, the open box, the drawer and its handle, the static desk objects, the pick and place thresholds.
+//! The office's fixed geometry in roboverse's world frame: the desk top, the seven objects' hulls and spawn areas, the tray, the open box, the drawer and its handle, the static desk objects, the pick and place thresholds.
 
+use super::object_hulls::{OBJECT_HULLS, ObjectHull};
 use super::tasks::Organiser;
 
 /// The desk's top surface (`officedesk` at z −0.46, its 0.12 m collision slab).
 pub const DESK_TOP: f64 = -0.40;
 
-/// An object's primitive stand-in.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Shape {
-    /// Half extents (x, y, z).
-    Cuboid([f64; 3]),
-    /// A cylinder lying along y: radius, half length.
-    Cylinder(f64, f64),
+/// Which of `OBJECT_HULLS` each of the seven objects is, in the observation's order (eraser, shed,
+/// pepsi bottle, gatorade, eraser 2, shed 2, pepsi bottle 2).
+pub const OBJECT_KINDS: [usize; 7] = [0, 1, 2, 3, 0, 1, 2];
+
+/// Object `i`'s collision hull: the fork's mesh as roboverse scales it (`object_hulls.rs`).
+pub fn object_hull(i: usize) -> &'static ObjectHull {
+    &OBJECT_HULLS[OBJECT_KINDS[i]]
 }
 
-impl Shape {
-    /// Half its height: where its centre rests above the desk.
-    pub fn half_height(self) -> f64 {
-        match self {
-            Shape::Cuboid(h) => h[2],
-            Shape::Cylinder(r, _) => r,
+/// Object `i`'s bounds about its origin as the env spawns it, turned π about z (lying along y): lowest
+/// and highest corner (m). Its origin rests `−low z` above the desk.
+pub fn object_bounds(i: usize) -> ([f64; 3], [f64; 3]) {
+    let v = object_hull(i).vertices;
+    let (mut low, mut high) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    for p in v {
+        for (k, x) in [-p[0], -p[1], p[2]].into_iter().enumerate() {
+            low[k] = low[k].min(x);
+            high[k] = high[k].max(x);
         }
     }
-
-    /// Half its width in x and y (for the picture and the grasp test).
-    pub fn half_width(self) -> [f64; 2] {
-        match self {
-            Shape::Cuboid(h) => [h[0], h[1]],
-            Shape::Cylinder(r, h) => [r, h],
-        }
-    }
+    (low, high)
 }
-
-/// The seven objects, in the observation's order: shape and mass (kg), all lying along y as the env
-/// spawns them (turned π about z). The eraser is measured from `eraser.obj` at its URDF's mesh scale and
-/// the env's 0.8 (2.25 × 6.49 × 1.89 cm, 0.2 kg). The others are ShapeNet meshes (0.05 kg): their
-/// sizes are the fork's bounding boxes (`model_normalized.json`) brought to a unit diagonal, times
-/// `SHAPENET_SCALE` 0.5, the env's 0.8 and the fork's per-model `path_scaling_map` — the shed 2.6 ×
-/// 5.4 × 4.7 cm (a box), the pepsi bottle 3.3 cm thick and 8.9 cm long, the gatorade 2.8 and 8.4 (cylinders).
-pub const OBJECT_SHAPES: [(Shape, f64); 7] = [
-    (Shape::Cuboid([0.01125, 0.03245, 0.00945]), 0.2),
-    (Shape::Cuboid([0.013, 0.027, 0.0235]), 0.05),
-    (Shape::Cylinder(0.0163, 0.0443), 0.05),
-    (Shape::Cylinder(0.0142, 0.0422), 0.05),
-    (Shape::Cuboid([0.01125, 0.03245, 0.00945]), 0.2),
-    (Shape::Cuboid([0.013, 0.027, 0.0235]), 0.05),
-    (Shape::Cylinder(0.0163, 0.0443), 0.05),
-];
 
 /// The spawn areas (x, y low and high) and how many objects each takes (roboverse's upper left, upper
 /// middle and lower right), the objects at least `SPAWN_SPACING` apart within an area.

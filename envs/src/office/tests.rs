@@ -77,9 +77,9 @@ fn the_observation_layout_at_reset() {
         let (x, y, z) = (o[7 * i] as f64, o[7 * i + 1] as f64, o[7 * i + 2] as f64);
         let in_area = SPAWN_AREAS.iter().any(|(lo, hi, _)| (lo[0]..=hi[0]).contains(&x) && (lo[1]..=hi[1]).contains(&y));
         assert!(in_area, "object {i} at ({x}, {y}) is in a spawn area");
-        assert!((z - (DESK_TOP + OBJECT_SHAPES[i].0.half_height())).abs() < 1e-3, "object {i} rests on the desk: {z}");
-        // Spawned turned π about z: quaternion (0, 0, ±1, 0).
-        assert!(o[7 * i + 5].abs() > 0.999, "object {i}'s quaternion {:?}", &o[7 * i + 3..7 * i + 7]);
+        assert!((z - (DESK_TOP - object_bounds(i).0[2])).abs() < 5e-3, "object {i} rests on the desk: {z}");
+        // Spawned turned π about z, quaternion (0, 0, ±1, 0); the shed settles tipped 16° off its nub.
+        assert!(o[7 * i + 5].abs() > 0.98, "object {i}'s quaternion {:?}", &o[7 * i + 3..7 * i + 7]);
     }
     let handle: Vec<f32> = o[OBS_HANDLE..OBS_HANDLE + 3].to_vec();
     assert!((handle[0] - 0.22).abs() < 1e-3 && handle[1].abs() < 1e-3 && (handle[2] + 0.357).abs() < 1e-3, "{handle:?}");
@@ -187,6 +187,26 @@ fn the_expert_completes_tasks_and_each_subtask_pays_once() {
     // docs/office.md: the expert completes a third of the offline episodes under σ 0.05 (the issue asks
     // for 90 %); without noise, 1 of these 8.
     assert!(complete >= 1, "{complete} of 8 offline tasks complete");
+}
+
+/// Left alone, the objects stay within a centimetre of where they settled: the bottles' hulls are
+/// faceted as PyBullet's are (perfect cylinders rolled off the desk from the slightest touch).
+#[test]
+fn untouched_objects_stay_put() {
+    let w = world();
+    for seed in 0..4 {
+        let mut env = Office::new(w.clone());
+        env.reset(TaskSet::Train, 0, seed).unwrap();
+        let start = env.observation().to_vec();
+        for _ in 0..100 {
+            env.step(&[0.0; ACT_DIM]);
+        }
+        let end = env.observation();
+        for i in 0..7 {
+            let moved = (0..3).map(|k| (end[7 * i + k] - start[7 * i + k]).powi(2)).sum::<f32>().sqrt();
+            assert!(moved < 0.01, "seed {seed}: object {i} ({}) moved {moved} m on its own", object_hull(i).name);
+        }
+    }
 }
 
 /// A rendered check of the expert's drawer: open, then closed again by the policies in order.
