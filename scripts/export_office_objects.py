@@ -5,8 +5,9 @@ roboverse loads the eraser from `eraser.urdf` (its mesh scaled (0.005, 0.01, 0.0
 x, times the env's 0.8) and the ShapeNet objects from their V-HACD meshes (`ShapeNetCore_vhacd/.../
 model.obj`, scaled SHAPENET_SCALE 0.5 x the env's 0.8 x the model's `path_scaling_map`); PyBullet
 collides a dynamic body's mesh as convex hulls. This script takes the convex hull of each collision mesh
-in its body's frame (the frame PyBullet reports the object's pose in) and writes its vertices, in
-metres, as the Rust constants the world builds its colliders from.
+in its body's frame (the frame PyBullet reports the object's pose in), thins it to at most 64 vertices
+(farthest-point sampling; the comment beside each says how far the full hull reaches outside the thinned
+one) and writes them, in metres, as the Rust constants the world builds its colliders from.
 
 Usage: scripts/export_office_objects.py --roboverse DIR [--check]
   DIR: a checkout of github.com/VentusYue/roboverse (b42b8ed); needs numpy and scipy
@@ -32,6 +33,7 @@ SHAPENET = {  # name: ShapeNet path (roboverse's metadata.py obj_path_map)
     "gatorade": "02876657/d9aee510fd5e8afb93fb5c975e8de2b7",
 }
 SHAPENET_MASS = 0.05  # load_shapenet_object's createMultiBody(0.05, ...)
+MAX_VERTICES = 64
 
 
 def obj_vertices(path: pathlib.Path) -> np.ndarray:
@@ -68,9 +70,22 @@ def shapenet(root: pathlib.Path, name: str):
     return obj_vertices(mesh) * scale, SHAPENET_MASS
 
 
-def hull(points: np.ndarray) -> np.ndarray:
-    h = ConvexHull(points)
-    return points[np.sort(h.vertices)]
+def hull(points: np.ndarray):
+    """The hull's vertices, thinned to at most MAX_VERTICES by farthest-point sampling (contacts cost
+    grows with them), and how far the full hull reaches outside the thinned one (m)."""
+    full = points[np.sort(ConvexHull(points).vertices)]
+    if len(full) <= MAX_VERTICES:
+        return full, 0.0
+    chosen = [int(np.argmin(full[:, 2]))]
+    dist = np.linalg.norm(full - full[chosen[0]], axis=1)
+    while len(chosen) < MAX_VERTICES:
+        k = int(np.argmax(dist))
+        chosen.append(k)
+        dist = np.minimum(dist, np.linalg.norm(full - full[k], axis=1))
+    thin = ConvexHull(full[sorted(chosen)])
+    kept = thin.points[np.sort(thin.vertices)]
+    outside = (full @ thin.equations[:, :3].T + thin.equations[:, 3]).max()
+    return kept, float(max(outside, 0.0))
 
 
 def render(root: pathlib.Path) -> str:
@@ -89,10 +104,10 @@ def render(root: pathlib.Path) -> str:
         "pub const OBJECT_HULLS: [ObjectHull; 4] = [",
     ]
     for name, points, mass in objects:
-        v = hull(points)
+        v, outside = hull(points)
         lo, hi = v.min(axis=0), v.max(axis=0)
-        out.append(f"    // {name}: {len(points)} mesh vertices, {len(v)} on the hull; extent "
-                   + " x ".join(f"{100 * d:.2f}" for d in hi - lo) + " cm")
+        out.append(f"    // {name}: {len(points)} mesh vertices, {len(v)} kept on the hull (the full hull at most "
+                   f"{1000 * outside:.1f} mm outside); extent " + " x ".join(f"{100 * d:.2f}" for d in hi - lo) + " cm")
         out.append(f'    ObjectHull {{ name: "{name}", mass: {mass!r}, vertices: &[')
         for x, y, z in v:
             out.append(f"        [{x:.6f}, {y:.6f}, {z:.6f}],")

@@ -21,9 +21,10 @@ const FINGER_X: [f64; 2] = [-0.012, 0.043];
 const FINGER_INNER: f64 = 0.011;
 const FINGER_THICKNESS: f64 = 0.016;
 const FINGER_HALF_WIDTH: f64 = 0.0145;
-/// How far ahead along their path the fingers' contacts are predicted (rapier's soft CCD, m): a hand
-/// moving 1 cm per physics step otherwise passes through the drawer's 5 mm walls.
-const FINGER_PREDICTION: f64 = 0.03;
+/// The furthest the fingers' tips move in one rapier step (m): under the drawer walls' 5 mm.
+const MAX_HAND_TRAVEL: f64 = 0.004;
+/// How far around the line through the fingers' frame and tips their pads reach (m), for that test.
+const FINGER_REACH: f64 = 0.05;
 /// How near its faces the closing pads must come for an object to be held (m).
 const GRIP_CONTACT: f64 = 0.002;
 
@@ -34,7 +35,7 @@ const OBJECTS: Group = Group::GROUP_2;
 const SCENE: InteractionGroups = InteractionGroups::new(Group::GROUP_1, Group::ALL, InteractionTestMode::And);
 const HAND: InteractionGroups = InteractionGroups::new(Group::GROUP_3, Group::ALL, InteractionTestMode::And);
 const LOOSE: InteractionGroups = InteractionGroups::new(OBJECTS, Group::ALL, InteractionTestMode::And);
-const HELD: InteractionGroups = InteractionGroups::new(OBJECTS, OBJECTS, InteractionTestMode::And);
+const HELD: InteractionGroups = InteractionGroups::new(OBJECTS, Group::NONE, InteractionTestMode::And);
 
 /// The whole office.
 pub struct OfficeSim {
@@ -51,6 +52,8 @@ pub struct OfficeSim {
     drawer: RigidBodyHandle,
     /// The object held and its pose in the fingers' frame.
     held: Option<(usize, Pose)>,
+    /// The organisers' thin walls (tray, box, drawer and its frame): where a fast hand is stepped finely.
+    thin_walls: Vec<ColliderHandle>,
 }
 
 fn cuboid_at(half: [f64; 3], at: [f64; 3]) -> ColliderBuilder {
@@ -79,13 +82,14 @@ impl OfficeSim {
         world.gravity = Vector::new(0.0, 0.0, -10.0);
         world.integration_parameters.dt = PHYSICS_DT;
         world.insert_collider(cuboid_at([1.0, 1.0, 0.06], [0.65, 0.05, DESK_TOP - 0.06]), None);
+        let mut thin_walls = Vec::new();
         let (tray, tray_half, tray_wall) = TRAY;
         for c in open_box([tray[0], tray[1]], tray_half, tray[2] + 0.003, tray[2] + tray_wall, 0.006) {
-            world.insert_collider(c, None);
+            thin_walls.push(world.insert_collider(c, None));
         }
         let (bx, box_half) = CONTAINER;
         for c in open_box([bx[0], bx[1]], box_half, bx[2] - 0.014, bx[2] + 0.035, 0.007) {
-            world.insert_collider(c, None);
+            thin_walls.push(world.insert_collider(c, None));
         }
         // The drawer's frame: top slab, back wall (−x) and side walls, fixed.
         let frame = world.insert_body(RigidBodyBuilder::fixed().translation(Vector::new(DRAWER_CLOSED[0], 0.0, -0.35)));
@@ -96,7 +100,7 @@ impl OfficeSim {
             ([fx, 0.0025, DRAWER_FRAME_WALL_HALF], [0.0, -fy, 0.0]),
             ([fx, 0.0025, DRAWER_FRAME_WALL_HALF], [0.0, fy, 0.0]),
         ] {
-            world.insert_collider(cuboid_at(half, at), Some(frame));
+            thin_walls.push(world.insert_collider(cuboid_at(half, at), Some(frame)));
         }
         // The sliding box: floor, four walls, the handle bar and its two plates.
         let drawer = world.insert_body(
@@ -115,13 +119,13 @@ impl OfficeSim {
             ([0.03, 0.0025, 0.009], [HANDLE_PLATE_X, -0.065, HANDLE_OFFSET[2]]),
             ([0.03, 0.0025, 0.009], [HANDLE_PLATE_X, 0.065, HANDLE_OFFSET[2]]),
         ] {
-            world.insert_collider(cuboid_at(half, at).density(300.0), Some(drawer));
+            thin_walls.push(world.insert_collider(cuboid_at(half, at).density(300.0), Some(drawer)));
         }
         let handle = ColliderBuilder::capsule_y(HANDLE_HALF_LENGTH, HANDLE_RADIUS)
             .translation(Vector::new(HANDLE_OFFSET[0], HANDLE_OFFSET[1], HANDLE_OFFSET[2]))
             .friction(0.8)
             .collision_groups(SCENE);
-        world.insert_collider(handle, Some(drawer));
+        thin_walls.push(world.insert_collider(handle, Some(drawer)));
         let slide = PrismaticJointBuilder::new(Vector::X)
             .local_anchor1(Vector::new(0.0, 0.0, DRAWER_CLOSED[2] + 0.35))
             .local_anchor2(Vector::ZERO)
@@ -152,7 +156,7 @@ impl OfficeSim {
                 .translation(Vector::new((FINGER_X[0] + FINGER_X[1]) / 2.0, centre - side * FINGER_OPEN, 0.0))
                 .friction(0.8)
                 .collision_groups(HAND);
-            world.insert(RigidBodyBuilder::kinematic_position_based().soft_ccd_prediction(FINGER_PREDICTION), collider).0
+            world.insert(RigidBodyBuilder::kinematic_position_based(), collider).0
         });
         let mut sim = OfficeSim {
             world,
@@ -166,8 +170,9 @@ impl OfficeSim {
             fingers,
             drawer,
             held: None,
+            thin_walls,
         };
-        sim.place_fingers(true);
+        sim.place_fingers(&RESET_Q, FINGER_OPEN, true);
         // roboverse lets the objects settle on the desk as it loads them (the shed tips off its hull's nub).
         for _ in 0..SETTLE_STEPS {
             sim.world.step();
@@ -225,18 +230,31 @@ impl OfficeSim {
         (self.drawer_position().x - DRAWER_CLOSED[0]) / DRAWER_TRAVEL
     }
 
-    /// Moves the finger bodies (and a held object) to the arm's current pose: at once (`teleport`, at
-    /// reset) or as the kinematic target of the next physics step.
-    fn place_fingers(&mut self, teleport: bool) {
-        let frame = self.arm.fingers(&self.q);
+    /// Moves the finger bodies (and a held object) to the arm at `q` with the fingers at `finger`: at once
+    /// (`teleport`, at reset) or as the kinematic target of the next physics step.
+    fn place_fingers(&mut self, q: &[f64; JOINTS], finger: f64, teleport: bool) {
+        let frame = self.arm.fingers(q);
         for (k, side) in [1.0, -1.0].into_iter().enumerate() {
-            let pose = frame * Pose::from_translation(Vector::new(0.0, side * self.finger, 0.0));
+            let pose = frame * Pose::from_translation(Vector::new(0.0, side * finger, 0.0));
             let body = &mut self.world.bodies[self.fingers[k]];
             if teleport { body.set_position(pose, true) } else { body.set_next_kinematic_position(pose) }
         }
         if let Some((i, rel)) = self.held {
             self.world.bodies[self.objects[i]].set_next_kinematic_position(frame * rel);
         }
+    }
+
+    /// How far the fingers' tips move from the arm at `from` to the arm at `to` (m), where they pass near
+    /// a thin wall; 0 elsewhere.
+    fn hand_travel_near_walls(&self, from: &[f64; JOINTS], to: &[f64; JOINTS]) -> f64 {
+        let (a, b) = (self.arm.fingers(from), self.arm.fingers(to));
+        let ends = [Vector::ZERO, Vector::new(FINGER_X[1], 0.0, 0.0)];
+        let swept = Aabb::from_points(ends.iter().flat_map(|p| [a * *p, b * *p])).loosened(FINGER_REACH);
+        let near = self.thin_walls.iter().any(|&c| self.world.colliders[c].compute_aabb().intersects(&swept));
+        if !near {
+            return 0.0;
+        }
+        ends.iter().map(|p| (b * *p - a * *p).length()).fold(0.0, f64::max)
     }
 
     /// Object `i`'s bounds in the fingers' frame when it sits at `rel` there.
@@ -299,6 +317,7 @@ impl OfficeSim {
                 (false, None) => FINGER_CLOSED,
                 (false, Some((i, rel))) => self.grip_width(i, &rel),
             };
+            let (q0, finger0) = (self.q, self.finger);
             for k in 0..JOINTS {
                 let wanted = gain * (q_target[k] - self.q[k]) / PHYSICS_DT;
                 self.qd[k] = match acceleration {
@@ -308,8 +327,18 @@ impl OfficeSim {
                 self.q[k] += self.qd[k] * PHYSICS_DT;
             }
             self.finger += gain * (finger_target - self.finger);
-            self.place_fingers(false);
-            self.world.step();
+            // A fast hand near a thin wall is moved in shorter physics steps, so that no step carries
+            // it further than `MAX_HAND_TRAVEL`: one 1/240 s step of a 10 cm/step hand otherwise
+            // passes its fingers through the drawer's 5 mm walls.
+            let pieces = (self.hand_travel_near_walls(&q0, &self.q) / MAX_HAND_TRAVEL).ceil().max(1.0) as usize;
+            self.world.integration_parameters.dt = PHYSICS_DT / pieces as f64;
+            for piece in 1..=pieces {
+                let s = piece as f64 / pieces as f64;
+                let q: [f64; JOINTS] = std::array::from_fn(|k| q0[k] + s * (self.q[k] - q0[k]));
+                self.place_fingers(&q, finger0 + s * (self.finger - finger0), false);
+                self.world.step();
+            }
+            self.world.integration_parameters.dt = PHYSICS_DT;
         }
     }
 

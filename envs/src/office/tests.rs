@@ -234,7 +234,15 @@ fn trace_the_expert() {
     let mut noise = crate::NoiseModel::gaussian(sigma).unwrap().episode(300, &mut rng);
     eprintln!("task {:?}", w.tasks.offline[task].pairs);
     let mut a = [0.0f32; ACT_DIM];
+    let mut last = env.observation().to_vec();
     for t in 0..300 {
+        for i in 0..7 {
+            let moved = (0..3).map(|k| (env.observation()[7 * i + k] - last[7 * i + k]).powi(2)).sum::<f32>().sqrt();
+            if moved > 0.005 {
+                eprintln!("    object {i} moved {moved:.3} m to {:?}", &env.observation()[7 * i..7 * i + 3]);
+            }
+        }
+        last = env.observation().to_vec();
         expert.act(env.observation(), &mut a);
         noise.apply(&mut a, &w.spec.act_low, &w.spec.act_high, &mut rng);
         let s = env.step(&a);
