@@ -29,15 +29,18 @@ mod tests {
 
     #[test]
     fn a_busy_loop_costs_this_process_cpu_and_a_waited_child_counts_for_its_parent() {
+        // Spin until the process's CPU clock has advanced 0.1 s: on a loaded machine that takes longer
+        // than 0.1 s of wall time, but it must come within 20 s if the clock counts this thread.
         let before = cpu_seconds(Who::Process);
-        let mut x = 0u64;
         let start = std::time::Instant::now();
-        while start.elapsed().as_millis() < 200 {
-            x = x.wrapping_mul(6364136223846793005).wrapping_add(std::hint::black_box(1));
+        let mut x = 0u64;
+        while cpu_seconds(Who::Process) - before < 0.1 {
+            for _ in 0..100_000 {
+                x = x.wrapping_mul(6364136223846793005).wrapping_add(std::hint::black_box(1));
+            }
+            assert!(start.elapsed().as_secs() < 20, "spinning for 20 s moved the process's CPU clock by under 0.1 s");
         }
         std::hint::black_box(x);
-        let spent = cpu_seconds(Who::Process) - before;
-        assert!(spent > 0.1, "{spent} s of CPU for 0.2 s of spinning");
         let children = cpu_seconds(Who::Children);
         let status = std::process::Command::new("sh").args(["-c", "i=0; while [ $i -lt 200000 ]; do i=$((i+1)); done"]).status().unwrap();
         assert!(status.success());

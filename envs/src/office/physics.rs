@@ -293,20 +293,17 @@ impl OfficeSim {
     /// One env step: `substeps` physics steps in which each joint heads for `q_target` at `gain` of
     /// its error per step — at once, or (with `acceleration`, rad/s²) changing its velocity by at most
     /// that much per second, as PyBullet's force-limited position motors do — and the fingers move
-    /// toward open or closed at `gain`; closing on an object holds it (the fingers stop on it),
-    /// opening lets it go.
+    /// toward open or closed at `gain`; while they close, the object both pads reach is held (the
+    /// fingers stop on it); opening lets it go.
     pub fn step(&mut self, q_target: &[f64; JOINTS], open: bool, substeps: usize, gain: f64, acceleration: Option<[f64; JOINTS]>) {
-        if open != self.open {
-            self.open = open;
-            if open {
-                if let Some((i, _)) = self.held.take() {
-                    let body = &mut self.world.bodies[self.objects[i]];
-                    body.set_body_type(RigidBodyType::Dynamic, true);
-                    body.set_linvel(Vector::ZERO, true);
-                    body.set_angvel(Vector::ZERO, true);
-                    self.world.colliders[self.object_colliders[i]].set_collision_groups(LOOSE);
-                }
-            }
+        let opening = open && !self.open;
+        self.open = open;
+        if opening && let Some((i, _)) = self.held.take() {
+            let body = &mut self.world.bodies[self.objects[i]];
+            body.set_body_type(RigidBodyType::Dynamic, true);
+            body.set_linvel(Vector::ZERO, true);
+            body.set_angvel(Vector::ZERO, true);
+            self.world.colliders[self.object_colliders[i]].set_collision_groups(LOOSE);
         }
         for _ in 0..substeps {
             if !self.open && self.held.is_none() {
