@@ -12,6 +12,12 @@ pub const PHYSICS_DT: f64 = 1.0 / 240.0;
 /// loading each of the seven, 350 for the first).
 const SETTLE_STEPS: usize = 240;
 
+/// The sliding drawer's mass and principal inertia as the URDF gives them (`base`, `handle_r` and the two
+/// plates, 0.1 kg and 1 kg·m² each, the inertia scaled by `globalScaling` 0.1 squared): a drawer as
+/// light as its walls' volume (0.17 kg at 300 kg/m³) wobbled on its slide under what it carried.
+const DRAWER_MASS: f64 = 0.4;
+const DRAWER_INERTIA: f64 = 0.04;
+
 /// The force (N) that holds the drawer where it is.
 const DRAWER_HOLD: f64 = 5.0;
 
@@ -104,7 +110,10 @@ impl OfficeSim {
         }
         // The sliding box: floor, four walls, the handle bar and its two plates.
         let drawer = world.insert_body(
-            RigidBodyBuilder::dynamic().translation(Vector::new(DRAWER_CLOSED[0], DRAWER_CLOSED[1], DRAWER_CLOSED[2])).can_sleep(true),
+            RigidBodyBuilder::dynamic()
+                .translation(Vector::new(DRAWER_CLOSED[0], DRAWER_CLOSED[1], DRAWER_CLOSED[2]))
+                .additional_mass_properties(MassProperties::new(Vector::ZERO, DRAWER_MASS, Vector::splat(DRAWER_INERTIA)))
+                .can_sleep(true),
         );
         let [dx, dy] = DRAWER_HALF;
         let [floor_x, floor_y] = DRAWER_FLOOR_HALF;
@@ -124,6 +133,7 @@ impl OfficeSim {
         let handle = ColliderBuilder::capsule_y(HANDLE_HALF_LENGTH, HANDLE_RADIUS)
             .translation(Vector::new(HANDLE_OFFSET[0], HANDLE_OFFSET[1], HANDLE_OFFSET[2]))
             .friction(0.8)
+            .density(0.0)
             .collision_groups(SCENE);
         thin_walls.push(world.insert_collider(handle, Some(drawer)));
         let slide = PrismaticJointBuilder::new(Vector::X)
