@@ -19,6 +19,8 @@ import argparse
 import math
 import pathlib
 import re
+import shutil
+import subprocess
 import sys
 
 import numpy as np
@@ -113,7 +115,18 @@ def render(root: pathlib.Path) -> str:
             out.append(f"        [{x:.6f}, {y:.6f}, {z:.6f}],")
         out.append("    ] },")
     out.append("];")
-    return "\n".join(out) + "\n"
+    return rustfmt("\n".join(out) + "\n")
+
+
+def rustfmt(text: str) -> str:
+    """The text as `cargo fmt` leaves it (the project's rustfmt.toml), so that --check holds after it."""
+    if shutil.which("rustfmt") is None:
+        sys.exit("error: rustfmt not found (install the Rust toolchain: the file is formatted as cargo fmt does)")
+    config = OUT.parents[3] / "rustfmt.toml"
+    done = subprocess.run(["rustfmt", "--edition", "2024", "--config-path", str(config)], input=text, capture_output=True, text=True)
+    if done.returncode != 0:
+        sys.exit(f"error: rustfmt failed on the generated file: {done.stderr.strip()}")
+    return done.stdout
 
 
 def main() -> None:
