@@ -2,7 +2,7 @@
 
 use sisl_envs::dataset::OfflineDataset;
 
-use crate::support::{config, dataset_refuses, entries, run, simpl_and_sisl_smoke, stderr};
+use crate::support::{config, dataset_refuses, entries, oracle_episode_strip, run, simpl_and_sisl_smoke, stderr, write_file};
 
 #[test]
 fn an_antmaze_dataset_round_trips_with_the_oracles_statistics() {
@@ -68,26 +68,14 @@ fn simpl_and_sisl_run_end_to_end_on_the_ant() {
 
 #[test]
 fn an_oracle_episode_is_drawn_with_the_ants_bodies() {
-    let dir = tempfile::tempdir().unwrap();
-    let png = dir.path().join("episode.png");
-    let cfg = config("antmaze.toml");
-    let o = run(&["episode", cfg.to_str().unwrap(), "--task", "3", "--noise", "0.1", "--out", png.to_str().unwrap()]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let out = String::from_utf8_lossy(&o.stdout);
+    let out = oracle_episode_strip("antmaze.toml", &["--task", "3", "--noise", "0.1"], "pictures");
     assert!(out.contains("reached the goal") || out.contains("timed out"), "{out}");
-    let bytes = std::fs::read(&png).unwrap();
-    assert!(bytes.starts_with(b"\x89PNG") && bytes.len() > 20_000, "a PNG with pictures in it: {} bytes", bytes.len());
-    assert_eq!(entries(dir.path()), vec!["episode.png"], "no drawing left beside it");
 }
 
 #[test]
 fn bad_antmaze_input_gets_one_line_and_exit_2() {
     let dir = tempfile::tempdir().unwrap();
-    let write = |name: &str, text: &str| {
-        let p = dir.path().join(name);
-        std::fs::write(&p, text).unwrap();
-        p
-    };
+    let write = |name: &str, text: &str| write_file(dir.path(), name, text);
     let configs = config("antmaze.toml").parent().unwrap().to_path_buf();
     let base = format!("world = \"antmaze\"\nbase_dir = \"{}\"\n[dataset]\ntransitions = 100\n", configs.display());
     let cases = [

@@ -2,7 +2,7 @@
 
 use sisl_envs::dataset::OfflineDataset;
 
-use crate::support::{config, dataset_refuses, entries, run, simpl_and_sisl_smoke, stderr};
+use crate::support::{config, dataset_refuses, entries, oracle_episode_strip, run, simpl_and_sisl_smoke, stderr, write_file};
 
 #[test]
 fn a_kitchen_dataset_holds_the_true_states_beside_the_noisy_observations() {
@@ -71,26 +71,14 @@ fn simpl_and_sisl_run_end_to_end_on_the_kitchen() {
 
 #[test]
 fn an_oracle_episode_is_drawn_as_a_strip_of_the_arm() {
-    let dir = tempfile::tempdir().unwrap();
-    let png = dir.path().join("episode.png");
-    let cfg = config("kitchen-smoke.toml");
-    let o = run(&["episode", cfg.to_str().unwrap(), "--task", "5", "--noise", "0.05", "--out", png.to_str().unwrap()]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let out = String::from_utf8_lossy(&o.stdout);
+    let out = oracle_episode_strip("kitchen-smoke.toml", &["--task", "5", "--noise", "0.05"], "the arm");
     assert!(out.contains("kitchen oracle, offline task 5") && out.contains(" of 4 after 60 steps"), "{out}");
-    let bytes = std::fs::read(&png).unwrap();
-    assert!(bytes.starts_with(b"\x89PNG") && bytes.len() > 20_000, "a PNG with the arm in it: {} bytes", bytes.len());
-    assert_eq!(entries(dir.path()), vec!["episode.png"], "no drawing left beside it");
 }
 
 #[test]
 fn bad_kitchen_input_gets_one_line_and_exit_2() {
     let dir = tempfile::tempdir().unwrap();
-    let write = |name: &str, text: &str| {
-        let p = dir.path().join(name);
-        std::fs::write(&p, text).unwrap();
-        p
-    };
+    let write = |name: &str, text: &str| write_file(dir.path(), name, text);
     let configs = config("kitchen.toml").parent().unwrap().to_path_buf();
     let base = format!("world = \"kitchen\"\nbase_dir = \"{}\"\n[dataset]\ntransitions = 100\n", configs.display());
     let header = "subtask1,subtask2,subtask3,subtask4\n";

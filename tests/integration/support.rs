@@ -220,6 +220,30 @@ pub fn simpl_and_sisl_smoke(tmp: &Path, cfg: &Path, world: &str, obs_dim: usize,
         .collect()
 }
 
+/// Writes `text` to `dir`/`name` and returns its path.
+pub fn write_file(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+/// `sisl episode CONFIG ARGS --out episode.png` in a fresh directory: it succeeds and leaves one PNG
+/// over 20 kB there (`what` names what it should show, for the message); returns its stdout.
+pub fn oracle_episode_strip(cfg: &str, args: &[&str], what: &str) -> String {
+    let dir = tempfile::tempdir().unwrap();
+    let png = dir.path().join("episode.png");
+    let cfg = config(cfg);
+    let mut all = vec!["episode", cfg.to_str().unwrap()];
+    all.extend_from_slice(args);
+    all.extend(["--out", png.to_str().unwrap()]);
+    let o = run(&all);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let bytes = std::fs::read(&png).unwrap();
+    assert!(bytes.starts_with(b"\x89PNG") && bytes.len() > 20_000, "a PNG with {what} in it: {} bytes", bytes.len());
+    assert_eq!(entries(dir.path()), vec!["episode.png"], "no drawing left beside it");
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
 /// `sisl dataset` on each (file name, config text, what the message must name) written into `dir`:
 /// exit 2, one line naming it, nothing written.
 pub fn dataset_refuses(dir: &Path, cases: &[(&str, String, String)]) {

@@ -34,8 +34,8 @@ const FINGER_REACH: f64 = 0.05;
 /// How near its faces the closing pads must come for an object to be held (m).
 const GRIP_CONTACT: f64 = 0.002;
 
-/// An object on the desk touches everything; a held one only the other objects (moved by the hand with
-/// unbounded force, it would shove the drawer shut or the scene aside, where PyBullet's friction grasp
+/// An object on the desk touches everything; a held one nothing (moved by the hand with unbounded force,
+/// it shoved the drawer shut and dragged its neighbours across the desk, where PyBullet's friction grasp
 /// slips).
 const OBJECTS: Group = Group::GROUP_2;
 const SCENE: InteractionGroups = InteractionGroups::new(Group::GROUP_1, Group::ALL, InteractionTestMode::And);
@@ -58,8 +58,10 @@ pub struct OfficeSim {
     drawer: RigidBodyHandle,
     /// The object held and its pose in the fingers' frame.
     held: Option<(usize, Pose)>,
-    /// The organisers' thin walls (tray, box, drawer and its frame): where a fast hand is stepped finely.
-    thin_walls: Vec<ColliderHandle>,
+    /// The organisers' thin walls, where a fast hand is stepped finely: the fixed ones' bounds (tray,
+    /// box, the drawer's frame) and the sliding drawer's colliders.
+    fixed_walls: Vec<Aabb>,
+    drawer_walls: Vec<ColliderHandle>,
 }
 
 fn cuboid_at(half: [f64; 3], at: [f64; 3]) -> ColliderBuilder {
@@ -88,14 +90,14 @@ impl OfficeSim {
         world.gravity = Vector::new(0.0, 0.0, -10.0);
         world.integration_parameters.dt = PHYSICS_DT;
         world.insert_collider(cuboid_at([1.0, 1.0, 0.06], [0.65, 0.05, DESK_TOP - 0.06]), None);
-        let mut thin_walls = Vec::new();
+        let (mut fixed_walls, mut drawer_walls) = (Vec::new(), Vec::new());
         let (tray, tray_half, tray_wall) = TRAY;
         for c in open_box([tray[0], tray[1]], tray_half, tray[2] + 0.003, tray[2] + tray_wall, 0.006) {
-            thin_walls.push(world.insert_collider(c, None));
+            fixed_walls.push(world.insert_collider(c, None));
         }
         let (bx, box_half) = CONTAINER;
         for c in open_box([bx[0], bx[1]], box_half, bx[2] - 0.014, bx[2] + 0.035, 0.007) {
-            thin_walls.push(world.insert_collider(c, None));
+            fixed_walls.push(world.insert_collider(c, None));
         }
         // The drawer's frame: top slab, back wall (−x) and side walls, fixed.
         let frame = world.insert_body(RigidBodyBuilder::fixed().translation(Vector::new(DRAWER_CLOSED[0], 0.0, -0.35)));
@@ -106,7 +108,7 @@ impl OfficeSim {
             ([fx, 0.0025, DRAWER_FRAME_WALL_HALF], [0.0, -fy, 0.0]),
             ([fx, 0.0025, DRAWER_FRAME_WALL_HALF], [0.0, fy, 0.0]),
         ] {
-            thin_walls.push(world.insert_collider(cuboid_at(half, at), Some(frame)));
+            fixed_walls.push(world.insert_collider(cuboid_at(half, at), Some(frame)));
         }
         // The sliding box: floor, four walls, the handle bar and its two plates.
         let drawer = world.insert_body(
@@ -128,14 +130,15 @@ impl OfficeSim {
             ([0.03, 0.0025, 0.009], [HANDLE_PLATE_X, -0.065, HANDLE_OFFSET[2]]),
             ([0.03, 0.0025, 0.009], [HANDLE_PLATE_X, 0.065, HANDLE_OFFSET[2]]),
         ] {
-            thin_walls.push(world.insert_collider(cuboid_at(half, at).density(300.0), Some(drawer)));
+            drawer_walls.push(world.insert_collider(cuboid_at(half, at).density(300.0), Some(drawer)));
         }
         let handle = ColliderBuilder::capsule_y(HANDLE_HALF_LENGTH, HANDLE_RADIUS)
             .translation(Vector::new(HANDLE_OFFSET[0], HANDLE_OFFSET[1], HANDLE_OFFSET[2]))
             .friction(0.8)
             .density(0.0)
             .collision_groups(SCENE);
-        thin_walls.push(world.insert_collider(handle, Some(drawer)));
+        drawer_walls.push(world.insert_collider(handle, Some(drawer)));
+        let fixed_walls = fixed_walls.into_iter().map(|c| world.colliders[c].compute_aabb()).collect();
         let slide = PrismaticJointBuilder::new(Vector::X)
             .local_anchor1(Vector::new(0.0, 0.0, DRAWER_CLOSED[2] + 0.35))
             .local_anchor2(Vector::ZERO)
@@ -180,7 +183,8 @@ impl OfficeSim {
             fingers,
             drawer,
             held: None,
-            thin_walls,
+            fixed_walls,
+            drawer_walls,
         };
         sim.place_fingers(&RESET_Q, FINGER_OPEN, true);
         // roboverse lets the objects settle on the desk as it loads them (the shed tips off its hull's nub).
@@ -260,7 +264,8 @@ impl OfficeSim {
         let (a, b) = (self.arm.fingers(from), self.arm.fingers(to));
         let ends = [Vector::ZERO, Vector::new(FINGER_X[1], 0.0, 0.0)];
         let swept = Aabb::from_points(ends.iter().flat_map(|p| [a * *p, b * *p])).loosened(FINGER_REACH);
-        let near = self.thin_walls.iter().any(|&c| self.world.colliders[c].compute_aabb().intersects(&swept));
+        let near = self.fixed_walls.iter().any(|w| w.intersects(&swept))
+            || self.drawer_walls.iter().any(|&c| self.world.colliders[c].compute_aabb().intersects(&swept));
         if !near {
             return 0.0;
         }
