@@ -130,7 +130,7 @@ impl OfficeSim {
             ([0.03, 0.0025, 0.009], [HANDLE_PLATE_X, -0.065, HANDLE_OFFSET[2]]),
             ([0.03, 0.0025, 0.009], [HANDLE_PLATE_X, 0.065, HANDLE_OFFSET[2]]),
         ] {
-            drawer_walls.push(world.insert_collider(cuboid_at(half, at).density(300.0), Some(drawer)));
+            drawer_walls.push(world.insert_collider(cuboid_at(half, at).density(0.0), Some(drawer)));
         }
         let handle = ColliderBuilder::capsule_y(HANDLE_HALF_LENGTH, HANDLE_RADIUS)
             .translation(Vector::new(HANDLE_OFFSET[0], HANDLE_OFFSET[1], HANDLE_OFFSET[2]))
