@@ -11,6 +11,12 @@ pub const PHYSICS_DT: f64 = 1.0 / 240.0;
 /// Physics steps the objects settle for at reset (1 s; roboverse steps `num_sim_steps_reset` 50 after
 /// loading each of the seven, 350 for the first).
 const SETTLE_STEPS: usize = 240;
+/// rapier's length unit (m): the scale its contact tolerances are sized by — the slop, the speculative
+/// contact distance and the window within which a pair's contacts are reused rather than recomputed
+/// (0.5 mm, 2 mm and 5 mm here). rapier's default of 1 suits metre-sized bodies; with it, the
+/// office's centimetre-sized objects and fingers kept contacts up to 5 cm stale and met each other
+/// speculatively 2 cm apart (the expert completed 68 % of the offline tasks instead of 80 %).
+const LENGTH_UNIT: f64 = 0.1;
 
 /// The sliding drawer's mass and principal inertia as the URDF gives them (`base`, `handle_r` and the two
 /// plates, 0.1 kg and 1 kg·m² each, the inertia scaled by `globalScaling` 0.1 squared): a drawer as
@@ -89,6 +95,7 @@ impl OfficeSim {
         let mut world = PhysicsWorld::new();
         world.gravity = Vector::new(0.0, 0.0, -10.0);
         world.integration_parameters.dt = PHYSICS_DT;
+        world.integration_parameters.length_unit = LENGTH_UNIT;
         world.insert_collider(cuboid_at([1.0, 1.0, 0.06], [0.65, 0.05, DESK_TOP - 0.06]), None);
         let (mut fixed_walls, mut drawer_walls) = (Vec::new(), Vec::new());
         let (tray, tray_half, tray_wall) = TRAY;

@@ -282,6 +282,8 @@ fn measure_the_expert_on_the_offline_tasks() {
     let sigma: f64 = std::env::var("SISL_OFFICE_SIGMA").ok().and_then(|s| s.parse().ok()).unwrap_or(0.05);
     let noise = NoiseModel::gaussian(sigma).unwrap();
     let (mut complete, mut total, mut episodes, mut ran_out, mut steps) = (0, 0.0, 0, 0, 0);
+    // The end effector's height at each close of the gripper for a pick, and after that step.
+    let (mut close_z, mut after_z) = (Vec::new(), Vec::new());
     for task in 0..w.tasks.offline.len() {
         for seed in 0..seeds {
             let mut env = Office::new(w.clone());
@@ -297,8 +299,15 @@ fn measure_the_expert_on_the_offline_tasks() {
                     ran_out += 1;
                 }
                 episode_noise.apply(&mut a, &w.spec.act_low, &w.spec.act_high, &mut rng);
+                let obs = env.observation();
+                let closing = obs[OBS_GRIPPER_OPEN] > 0.5 && a[6] < -0.5 && matches!(env.remaining().first(), Some(Subtask::Pick(_)));
+                let z = obs[OBS_EE + 2];
                 let s = env.step(&a);
                 ret += s.reward;
+                if closing {
+                    close_z.push(z);
+                    after_z.push(env.observation()[OBS_EE + 2]);
+                }
                 if s.done() || expert.discard_episode() {
                     break;
                 }
@@ -317,6 +326,16 @@ fn measure_the_expert_on_the_offline_tasks() {
         "σ {sigma}: {complete}/{episodes} complete, mean return {:.2}, {ran_out} ran out, mean length {:.0}",
         total / episodes as f32,
         steps as f64 / episodes as f64
+    );
+    let median = |v: &mut Vec<f32>| {
+        v.sort_by(f32::total_cmp);
+        v.get(v.len() / 2).copied().unwrap_or(f32::NAN)
+    };
+    eprintln!(
+        "{} closes for a pick: the end effector's z at the close, median {:.4}, after it {:.4}",
+        close_z.len(),
+        median(&mut close_z),
+        median(&mut after_z)
     );
 }
 
