@@ -22,6 +22,11 @@ pub const DOFS: usize = 23;
 /// MuJoCo's qpos and qvel: the DoFs, then the kettle's free joint.
 pub const NQ: usize = DOFS + 7;
 pub const NV: usize = DOFS + 6;
+/// rapier's length unit (m), the scale of its contact tolerances: 0.5 mm of slop, speculative contacts
+/// from 2 mm apart, a pair's contacts reused while the two move less than 5 mm against each other. The
+/// fingers and the handles they push are centimetres; at rapier's default of 1 m those contacts were
+/// reused over up to 5 cm of motion (the oracle completed 178 of 200 offline episodes, 185 with 0.1).
+const LENGTH_UNIT: f64 = 0.1;
 
 /// MuJoCo's position servo on a robot DoF.
 #[derive(Debug, Clone, Copy)]
@@ -86,6 +91,7 @@ impl KitchenSim {
         let mut world = PhysicsWorld::new();
         world.gravity = vec3(model.gravity);
         world.integration_parameters.dt = model.timestep * model.frame_skip as f64 / substeps.max(1) as f64;
+        world.integration_parameters.length_unit = LENGTH_UNIT;
         let hinge_slides = &model.joints[..DOFS];
         let kettle_joint = &model.joints[DOFS];
         let welded = Welded::new(&model.bodies, |i| model.joints.iter().any(|j| j.body == i as i64));
