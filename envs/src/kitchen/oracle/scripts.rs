@@ -211,9 +211,11 @@ impl KitchenOracle {
             // At the handle: straight in by IK (from the planned configuration in front, continued
             // from the one at the handle); in joint space only if the hand is thrown far off.
             let (to, rotation, finger, tolerance) = self.grasp_pose(v, script);
-            // A handle the assist holds is reached when the fingertips are on it.
-            // (the env's rule, a little inside its radius).
-            let radius = self.world.config.grasp_assist.map_or(0.0, |g| g.radius - 0.003);
+            // A handle the assist holds is reached when the fingertips are within the assist's radius
+            // of it: the env's own rule. (Stopping 3 mm inside it, the oracle pressed on toward a
+            // handle the closing fingers had already taken up to 4.5 cm away, into the held door,
+            // until the stage gave up: 185 of 200 offline episodes complete, against 200.)
+            let radius = self.world.config.grasp_assist.map_or(0.0, |g| g.radius);
             let held = self.held_site(script).is_some_and(|site| {
                 let q7: [f64; ARM] = std::array::from_fn(|i| v.q[i]);
                 let ee = self.arm.end_effector(&q7);
