@@ -79,10 +79,12 @@ class Pick:
 
 
 class DrawerOpen:
-    """roboverse's DrawerOpen: over the handle (+1 cm in x), down to within 6 cm, push +x until open, up."""
+    """roboverse's DrawerOpen: over the handle (+1 cm in x), down to within 6 cm, push +x until open, up.
+    It and DrawerClose need only roboverse's drawer methods of the env (`office_vs_pybullet.py` runs
+    them on its bare arm and drawer)."""
 
-    def __init__(self, env, bullet):
-        self.env, self.bullet, self.done = env, bullet, False
+    def __init__(self, env):
+        self.env, self.done = env, False
 
     def act(self, ee, deg):
         handle = np.array(self.env.get_drawer_handle_pos()) + [0.01, 0, 0]
@@ -105,8 +107,8 @@ class DrawerClose:
     """SISL's DrawerClose2: to the handle + (0.1, 0, 0.12), push toward the drawer with gain 3 until
     closed, back within 0.2 m of the start pose."""
 
-    def __init__(self, env, bullet):
-        self.env, self.bullet, self.done, self.pushing, self.closing = env, bullet, False, False, False
+    def __init__(self, env):
+        self.env, self.done, self.pushing, self.closing = env, False, False, False
 
     def act(self, ee, deg):
         handle = np.array(self.env.get_drawer_handle_pos())
@@ -140,7 +142,7 @@ def episode(env, bullet, task, sigma, rng):
     policies = []
     for name, target in task:
         pick = Pick(env, bullet, name, target, -0.31 + rng.normal(0, 0.01))
-        policies += [DrawerOpen(env, bullet), pick, DrawerClose(env, bullet)] if target == "drawer_inside" else [pick]
+        policies += [DrawerOpen(env), pick, DrawerClose(env)] if target == "drawer_inside" else [pick]
     ret, ran_out, steps = 0.0, False, 0
     for steps in range(1, 301):
         ee, quat = bullet.get_link_state(env.robot_id, env.end_effector_index)
@@ -153,7 +155,7 @@ def episode(env, bullet, task, sigma, rng):
         except RanOut:
             ran_out = True
             break
-        a = np.clip(np.r_[a, 0] + rng.normal(0, sigma, 8), -1, 1) if sigma > 0 else np.clip(np.r_[a, 0], -1, 1)
+        a = np.clip(np.r_[a, 0] + (rng.normal(0, sigma, 8) if sigma > 0 else 0), -1, 1)
         _, reward, done, _ = env.step(a)
         ret += reward
         if done:

@@ -20,6 +20,8 @@ import time
 import numpy as np
 import pybullet as p
 
+from office_expert_on_pybullet import DrawerClose, DrawerOpen, RanOut
+
 RESET = [1.57, -0.6, -0.6, 0, -1.57, 0., 0., 0.036, -0.036]
 RESET_IDX = [0, 1, 2, 3, 4, 5, 7, 10, 11]
 LOWER = [-3.14, -1.6, -1.60, -3.14, -2.14, -3.14, -3.14, 0.015, -0.037]
@@ -67,8 +69,18 @@ class Office:
     def opening(self):
         return (p.getLinkState(self.drawer, self.slide)[0][0] - self.closed_x) / 0.125
 
-    def handle_pos(self):
+    # roboverse's names for the drawer's state, which the policies in office_expert_on_pybullet.py read.
+    def get_drawer_handle_pos(self):
         return np.array(p.getLinkState(self.drawer, self.handle)[0])
+
+    def get_drawer_pos(self, _name="drawer"):
+        return np.array(p.getLinkState(self.drawer, self.slide)[0])
+
+    def is_drawer_open(self):
+        return self.opening() > 0.75
+
+    def is_drawer_closed(self):
+        return self.opening() < 0.4
 
     def step(self, a):
         a = np.clip(np.asarray(a, dtype=float), -1, 1)
@@ -96,51 +108,30 @@ class Office:
 
 def drawer_open(env, steps):
     """roboverse's DrawerOpen (TableClean's xyz gain 4.5, angle gain 0.1), until its done."""
-    rows = []
+    rows, policy = [], DrawerOpen(env)
     for t in range(steps):
         pos, quat = env.ee()
-        deg = np.degrees(p.getEulerFromQuaternion(quat))
-        handle = env.handle_pos() + np.array([0.01, 0, 0])
-        is_open = env.opening() > 0.75
-        angles = (np.array([90.0, 0, 0]) - deg) * 0.1
-        if np.linalg.norm(handle[:2] - pos[:2]) > 0.03 and not is_open:
-            xyz = (handle - pos) * 4.5
-            xyz[2] = 0
-        elif np.linalg.norm(handle - pos) > 0.06 and not is_open:
-            xyz = (handle - pos) * 4.5
-        elif not is_open:
-            xyz, angles = np.array([1.0, 0, 0]), np.zeros(3)
-        elif pos[2] > -0.2:
+        a = policy.act(pos, np.degrees(p.getEulerFromQuaternion(quat)))
+        if policy.done:
             break
-        else:
-            xyz = np.array([0, 0, 0.7])
-        env.step(np.concatenate([xyz, angles, [0, 0]]))
+        env.step(np.r_[a, 0])
         rows.append([float(x) for x in env.ee()[0]] + [env.opening()])
     return rows
 
 
 def drawer_close(env, steps, ee_init):
     """SISL's DrawerClose2 (xyz gain 4.5, push gain 3), from wherever DrawerOpen left the arm."""
-    rows, pushing, closing = [], False, False
+    env.ee_pos_init = ee_init
+    rows, policy = [], DrawerClose(env)
     for t in range(steps):
         pos, _ = env.ee()
-        handle = env.handle_pos()
-        drawer = np.array(p.getLinkState(env.drawer, env.slide)[0])
-        push_from = handle + np.array([0.1, 0.0, 0.12])
-        ready = pos[0] > push_from[0] - 0.05 and abs(pos[1] - push_from[1]) < 0.1 and pos[2] < push_from[2] + 0.05
-        closed = env.opening() < 0.4
-        if closed and closing:
-            if np.linalg.norm(pos - ee_init) < 0.2:
-                break
-            a = np.concatenate([(ee_init - pos) * 4.5, [0, 0, 0, 0, 0]])
-        elif not closed and not pushing and not ready:
-            a = np.concatenate([(push_from - pos) * 4.5, [0, 0, 0, -0.7, 0]])
-        elif not closed:
-            pushing = closing = True
-            a = np.concatenate([(drawer - pos) * 3.0, [0, 0, 0, 0.7, 0]])
-        else:
+        try:
+            a = policy.act(pos, None)
+        except RanOut:
             break
-        env.step(a)
+        if policy.done:
+            break
+        env.step(np.r_[a, 0])
         rows.append([float(x) for x in env.ee()[0]] + [env.opening()])
     return rows
 
