@@ -1,4 +1,4 @@
-//! Criterion benchmarks of the kitchen's physics: one env step of the whole scene (40 rapier steps, and 10) under servo targets wandering about the arm's pose.
+//! Criterion benchmarks of the kitchen's physics: one env step of the whole scene (40 rapier steps of one solver iteration, of 4, and 10 steps) under servo targets wandering about the arm's pose.
 #![allow(clippy::unwrap_used)] // a failed unwrap is a failed test (or benchmark)
 
 use std::hint::black_box;
@@ -12,14 +12,22 @@ fn sim_step(c: &mut Criterion) {
     let model = KitchenModel::load(&path).unwrap();
     let mut g = c.benchmark_group("kitchen");
     g.throughput(Throughput::Elements(1));
-    // MuJoCo's 40 substeps of 2 ms, and the coarser 10 of 8 ms (docs/kitchen.md: its one-step error).
-    for (name, substeps) in [("sim_step", 40), ("sim_step_10_substeps", 10)] {
-        bench(&mut g, &model, name, substeps);
+    // The default: MuJoCo's 40 substeps of 2 ms, one solver iteration each; then at rapier's default 4
+    // iterations, and the smoke preset's 10 substeps of 8 ms at 4 (docs/kitchen.md: their one-step errors).
+    for (name, substeps, iterations) in [("sim_step", 40, 1), ("sim_step_4_iterations", 40, 4), ("sim_step_10_substeps", 10, 4)] {
+        bench(&mut g, &model, name, substeps, iterations);
     }
 }
 
-fn bench(g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>, model: &KitchenModel, name: &str, substeps: usize) {
-    let mut sim = KitchenSim::new(model, substeps);
+fn bench(
+    g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    model: &KitchenModel,
+    name: &str,
+    substeps: usize,
+    iterations: usize,
+) {
+    let fresh = || KitchenSim::new(model, substeps).with_solver_iterations(iterations);
+    let mut sim = fresh();
     let mut k = 0u64;
     g.bench_function(name, |b| {
         b.iter(|| {
@@ -30,7 +38,7 @@ fn bench(g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>
             sim.set_servo_targets(black_box(&targets));
             sim.step();
             if k.is_multiple_of(280) {
-                sim = KitchenSim::new(model, substeps);
+                sim = fresh();
             }
         })
     });

@@ -1,8 +1,8 @@
-//! The `[kitchen]` settings: the exported model and task files, physics substeps, the episode limit, and the original env's observation noise and "velocity" action, each a switch.
+//! The `[kitchen]` settings: the exported model and task files, physics substeps and solver iterations, the episode limit, and the original env's observation noise and "velocity" action, each a switch.
 
 use serde::{Deserialize, Serialize};
 
-use super::physics::GraspRule;
+use super::physics::{GraspRule, SOLVER_ITERATIONS};
 use crate::EnvError;
 use crate::error::positive;
 
@@ -20,6 +20,9 @@ pub struct KitchenConfig {
     pub max_steps: usize,
     /// rapier steps per env step of `frame_skip · timestep` (MuJoCo: 40 of 2 ms).
     pub substeps: usize,
+    /// rapier's solver iterations per rapier step (`physics::SOLVER_ITERATIONS`, one: MuJoCo's 2 ms step,
+    /// 3× faster than rapier's default 4 with the same one-step error and oracle; docs/kitchen.md).
+    pub solver_iterations: usize,
     /// Uniform observation noise of each entry's exported amplitude (D4RL's `robot_noise_ratio` 0.1).
     pub observation_noise: bool,
     /// The servo target is `observed q + action_scale · a · step duration` from the noisy observation, as
@@ -46,6 +49,7 @@ impl Default for KitchenConfig {
             offline_tasks: "kitchen/offline-tasks.csv".into(),
             max_steps: 280,
             substeps: 40,
+            solver_iterations: SOLVER_ITERATIONS,
             observation_noise: true,
             target_from_observation: true,
             action_scale: 2.0,
@@ -62,6 +66,9 @@ impl KitchenConfig {
         }
         if self.substeps == 0 {
             return Err(EnvError::setting("kitchen.substeps", "must be at least 1"));
+        }
+        if self.solver_iterations == 0 {
+            return Err(EnvError::setting("kitchen.solver_iterations", "must be at least 1"));
         }
         if let Some(g) = &self.grasp_assist {
             positive("kitchen.grasp_assist.radius", g.radius)?;

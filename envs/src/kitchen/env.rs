@@ -99,11 +99,16 @@ pub struct Kitchen {
 
 impl Kitchen {
     pub fn new(world: Arc<KitchenWorld>) -> Self {
-        let sim = KitchenSim::new(&world.model, world.config.substeps);
+        let sim = Self::fresh_sim(&world);
         let task = world.tasks.train[0];
         let mut env = Kitchen { sim, credit: OrderedCredit::new(&task), rng: seeded(0, 0), obs: [0.0; OBS_DIM], steps: 0, world };
         env.observe();
         env
+    }
+
+    /// The physics at the reset state, stepped as the config says.
+    fn fresh_sim(world: &KitchenWorld) -> KitchenSim {
+        KitchenSim::new(&world.model, world.config.substeps).with_solver_iterations(world.config.solver_iterations)
     }
 
     /// The physics, for pictures and checks.
@@ -141,7 +146,7 @@ impl Env for Kitchen {
     /// The fixed reset state of D4RL (`init_qpos`, at rest): `seed` drives only the observation noise.
     fn reset(&mut self, set: TaskSet, task: usize, seed: u64) -> Result<(), EnvError> {
         let task = self.world.task(set, task)?;
-        self.sim = KitchenSim::new(&self.world.model, self.world.config.substeps);
+        self.sim = Self::fresh_sim(&self.world);
         self.credit = OrderedCredit::new(&task);
         self.rng = seeded(seed, 0x617c);
         self.steps = 0;

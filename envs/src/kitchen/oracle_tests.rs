@@ -7,9 +7,14 @@ use crate::expert::Expert;
 use crate::{Env, NoiseModel, TaskSet};
 use sisl_core::rng::seeded;
 
+/// The default kitchen; a measurement may set `SISL_KITCHEN_SOLVER_ITERATIONS`.
 fn world() -> Arc<KitchenWorld> {
     let configs = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs");
-    KitchenWorld::load(&KitchenConfig::default(), &configs).unwrap()
+    let mut config = KitchenConfig::default();
+    if let Ok(n) = std::env::var("SISL_KITCHEN_SOLVER_ITERATIONS") {
+        config.solver_iterations = n.parse().expect("SISL_KITCHEN_SOLVER_ITERATIONS is a count");
+    }
+    KitchenWorld::load(&config, &configs).unwrap()
 }
 
 /// One episode of the oracle under Gaussian action noise `sigma`: the step at which each subtask was

@@ -28,6 +28,17 @@ pub const NV: usize = DOFS + 6;
 /// reused over up to 5 cm of motion (the oracle completed 178 of 200 offline episodes, 185 with 0.1).
 const LENGTH_UNIT: f64 = 0.1;
 
+/// rapier solver iterations per rapier step, unless set: one. Each iteration is a substep of its own
+/// with every awake multibody's mass matrix rebuilt, so one keeps MuJoCo's 2 ms step and runs 3× faster
+/// than rapier's default 4, with the same one-step error against MuJoCo and the same oracle.
+pub const SOLVER_ITERATIONS: usize = 1;
+
+/// Gauss–Seidel sweeps over the constraints in each solver iteration (rapier's default 1). With one
+/// iteration a step, one sweep let the light switch, coupled to the light, driven at 3 rad/s end 0.2
+/// mrad past its hard stop; two hold it (the mass matrices are not rebuilt per sweep: 800 → 660 env
+/// steps/s).
+const PGS_ITERATIONS: usize = 2;
+
 /// MuJoCo's position servo on a robot DoF.
 #[derive(Debug, Clone, Copy)]
 struct Servo {
@@ -92,6 +103,8 @@ impl KitchenSim {
         world.gravity = vec3(model.gravity);
         world.integration_parameters.dt = model.timestep * model.frame_skip as f64 / substeps.max(1) as f64;
         world.integration_parameters.length_unit = LENGTH_UNIT;
+        world.integration_parameters.num_solver_iterations = SOLVER_ITERATIONS;
+        world.integration_parameters.num_internal_pgs_iterations = PGS_ITERATIONS;
         let hinge_slides = &model.joints[..DOFS];
         let kettle_joint = &model.joints[DOFS];
         let welded = Welded::new(&model.bodies, |i| model.joints.iter().any(|j| j.body == i as i64));
@@ -224,6 +237,13 @@ impl KitchenSim {
         sim.set_state(&q, &[0.0; NV]);
         sim.ctrl = std::array::from_fn(|i| q[i]);
         sim
+    }
+
+    /// rapier's solver iterations per rapier step ([`SOLVER_ITERATIONS`] unless set): each is a substep
+    /// with the multibodies' mass matrices rebuilt, so the cost of a step grows with them.
+    pub fn with_solver_iterations(mut self, iterations: usize) -> Self {
+        self.world.integration_parameters.num_solver_iterations = iterations.max(1);
+        self
     }
 
     /// `q[joint] = coeff · q[follows]` (MuJoCo's joint equality) as rapier's DoF coupling.

@@ -95,11 +95,13 @@ fn one_step_error_against_mujoco_transitions() {
     use crate::kitchen::physics::{NQ, NV};
     let path = std::env::var("SISL_KITCHEN_REFERENCE").expect("SISL_KITCHEN_REFERENCE");
     let substeps: usize = std::env::var("SISL_KITCHEN_SUBSTEPS").map_or(40, |s| s.parse().unwrap());
+    let iterations: usize =
+        std::env::var("SISL_KITCHEN_SOLVER_ITERATIONS").map_or(crate::kitchen::physics::SOLVER_ITERATIONS, |s| s.parse().unwrap());
     let mut npz = NpzReader::open(Path::new(&path)).unwrap();
     let mut arr = |name: &str| npz.f32(name).unwrap().1;
     let (q, v, ctrl, nq, kind) = (arr("qpos"), arr("qvel"), arr("ctrl"), arr("next_qpos"), arr("kind"));
     let m = model();
-    let mut sim = KitchenSim::new(&m, substeps);
+    let mut sim = KitchenSim::new(&m, substeps).with_solver_iterations(iterations);
     let row = |x: &[f32], k: usize, n: usize| -> Vec<f64> { x[k * n..(k + 1) * n].iter().map(|v| *v as f64).collect() };
     let names: Vec<&str> = m.joints.iter().map(|j| j.name.as_str()).collect();
     for (label, which) in [("arm moving", 0.0), ("objects moving", 1.0)] {
