@@ -11,7 +11,7 @@ use sisl_skill_trainer::rollout::{prior_rollout, replay_trajectory};
 
 use super::analysed_run::AnalysedRun;
 use crate::cli::SkillsEvolutionArgs;
-use crate::plot::kitchen_paths::{self, KitchenView};
+use crate::plot::hand_paths::{HandScene, View};
 use crate::plot::{self, maze};
 
 /// Prior rollouts per start.
@@ -27,32 +27,33 @@ struct Best {
     path: Vec<Vec<f32>>,
 }
 
-/// The plane the pictures and the end errors are on, built once: the maze's map, or the kitchen
-/// seen from above (the hand's position by the arm's kinematics) with its handles.
+/// The plane the pictures and the end errors are on, built once: the maze's map, or an arm world seen
+/// from above (the hand's position: the kitchen's by the arm's kinematics, the office's as observed).
 enum Plane {
     Maze(maze::MazeView),
-    Kitchen(Box<sisl_envs::kitchen::ArmKinematics>, Vec<([f64; 3], &'static str)>),
+    Hand(HandScene),
 }
 
 impl Plane {
     fn of(world: &LoadedWorld) -> anyhow::Result<Plane> {
-        match (world, maze::MazeView::of(world)) {
-            (_, Some(view)) => Ok(Plane::Maze(view)),
-            (LoadedWorld::Kitchen(k), None) => {
-                Ok(Plane::Kitchen(Box::new(sisl_envs::kitchen::ArmKinematics::new(&k.model)), kitchen_paths::handles(k)))
-            }
-            (_, None) => Err(bad_input(format!("skills-evolution draws maze and kitchen worlds, not {}", world.name()))),
+        match (maze::MazeView::of(world), HandScene::of(world)) {
+            (Some(view), _) => Ok(Plane::Maze(view)),
+            (None, Some(scene)) => Ok(Plane::Hand(scene)),
+            (None, None) => Err(bad_input(format!("skills-evolution draws the mazes, the kitchen and the office, not {}", world.name()))),
         }
     }
 
-    /// Where an observation is: the maze's (across, down), the kitchen hand's (x, y).
+    /// Where an observation is: the maze's (across, down), the hand's (x, y).
     fn point(&self, obs: &[f32]) -> [f64; 2] {
         match self {
             Plane::Maze(view) => {
                 let (a, d) = view.point(obs);
                 [a, d]
             }
-            Plane::Kitchen(arm, _) => kitchen_paths::hand_path(arm, &[obs.to_vec()]).first().map_or([f64::NAN; 2], |p| [p[0], p[1]]),
+            Plane::Hand(scene) => {
+                let p = scene.hand(obs);
+                [p[0], p[1]]
+            }
         }
     }
 
@@ -157,12 +158,14 @@ fn best_online(run: &AnalysedRun, n: usize) -> anyhow::Result<Vec<Best>> {
 }
 
 /// π_l under prior skills: `ROLLOUTS` rollouts from each of `--starts` start cells of the maze, or
-/// `--starts` episodes from the kitchen's reset pose.
+/// `--starts` episodes from an arm world's reset pose.
 fn prior_paths(run: &AnalysedRun, model: &SkillModel, args: &SkillsEvolutionArgs) -> anyhow::Result<Vec<(Vec<Vec<f32>>, usize)>> {
     let mut env = run.world.make_env();
     let starts: Vec<(usize, usize)> = match &run.world {
-        LoadedWorld::Kitchen(_) => (0..args.starts).map(|e| (e % env.num_tasks(TaskSet::Offline), e)).collect(),
-        _ => maze::distinct_start_tasks(&run.world, args.starts).into_iter().enumerate().flat_map(|(i, t)| [(t, i); ROLLOUTS]).collect(),
+        LoadedWorld::Kitchen(_) | LoadedWorld::Office(_) => (0..args.starts).map(|e| (e % env.num_tasks(TaskSet::Offline), e)).collect(),
+        LoadedWorld::Maze2d(_) | LoadedWorld::AntMaze(_) => {
+            maze::distinct_start_tasks(&run.world, args.starts).into_iter().enumerate().flat_map(|(i, t)| [(t, i); ROLLOUTS]).collect()
+        }
     };
     let mut paths = Vec::with_capacity(starts.len());
     for (k, (task, colour)) in starts.into_iter().enumerate() {
@@ -172,12 +175,13 @@ fn prior_paths(run: &AnalysedRun, model: &SkillModel, args: &SkillsEvolutionArgs
     Ok(paths)
 }
 
-/// A best trajectory replayed with the version's q and π_l: from its first state in the mazes,
-/// from the reset pose in the kitchen (where every episode starts, and an observation cannot set the state).
+/// A best trajectory replayed with the version's q and π_l: from its first state in the mazes, from
+/// its episode's reset in the arm worlds (where every episode starts, and an observation cannot set the
+/// state: the office's reset is the trajectory's own, its spawn drawn from the same seed).
 fn replay(run: &AnalysedRun, model: &SkillModel, best: &Best) -> anyhow::Result<Vec<Vec<f32>>> {
     let mut env = run.world.make_env();
     env.reset(TaskSet::Train, best.task, best.trajectory.episode).map_err(bad_input)?;
-    if !matches!(run.world, LoadedWorld::Kitchen(_)) {
+    if !matches!(run.world, LoadedWorld::Kitchen(_) | LoadedWorld::Office(_)) {
         env.set_from_observation(&best.path[0]).map_err(bad_input)?;
     }
     Ok(replay_trajectory(model, env.as_mut(), &best.trajectory.states, &best.trajectory.actions, &run.device))
@@ -193,7 +197,7 @@ fn draw(
 ) -> anyhow::Result<()> {
     let rows = if best.is_empty() { 1 } else { 2 };
     let (w, h) = match plane {
-        Plane::Kitchen(..) => (560, 440),
+        Plane::Hand(_) => (560, 440),
         Plane::Maze(_) => (460, 480),
     };
     let root = BitMapBackend::new(file, ((w * columns.len()).max(900) as u32, (h * rows + 116) as u32)).into_drawing_area();
@@ -243,10 +247,10 @@ fn draw(
                         maze::draw_path(&mut chart, view, path, colour, 2)?;
                     }
                 }
-                Plane::Kitchen(arm, handles) => {
-                    let hand: Vec<_> = lines.into_iter().map(|(p, colour)| (kitchen_paths::hand_path(arm, p), colour)).collect();
+                Plane::Hand(scene) => {
+                    let hand: Vec<_> = lines.into_iter().map(|(p, colour)| (scene.path(p), colour)).collect();
                     let hand: Vec<_> = hand.iter().map(|(p, colour)| (p.as_slice(), *colour)).collect();
-                    kitchen_paths::draw_hand_view(area, handles, KitchenView::Above, &caption, &hand)?;
+                    scene.draw_view(area, View::Above, &caption, &hand)?;
                 }
             }
         }

@@ -1,4 +1,4 @@
-//! `sisl skills-plot`: pictures of a skill run — prior rollouts of π_l on the maze (Maze2D, AntMaze) or the hand's paths in the kitchen, held-out window reconstructions (mazes), learning curves.
+//! `sisl skills-plot`: pictures of a skill run — prior rollouts of π_l on the maze (Maze2D, AntMaze) or the hand's paths in the kitchen and the office, held-out window reconstructions (mazes), learning curves.
 
 use std::path::{Path, PathBuf};
 
@@ -13,7 +13,8 @@ use sisl_skill_trainer::rollout::{prior_rollout, reconstruct_window};
 use sisl_skill_trainer::{Windows, run::load_dataset};
 
 use crate::cli::SkillsPlotArgs;
-use crate::plot::{self, curves, kitchen_paths, maze};
+use crate::plot::hand_paths::HandScene;
+use crate::plot::{self, curves, maze};
 
 struct SkillRun {
     config: Config,
@@ -53,14 +54,18 @@ pub fn run(args: SkillsPlotArgs) -> anyhow::Result<()> {
     let out = args.run_dir.join("plots");
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
     run.device.seed(args.seed);
-    if let LoadedWorld::Kitchen(kitchen) = &run.world {
-        kitchen_prior_paths(&args, &run, kitchen, &out)?;
+    if let Some(scene) = HandScene::of(&run.world) {
+        hand_prior_paths(&args, &run, &scene, &out)?;
         return learning_curves(&args, &out);
     }
     // The pictures are drawn on the maze map (plot::maze::MazeView adds each world's arm).
     let world = run.world.clone();
     let view = maze::MazeView::of(&world).ok_or_else(|| {
-        bad_input(format!("{}: skills-plot draws maze and kitchen worlds only, this run is on {}", args.run_dir.display(), world.name()))
+        bad_input(format!(
+            "{}: skills-plot draws the mazes, the kitchen and the office, this run is on {}",
+            args.run_dir.display(),
+            world.name()
+        ))
     })?;
     let horizon = run.model.config().horizon;
 
@@ -140,30 +145,26 @@ pub fn run(args: SkillsPlotArgs) -> anyhow::Result<()> {
     learning_curves(&args, &out)
 }
 
-/// The kitchen: the hand's paths under π_l with skills from the prior, `starts × rollouts` episodes
-/// from the reset pose (each its own observation noise), seen from the front and from above.
-/// (No reconstructions: a kitchen observation is noisy and holds no velocities, so the env cannot be
-/// set to a window's first state from it.)
-fn kitchen_prior_paths(
-    args: &SkillsPlotArgs,
-    run: &SkillRun,
-    kitchen: &sisl_envs::kitchen::KitchenWorld,
-    out: &Path,
-) -> anyhow::Result<()> {
+/// The arm worlds: the hand's paths under π_l with skills from the prior, `starts × rollouts` episodes
+/// from the reset pose over the offline tasks (the kitchen's each with its own observation noise, the
+/// office's each with its own spawn of the objects), seen upright and from above. (No
+/// reconstructions: neither world's observation is its simulator's state — the kitchen's is noisy and
+/// holds no velocities, the office's holds no joint angles — so the env cannot be set to a window's
+/// first state from it.)
+fn hand_prior_paths(args: &SkillsPlotArgs, run: &SkillRun, scene: &HandScene, out: &Path) -> anyhow::Result<()> {
     let horizon = run.model.config().horizon;
-    let arm = sisl_envs::kitchen::ArmKinematics::new(&kitchen.model);
     let mut env = run.world.make_env();
     let episodes = args.starts * args.rollouts;
     let mut paths = Vec::with_capacity(episodes);
     for e in 0..episodes {
         env.reset(TaskSet::Offline, e % env.num_tasks(TaskSet::Offline), e as u64).map_err(bad_input)?;
         let p = prior_rollout(&run.model, env.as_mut(), args.skills, &run.device);
-        paths.push(kitchen_paths::hand_path(&arm, &p));
+        paths.push(scene.path(&p));
     }
     let path = out.join("prior_rollouts.png");
     let title =
         format!("the hand under π_l with z ~ p(z|s): {episodes} episodes of {} skills of {horizon} steps from the reset pose", args.skills);
-    kitchen_paths::draw_hand_paths(&path, kitchen, &title, &paths)?;
+    scene.draw_paths(&path, &title, &paths)?;
     println!("wrote {}", path.display());
     Ok(())
 }

@@ -3,6 +3,8 @@
 use anyhow::Context;
 use burn::tensor::{Tensor, TensorData};
 use sisl_config::cli::bad_input;
+use sisl_envs::office::env::OBS_HANDLE;
+use sisl_envs::office::tasks::OBJECTS;
 use sisl_envs::{LoadedWorld, TaskSet};
 use sisl_learner::checkpoint_contexts::CheckpointContexts;
 use sisl_skill_trainer::{Windows, run::load_dataset};
@@ -16,6 +18,8 @@ use crate::tsne::{TsneSettings, embed, nearest_neighbour_agreement};
 const STILL: f64 = 0.1;
 /// A kitchen skill works on the subtask whose goal distance it cut most, if by more than this.
 const WORKED_ON: f64 = 0.05;
+/// An office skill moved the object it carried farthest (or the drawer's front), if farther than this (m).
+const MOVED: f64 = 0.02;
 
 /// Latents with their labels: `dim` numbers per point.
 struct Latents {
@@ -228,13 +232,24 @@ fn task_latents(ctx: &CheckpointContexts, n: usize, newest: Option<usize>, seed:
 fn label_names(world: &LoadedWorld) -> Vec<String> {
     match world {
         LoadedWorld::Kitchen(k) => k.model.subtasks.iter().map(|s| s.name.clone()).chain(["none (arm only)".to_string()]).collect(),
-        _ => ["right", "up-right", "up", "up-left", "left", "down-left", "down", "down-right", "still"].map(String::from).to_vec(),
+        LoadedWorld::Office(_) => OBJECTS
+            .iter()
+            .map(|o| format!("moved {o}"))
+            .chain(["opened the drawer", "closed the drawer", "none (arm only)"].map(String::from))
+            .collect(),
+        LoadedWorld::Maze2d(_) | LoadedWorld::AntMaze(_) => {
+            ["right", "up-right", "up", "up-left", "left", "down-left", "down", "down-right", "still"].map(String::from).to_vec()
+        }
     }
 }
 
 /// What a skill did from observation `start` to `end`: in a maze the direction it moved on the
-/// map (8 sectors, or still); in the kitchen the subtask it brought closest to its goal, if any.
+/// map (8 sectors, or still); in the kitchen the subtask it brought closest to its goal, if any; in the
+/// office what it moved farthest, an object or the drawer (opening or closing it), if anything.
 fn skill_label(world: &LoadedWorld, start: &[f32], end: &[f32]) -> usize {
+    if let LoadedWorld::Office(_) = world {
+        return office_label(start, end);
+    }
     if let LoadedWorld::Kitchen(k) = world {
         let m = &k.model;
         let cut = |i: usize| {
@@ -258,10 +273,53 @@ fn skill_label(world: &LoadedWorld, start: &[f32], end: &[f32]) -> usize {
     sector.rem_euclid(8) as usize
 }
 
+/// [`skill_label`] in the office: the object (0–6) that moved farthest, the drawer opened (7) or closed
+/// (8) if its handle moved farther, else none (9).
+fn office_label(start: &[f32], end: &[f32]) -> usize {
+    let moved = |i: usize| (0..3).map(|k| (end[7 * i + k] - start[7 * i + k]) as f64).map(|d| d * d).sum::<f64>().sqrt();
+    let (object, distance) = (0..OBJECTS.len()).map(|i| (i, moved(i))).max_by(|a, b| a.1.total_cmp(&b.1)).unwrap_or((0, 0.0));
+    let drawer = (end[OBS_HANDLE] - start[OBS_HANDLE]) as f64;
+    if drawer.abs() > MOVED && drawer.abs() >= distance {
+        OBJECTS.len() + usize::from(drawer < 0.0)
+    } else if distance > MOVED {
+        object
+    } else {
+        OBJECTS.len() + 2
+    }
+}
+
 /// The width of a maze cell in observation units.
 fn cell_size(world: &LoadedWorld) -> f64 {
     match world {
         LoadedWorld::AntMaze(w) => w.frame.cell_size,
         _ => 1.0,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_office_skill_is_labelled_by_what_it_moved_farthest() {
+        let start = vec![0.0f32; 76];
+        let moved = |k: usize, by: f32| {
+            let mut end = start.clone();
+            end[k] += by;
+            end
+        };
+        assert_eq!(office_label(&start, &moved(7 * 2 + 2, 0.05)), 2, "pepsi1 lifted");
+        assert_eq!(office_label(&start, &moved(7 * 6, -0.03)), 6, "pepsi2 pushed");
+        assert_eq!(office_label(&start, &moved(OBS_HANDLE, 0.06)), 7, "the drawer opened");
+        assert_eq!(office_label(&start, &moved(OBS_HANDLE, -0.06)), 8, "the drawer closed");
+        assert_eq!(office_label(&start, &moved(7 * 3, 0.01)), 9, "under 2 cm: the arm only");
+        // An object carried in an opening drawer moves with it: the drawer, when it moved as far.
+        let mut both = moved(OBS_HANDLE, 0.06);
+        both[7 * 4] += 0.06;
+        assert_eq!(office_label(&start, &both), 7);
+        let configs = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs");
+        let office = sisl_envs::office::OfficeWorld::load(&Default::default(), &configs).unwrap();
+        let names = label_names(&LoadedWorld::Office(office));
+        assert_eq!((names.len(), names[2].as_str(), names[9].as_str()), (10, "moved pepsi1", "none (arm only)"));
     }
 }

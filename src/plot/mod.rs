@@ -1,7 +1,8 @@
-//! Plotting with plotters into PNG files: the bundled font, a maze world's map as a chart background, the ant's bodies, a kitchen episode's frames and hand paths, an office episode's frames, line charts of metrics, labelled scatter plots, a run's learning curves and its test episodes on the maze.
+//! Plotting with plotters into PNG files: the bundled font, a maze world's map as a chart background, the ant's bodies, a kitchen episode's frames, an office episode's frames, the hand's paths in both, line charts of metrics, labelled scatter plots, a run's learning curves and its test episodes on the maze.
 
 pub mod bodies;
 pub mod curves;
+pub mod hand_paths;
 pub mod kitchen;
 pub mod kitchen_paths;
 pub mod maze;

@@ -1,8 +1,9 @@
-//! An office episode as a strip of frames drawn from its observations: the desk from above and from the side — tray, open box, drawer at its opening, the seven objects, the gripper — each frame saying how many subtasks are credited and which is next.
+//! The office drawn from its observations: the desk from above and from the side (tray, open box, drawer at its opening, the seven objects), and an episode as a strip of such frames with the gripper, each saying how many subtasks are credited and which is next.
 
 use std::path::Path;
 
 use plotters::coord::Shift;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
 use sisl_envs::office::env::{OBS_EE, OBS_FINGERS, OBS_GRIPPER_OPEN, credited_along, drawer_opening};
@@ -51,14 +52,48 @@ const COLOURS: [RGBColor; 7] = [
     RGBColor(23, 190, 207),
 ];
 
-/// One view: `h` and `v` are the world axes across and up (0 = x, 1 = y, 2 = z).
-fn view(area: &DrawingArea<BitMapBackend<'_>, Shift>, obs: &[f32], (h, v): (usize, usize), caption: &str) -> anyhow::Result<()> {
+/// The chart of one view: `h` and `v` are the world axes across and up (0 = x, 1 = y, 2 = z), from
+/// above (x, y) or from the side (x, z); with `axes`, labelled ones.
+pub fn desk_chart<'a, DB: DrawingBackend + 'a>(
+    area: &'a DrawingArea<DB, Shift>,
+    (_, v): (usize, usize),
+    caption: &str,
+    axes: bool,
+) -> anyhow::Result<DeskChart<'a, DB>> {
     let (hr, vr) = if v == 1 { ((-0.1, 0.95), (-0.42, 0.33)) } else { ((-0.1, 0.95), (-0.45, -0.05)) };
+    let (size, labels) = if axes { (16, (40, 56)) } else { (12, (0, 0)) };
     let mut chart = ChartBuilder::on(area)
-        .caption(caption, ("sans-serif", 12))
+        .caption(caption, ("sans-serif", size))
         .margin(4)
+        .x_label_area_size(labels.0)
+        .y_label_area_size(labels.1)
         .build_cartesian_2d(hr.0..hr.1, vr.0..vr.1)
         .map_err(super::err)?;
+    if axes {
+        let up = if v == 1 { "y (m)" } else { "z (m), up" };
+        chart
+            .configure_mesh()
+            .x_desc("x (m)")
+            .y_desc(up)
+            .label_style(("sans-serif", 13))
+            .light_line_style(WHITE)
+            .draw()
+            .map_err(super::err)?;
+    }
+    Ok(chart)
+}
+
+/// A view's chart: world metres across and up.
+pub type DeskChart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// Draws the desk (from the side), the tray, the open box and the drawer `opening` open (its fraction),
+/// and the objects at `objects` (an observation) where given.
+pub fn draw_desk<DB: DrawingBackend>(
+    chart: &mut DeskChart<'_, DB>,
+    (h, v): (usize, usize),
+    opening: f64,
+    objects: Option<&[f32]>,
+) -> anyhow::Result<()> {
     let grey = RGBColor(150, 150, 150);
     let rect = |c: [f64; 3], half: [f64; 3]| [(c[h] - half[h], c[v] - half[v]), (c[h] + half[h], c[v] + half[v])];
     let mut outline = |c: [f64; 3], half: [f64; 3], colour: RGBColor| {
@@ -71,19 +106,27 @@ fn view(area: &DrawingArea<BitMapBackend<'_>, Shift>, obs: &[f32], (h, v): (usiz
     outline([t[0], t[1], t[2] + tw / 2.0], [th, th, tw / 2.0], grey)?;
     let (b, bh) = CONTAINER;
     outline([b[0], b[1], b[2] - 0.0], [bh, bh, 0.035], grey)?;
-    let open = drawer_opening(obs);
-    let dx = DRAWER_CLOSED[0] + open * DRAWER_TRAVEL;
+    let dx = DRAWER_CLOSED[0] + opening * DRAWER_TRAVEL;
     outline([DRAWER_CLOSED[0], 0.0, -0.35], [0.065, 0.075, 0.07], grey)?;
     outline([dx, 0.0, DRAWER_CLOSED[2] + 0.02], [DRAWER_HALF[0], DRAWER_HALF[1], 0.04], RGBColor(120, 80, 40))?;
     let handle = [dx + HANDLE_OFFSET[0], 0.0, DRAWER_CLOSED[2] + HANDLE_OFFSET[2]];
     outline(handle, [0.006, 0.07, 0.006], RGBColor(60, 40, 20))?;
+    let Some(obs) = objects else { return Ok(()) };
     for (i, colour) in COLOURS.iter().enumerate() {
         let c = [obs[7 * i] as f64, obs[7 * i + 1] as f64, obs[7 * i + 2] as f64];
         let (low, high) = object_bounds(i);
         let corners = [(c[h] + low[h], c[v] + low[v]), (c[h] + high[h], c[v] + high[v])];
         chart.draw_series(std::iter::once(Rectangle::new(corners, colour.filled()))).map_err(super::err)?;
     }
-    // The gripper: the arm's base to the end effector, and the two fingers below it.
+    Ok(())
+}
+
+/// One frame's view: the desk at `obs`, and the gripper (the arm's base to the end effector, the two
+/// fingers below it, red while closed).
+fn view(area: &DrawingArea<BitMapBackend<'_>, Shift>, obs: &[f32], (h, v): (usize, usize), caption: &str) -> anyhow::Result<()> {
+    let mut chart = desk_chart(area, (h, v), caption, false)?;
+    draw_desk(&mut chart, (h, v), drawer_opening(obs), Some(obs))?;
+    let rect = |c: [f64; 3], half: [f64; 3]| [(c[h] - half[h], c[v] - half[v]), (c[h] + half[h], c[v] + half[v])];
     let ee = [obs[OBS_EE] as f64, obs[OBS_EE + 1] as f64, obs[OBS_EE + 2] as f64];
     let finger = obs[OBS_FINGERS] as f64;
     let arm = RGBColor(60, 60, 60);

@@ -1,4 +1,4 @@
-//! The analyses' pictures of finished smoke runs: `sisl skills-evolution` (every skill version SISL kept) and `sisl tsne` (skill and task latents), and their refusals.
+//! The analyses' pictures of finished smoke runs: `sisl skills-plot` in the arm worlds (the hand's paths), `sisl skills-evolution` (every skill version SISL kept) and `sisl tsne` (skill and task latents), and their refusals.
 
 use std::path::Path;
 
@@ -51,6 +51,21 @@ pub fn draw_the_analyses(sisl: &Path, compare: Option<&Path>) {
     assert!(source.contains("transitions per task on average") && source.contains("% of them rewarded"), "{source}");
     assert_png(&sisl.join("plots/tsne_skills.png"), 20_000);
     assert_png(&sisl.join("plots/tsne_tasks.png"), 20_000);
+}
+
+/// An arm world's smoke runs in `tmp`: `sisl skills-plot` on the skills they used (in `tmp/cache`)
+/// draws the hand's paths under skills from the prior, and the learning curves.
+pub fn draw_the_hand_paths(tmp: &Path) {
+    let skills = std::fs::read_dir(tmp.join("cache/skills"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .find(|p| p.join("skills.json").is_file())
+        .expect("the runs' skills in the cache");
+    let o = run(&["skills-plot", skills.to_str().unwrap(), "--starts", "1", "--rollouts", "2", "--skills", "3"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains("prior_rollouts.png"), "{}", stdout(&o));
+    assert_png(&skills.join("plots/prior_rollouts.png"), 20_000);
+    assert!(skills.join("plots/metrics.png").is_file(), "the learning curves");
 }
 
 /// Bad input to the analyses: one line, exit 2.

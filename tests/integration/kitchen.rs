@@ -54,18 +54,7 @@ fn simpl_and_sisl_run_end_to_end_on_the_kitchen() {
     assert!(String::from_utf8_lossy(&o.stdout).contains(&format!("kitchen {algo}, final policy at each skill's mean, test task {task}")));
     let bytes = std::fs::read(&png).unwrap();
     assert!(bytes.starts_with(b"\x89PNG") && bytes.len() > 10_000, "the arm drawn, {} bytes", bytes.len());
-    // The skills both runs used, drawn as the hand's paths under skills from the prior.
-    let skills = std::fs::read_dir(tmp.path().join("cache/skills"))
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .find(|p| p.join("skills.json").is_file())
-        .expect("the runs' skills in the cache");
-    let o = run(&["skills-plot", skills.to_str().unwrap(), "--starts", "1", "--rollouts", "2", "--skills", "3"]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    assert!(String::from_utf8_lossy(&o.stdout).contains("prior_rollouts.png"), "{}", String::from_utf8_lossy(&o.stdout));
-    let paths = std::fs::read(skills.join("plots/prior_rollouts.png")).unwrap();
-    assert!(paths.starts_with(b"\x89PNG") && paths.len() > 20_000, "two views with paths and handles, {} bytes", paths.len());
-    assert!(skills.join("plots/metrics.png").is_file(), "the learning curves");
+    crate::analyses::draw_the_hand_paths(tmp.path());
     crate::analyses::draw_the_analyses(&runs[1].1, Some(&runs[0].1));
 }
 

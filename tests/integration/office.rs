@@ -1,4 +1,4 @@
-//! Office end to end with the real binaries: a dataset from the scripted expert (with the episodes it re-collected counted), a smoke SiMPL and SISL run with a recorded episode drawn, an expert episode's picture, and its bad input.
+//! Office end to end with the real binaries: a dataset from the scripted expert (with the episodes it re-collected counted), a smoke SiMPL and SISL run with a recorded episode drawn and the analyses' pictures, an expert episode's picture, and its bad input.
 
 use sisl_envs::dataset::OfflineDataset;
 
@@ -49,6 +49,8 @@ fn simpl_and_sisl_run_end_to_end_on_the_office() {
     assert!(String::from_utf8_lossy(&o.stdout).contains(&format!("office {algo}, final policy at each skill's mean, test task {task}")));
     let bytes = std::fs::read(&png).unwrap();
     assert!(bytes.starts_with(b"\x89PNG") && bytes.len() > 10_000, "the desk drawn, {} bytes", bytes.len());
+    crate::analyses::draw_the_hand_paths(tmp.path());
+    crate::analyses::draw_the_analyses(&runs[1].1, Some(&runs[0].1));
 }
 
 #[test]
