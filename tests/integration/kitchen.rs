@@ -75,6 +75,7 @@ fn bad_kitchen_input_gets_one_line_and_exit_2() {
     let twice = write("twice.csv", &format!("{header}microwave,kettle,microwave,light switch\n"));
     let cases = [
         ("substeps.toml", format!("{base}[kitchen]\nsubsteps = 0\n"), "kitchen.substeps".to_string()),
+        ("iterations.toml", format!("{base}[kitchen]\nsolver_iterations = 0\n"), "kitchen.solver_iterations".into()),
         ("unknown.toml", format!("{base}[kitchen]\noffline_tasks = \"{}\"\n", toaster.display()), "unknown subtask 'toaster'".into()),
         ("twice.toml", format!("{base}[kitchen]\ntrain_tasks = \"{}\"\n", twice.display()), "subtask 'microwave' appears twice".into()),
         (
