@@ -205,6 +205,7 @@ pub fn write_report(dir: &Path) -> anyhow::Result<()> {
         write_curves(
             &plots.join(format!("meta-test-{dataset}.png")),
             &format!("meta-test return, {dataset} data (mean over seeds)"),
+            "return",
             &names,
             &series,
         )?;
@@ -218,7 +219,13 @@ pub fn write_report(dir: &Path) -> anyhow::Result<()> {
                 series.push(mean_series(runs, |r| r.train.iter().map(|p| p.1).collect()));
             }
         }
-        write_curves(&plots.join(format!("meta-train-{dataset}.png")), &format!("meta-training return, {dataset} data"), &names, &series)?;
+        write_curves(
+            &plots.join(format!("meta-train-{dataset}.png")),
+            &format!("meta-training return, {dataset} data"),
+            "return",
+            &names,
+            &series,
+        )?;
     }
     let betas: Vec<(String, Vec<f64>)> = grid
         .iter()
@@ -227,7 +234,7 @@ pub fn write_report(dir: &Path) -> anyhow::Result<()> {
         .collect();
     if !betas.is_empty() {
         let (names, series): (Vec<String>, Vec<Vec<f64>>) = betas.into_iter().map(|(d, s)| (format!("β, {d}"), s)).unzip();
-        write_curves(&plots.join("beta.png"), "SISL's buffer mixing weight β", &names, &series)?;
+        write_curves(&plots.join("beta.png"), "SISL's buffer mixing weight β", "β", &names, &series)?;
     }
     print!("{table}");
     eprintln!("report: {} and {}", dir.join("table.md").display(), plots.display());
@@ -307,8 +314,8 @@ fn write_runs(table: &mut String, datasets: &[&String], algos: &[String], grid: 
     }
 }
 
-/// One panel: each series against its index (1-based iteration).
-fn write_curves(path: &Path, title: &str, names: &[String], series: &[Vec<f64>]) -> anyhow::Result<()> {
+/// One panel: each series against its index (1-based iteration), the y axis named `y_label`.
+fn write_curves(path: &Path, title: &str, y_label: &str, names: &[String], series: &[Vec<f64>]) -> anyhow::Result<()> {
     let len = series.iter().map(Vec::len).max().unwrap_or(0);
     if len == 0 {
         return Ok(());
@@ -318,7 +325,7 @@ fn write_curves(path: &Path, title: &str, names: &[String], series: &[Vec<f64>])
         .collect();
     let header: Vec<String> = std::iter::once("iteration".to_string()).chain(names.iter().cloned()).collect();
     let cols: Vec<&str> = names.iter().map(String::as_str).collect();
-    metrics_png(path, title, &header, &rows, &[("return", &cols)])
+    metrics_png(path, title, &header, &rows, &[(y_label, &cols)])
 }
 
 #[cfg(test)]
@@ -393,7 +400,7 @@ mod tests {
         // SiMPL's 0.3 against SISL's 0.1, 0.0, 0.2; every one of the 4 splits is at least as good for SISL.
         let (_, comparison) = table.split_once("# sisl against each method").expect("a comparison");
         assert!(
-            comparison.contains("| 1.5 | simpl | final test return | 0.100 (3) | 0.300 (1) | -0.200 | 1.00 | 0.250 |\n"),
+            comparison.contains("| 1.5 | simpl | final test return | 0.100 (3) | 0.300 (1) | -0.200 | 1.000 | 0.250 |\n"),
             "{comparison}"
         );
     }
@@ -433,10 +440,13 @@ mod tests {
         let (_, comparison) = table.split_once("# sisl against each method").expect("a comparison");
         // 4 of the C(5, 2) = 10 splits give SISL's group a sum of at least 0.20 (see report_compare's test).
         assert!(
-            comparison.contains("| 1.5 | simpl | final evaluation | 0.100 (2) | 0.067 (3) | +0.033 | 0.40 | 0.100 |\n"),
+            comparison.contains("| 1.5 | simpl | final evaluation | 0.100 (2) | 0.067 (3) | +0.033 | 0.400 | 0.100 |\n"),
             "{comparison}"
         );
-        assert!(comparison.contains("| 1.5 | sac | final test return | 0.100 (2) | 0.000 (1) | +0.100 | 0.33 | 0.333 |\n"), "{comparison}");
+        assert!(
+            comparison.contains("| 1.5 | sac | final test return | 0.100 (2) | 0.000 (1) | +0.100 | 0.333 | 0.333 |\n"),
+            "{comparison}"
+        );
         // SAC comes first, as in Table 1's column order.
         assert!(comparison.find("| sac |").unwrap() < comparison.find("| simpl |").unwrap(), "{comparison}");
     }

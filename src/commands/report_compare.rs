@@ -33,8 +33,8 @@ pub fn write_comparison(
     let _ = writeln!(table, "\n# {reference} against each method (exact one-sided permutation test)\n");
     table.push_str(
         "p: the share of all re-labellings of the pooled runs into two groups of these sizes whose mean difference is at least \
-         the observed one — how often a gap this large arises with no difference between the methods. With 3 runs each it \
-         cannot go below 1/20 = 0.05.\n\n",
+         the observed one — how often a gap this large arises with no difference between the methods. It cannot go below \
+         the last column's 1 / C(n + m, n): 1/20 = 0.05 with 3 runs each, 1/70 ≈ 0.014 with 4, 1/252 ≈ 0.004 with 5.\n\n",
     );
     let _ = writeln!(
         table,
@@ -43,7 +43,7 @@ pub fn write_comparison(
     table.push_str("|---|---|---|---|---|---|---|---|\n");
     for (dataset, other, Pair { label, ours, theirs }) in &rows {
         let (m_ours, m_theirs) = (mean_std(ours).0, mean_std(theirs).0);
-        let p = permutation_p(ours, theirs).map_or("—".into(), |p| format!("{p:.2}"));
+        let p = permutation_p(ours, theirs).map_or("—".into(), |p| format!("{p:.3}"));
         let _ = writeln!(
             table,
             "| {dataset} | {other} | {label} | {m_ours:.3} ({}) | {m_theirs:.3} ({}) | {:+.3} | {p} | {:.3} |",
