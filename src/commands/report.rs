@@ -14,7 +14,7 @@ use super::report_compute::{Compute, read_compute, write_compute};
 use super::report_paper::{paper, world_label};
 use super::report_reward::write_reward_model;
 use crate::grid::NO_DATA;
-use crate::plot::curves::metrics_png;
+use crate::plot::curves::iteration_curves;
 use crate::stats::mean_std;
 use crate::sweep::{compare_cells, split_column};
 
@@ -202,7 +202,7 @@ pub fn write_report(dir: &Path) -> anyhow::Result<()> {
         // Meta-test curves: one column per algorithm, rows = fine-tuning iterations.
         let names: Vec<String> = by_algo.keys().cloned().collect();
         let series: Vec<Vec<f64>> = by_algo.values().map(|runs| mean_series(runs, |r| r.test.clone())).collect();
-        write_curves(
+        iteration_curves(
             &plots.join(format!("meta-test-{dataset}.png")),
             &format!("meta-test return, {dataset} data (mean over seeds)"),
             "return",
@@ -219,7 +219,7 @@ pub fn write_report(dir: &Path) -> anyhow::Result<()> {
                 series.push(mean_series(runs, |r| r.train.iter().map(|p| p.1).collect()));
             }
         }
-        write_curves(
+        iteration_curves(
             &plots.join(format!("meta-train-{dataset}.png")),
             &format!("meta-training return, {dataset} data"),
             "return",
@@ -234,7 +234,7 @@ pub fn write_report(dir: &Path) -> anyhow::Result<()> {
         .collect();
     if !betas.is_empty() {
         let (names, series): (Vec<String>, Vec<Vec<f64>>) = betas.into_iter().map(|(d, s)| (format!("β, {d}"), s)).unzip();
-        write_curves(&plots.join("beta.png"), "SISL's buffer mixing weight β", "β", &names, &series)?;
+        iteration_curves(&plots.join("beta.png"), "SISL's buffer mixing weight β", "β", &names, &series)?;
     }
     print!("{table}");
     eprintln!("report: {} and {}", dir.join("table.md").display(), plots.display());
@@ -312,20 +312,6 @@ fn write_runs(table: &mut String, datasets: &[&String], algos: &[String], grid: 
             }
         }
     }
-}
-
-/// One panel: each series against its index (1-based iteration), the y axis named `y_label`.
-fn write_curves(path: &Path, title: &str, y_label: &str, names: &[String], series: &[Vec<f64>]) -> anyhow::Result<()> {
-    let len = series.iter().map(Vec::len).max().unwrap_or(0);
-    if len == 0 {
-        return Ok(());
-    }
-    let rows: Vec<Vec<f64>> = (0..len)
-        .map(|i| std::iter::once((i + 1) as f64).chain(series.iter().map(|s| s.get(i).copied().unwrap_or(f64::NAN))).collect())
-        .collect();
-    let header: Vec<String> = std::iter::once("iteration".to_string()).chain(names.iter().cloned()).collect();
-    let cols: Vec<&str> = names.iter().map(String::as_str).collect();
-    metrics_png(path, title, &header, &rows, &[(y_label, &cols)])
 }
 
 #[cfg(test)]

@@ -55,3 +55,17 @@ pub fn metrics_png(path: &Path, title: &str, header: &[String], rows: &[Vec<f64>
     }
     root.present().map_err(super::err)
 }
+
+/// One panel: each series against its index (1-based iteration), the y axis named `y_label`.
+pub fn iteration_curves(path: &Path, title: &str, y_label: &str, names: &[String], series: &[Vec<f64>]) -> anyhow::Result<()> {
+    let len = series.iter().map(Vec::len).max().unwrap_or(0);
+    if len == 0 {
+        return Ok(());
+    }
+    let rows: Vec<Vec<f64>> = (0..len)
+        .map(|i| std::iter::once((i + 1) as f64).chain(series.iter().map(|s| s.get(i).copied().unwrap_or(f64::NAN))).collect())
+        .collect();
+    let header: Vec<String> = std::iter::once("iteration".to_string()).chain(names.iter().cloned()).collect();
+    let cols: Vec<&str> = names.iter().map(String::as_str).collect();
+    metrics_png(path, title, &header, &rows, &[(y_label, &cols)])
+}

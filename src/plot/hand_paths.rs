@@ -101,6 +101,14 @@ impl HandScene {
     }
 }
 
+/// The labelled axes of a scene chart in metres: x across, `y_desc` up.
+pub fn draw_metre_mesh<DB: DrawingBackend>(
+    chart: &mut ChartContext<'_, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    y_desc: &str,
+) -> anyhow::Result<()> {
+    chart.configure_mesh().x_desc("x (m)").y_desc(y_desc).label_style(("sans-serif", 13)).light_line_style(WHITE).draw().map_err(super::err)
+}
+
 /// Draws each path in its colour on `chart` (x across, `view`'s axis up), its start a black dot.
 pub fn draw_lines<DB: DrawingBackend>(
     chart: &mut ChartContext<'_, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,

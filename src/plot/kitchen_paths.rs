@@ -6,7 +6,7 @@ use sisl_envs::kitchen::kinematics::ARM;
 use sisl_envs::kitchen::model::HANDLE_SITES;
 use sisl_envs::kitchen::{ArmKinematics, KitchenSim, KitchenWorld};
 
-use super::hand_paths::{HandLine, View, draw_lines};
+use super::hand_paths::{HandLine, View, draw_lines, draw_metre_mesh};
 
 /// The hand's position (the end-effector site) at each observation of `path` (its first 7 entries the arm's joint angles).
 pub fn hand_path(arm: &ArmKinematics, path: &[Vec<f32>]) -> Vec<[f64; 3]> {
@@ -48,14 +48,7 @@ pub fn draw_hand_view<DB: DrawingBackend>(
         .y_label_area_size(56)
         .build_cartesian_2d(-1.0..0.4, range)
         .map_err(super::err)?;
-    chart
-        .configure_mesh()
-        .x_desc("x (m)")
-        .y_desc(label)
-        .label_style(("sans-serif", 13))
-        .light_line_style(WHITE)
-        .draw()
-        .map_err(super::err)?;
+    draw_metre_mesh(&mut chart, label)?;
     draw_lines(&mut chart, view, paths)?;
     for (p, name) in handles {
         chart.draw_series(std::iter::once(Cross::new((p[0], p[v]), 6, RED.stroke_width(2)))).map_err(super::err)?;

@@ -70,15 +70,7 @@ pub fn desk_chart<'a, DB: DrawingBackend + 'a>(
         .build_cartesian_2d(hr.0..hr.1, vr.0..vr.1)
         .map_err(super::err)?;
     if axes {
-        let up = if v == 1 { "y (m)" } else { "z (m), up" };
-        chart
-            .configure_mesh()
-            .x_desc("x (m)")
-            .y_desc(up)
-            .label_style(("sans-serif", 13))
-            .light_line_style(WHITE)
-            .draw()
-            .map_err(super::err)?;
+        super::hand_paths::draw_metre_mesh(&mut chart, if v == 1 { "y (m)" } else { "z (m), up" })?;
     }
     Ok(chart)
 }
